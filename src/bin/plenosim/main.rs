@@ -1,0 +1,41 @@
+//! `plenosim`: the command-line front end. Parsing and formatting only; every subcommand is one
+//! library call (see the modules beside this file).
+#![deny(unsafe_code)]
+
+mod lens;
+mod lightfield;
+mod scene;
+
+use clap::{Parser, Subcommand};
+
+/// Simulator of standard plenoptic cameras with real lens prescriptions.
+///
+/// Without a subcommand, runs the built-in demo on a default setup.
+#[derive(Parser)]
+#[command(name = "plenosim", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Main-lens tools: first-order data, single-ray traces, cross-section drawings.
+    #[command(subcommand)]
+    Lens(lens::LensCommand),
+    /// Scene tools: validate a scene file and print its summary.
+    #[command(subcommand)]
+    Scene(scene::SceneCommand),
+    #[command(flatten)]
+    LightField(lightfield::LightFieldCommand),
+}
+
+fn main() -> anyhow::Result<()> {
+    let cli = Cli::parse();
+    match cli.command {
+        None => scene::run_default(),
+        Some(Command::Lens(cmd)) => lens::run(cmd),
+        Some(Command::Scene(cmd)) => scene::run(cmd),
+        Some(Command::LightField(cmd)) => lightfield::run(cmd),
+    }
+}

@@ -1,0 +1,1 @@
+//! Plenoptic camera: microlens array, sensor, SPC configuration, ray generation.

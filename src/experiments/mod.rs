@@ -1,0 +1,1 @@
+//! The paper's experiments I–V and the report harness.

@@ -1,0 +1,1 @@
+//! Light-field pipeline: decode raw SPC images, refocus, focus measures, shift search.

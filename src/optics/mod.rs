@@ -1,0 +1,1 @@
+//! Main-lens optics: surfaces, lens files, exact ray tracing, paraxial analysis, focus and zoom.
