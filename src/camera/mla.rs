@@ -1,0 +1,291 @@
+//! Microlens array (MLA): lattice, microlens shape and pose.
+//!
+//! MLA frame: origin where the optical axis meets the MLA's principal (front vertex) plane, x and y as in
+//! the sensor frame (see [`super::sensor`]), +z toward the sensor. Each microlens is plano-convex: a
+//! spherical front surface (toward the main lens) of radius `R = f_m · (n − 1)` and a flat back, with
+//! centre thickness `thickness_mm`. For a plano-convex lens the effective focal length is `R / (n − 1)`
+//! whatever the thickness; its rear principal plane lies at the curved vertex and its back focal distance
+//! is `f_m − t / n` (the paper's Appendix C). A thin-lens mode replaces it by an ideal lens of focal
+//! length f_m in the vertex plane, so the effect of thickness can be measured.
+use serde::{Deserialize, Serialize};
+
+use super::CameraError;
+
+/// Lattice of microlens centres.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Lattice {
+    /// Square grid of pitch d_ML.
+    #[default]
+    Rectangular,
+    /// Hexagonal grid: rows d_ML · √3/2 apart, every odd row shifted by d_ML / 2.
+    Hexagonal,
+}
+
+/// Optical model of a microlens.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum MicrolensModel {
+    /// Exact refraction at a spherical front surface and a flat back (thick plano-convex).
+    #[default]
+    Thick,
+    /// Ideal thin lens of focal length f_m in the vertex plane.
+    Thin,
+}
+
+/// A microlens array.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Mla {
+    /// Lattice type.
+    #[serde(default)]
+    pub lattice: Lattice,
+    /// Number of microlenses along x.
+    pub count_x: u32,
+    /// Number of microlenses along y (rows).
+    pub count_y: u32,
+    /// Microlens pitch d_ML, mm.
+    pub d_ml_mm: f64,
+    /// Clear diameter of each microlens, mm (≤ pitch for a rectangular lattice without overlap).
+    pub diameter_mm: f64,
+    /// Microlens focal length f_m, mm.
+    pub f_m_mm: f64,
+    /// Centre thickness of the array (front vertex to flat back), mm.
+    pub thickness_mm: f64,
+    /// Refractive index of the array material.
+    pub n: f64,
+    /// Offset of the lattice centre from the optical axis, mm (x, y).
+    #[serde(default)]
+    pub offset_mm: [f64; 2],
+    /// In-plane rotation of the lattice about the optical axis, radians (counter-clockwise seen from
+    /// the main lens).
+    #[serde(default)]
+    pub rotation_rad: f64,
+    /// Optical model used in tracing.
+    #[serde(default)]
+    pub model: MicrolensModel,
+}
+
+impl Mla {
+    /// Checks every field for a physically possible array.
+    pub fn validate(&self) -> Result<(), CameraError> {
+        let bad = |field: &str, reason: String| {
+            Err(CameraError::Invalid {
+                field: format!("mla.{field}"),
+                reason,
+            })
+        };
+        if self.count_x == 0 || self.count_y == 0 {
+            return bad(
+                "count_x/count_y",
+                format!("empty array ({} × {})", self.count_x, self.count_y),
+            );
+        }
+        for (name, v) in [
+            ("d_ml_mm", self.d_ml_mm),
+            ("diameter_mm", self.diameter_mm),
+            ("f_m_mm", self.f_m_mm),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(name, format!("must be positive and finite, got {v}"));
+            }
+        }
+        if !(self.thickness_mm.is_finite() && self.thickness_mm >= 0.0) {
+            return bad(
+                "thickness_mm",
+                format!("must be ≥ 0 and finite, got {}", self.thickness_mm),
+            );
+        }
+        if !(self.n.is_finite() && self.n > 1.0) {
+            return bad("n", format!("index must be > 1, got {}", self.n));
+        }
+        if !(self.offset_mm.iter().all(|v| v.is_finite()) && self.rotation_rad.is_finite()) {
+            return bad("offset_mm/rotation_rad", "pose must be finite".into());
+        }
+        if self.diameter_mm > 2.0 * self.front_radius_mm() {
+            return bad(
+                "diameter_mm",
+                format!(
+                    "diameter {} mm exceeds the sphere of radius {} mm (f_m · (n − 1))",
+                    self.diameter_mm,
+                    self.front_radius_mm()
+                ),
+            );
+        }
+        if self.model == MicrolensModel::Thick
+            && self.front_sag_mm(0.5 * self.diameter_mm) > self.thickness_mm
+        {
+            return bad(
+                "thickness_mm",
+                format!(
+                    "rim sag {:.4} mm of the front surface exceeds the array thickness {} mm",
+                    self.front_sag_mm(0.5 * self.diameter_mm),
+                    self.thickness_mm
+                ),
+            );
+        }
+        Ok(())
+    }
+
+    /// Radius of the spherical front surface, R = f_m · (n − 1), mm (positive: centre toward the sensor).
+    pub fn front_radius_mm(&self) -> f64 {
+        self.f_m_mm * (self.n - 1.0)
+    }
+
+    /// Sag of the front surface at radial distance `r_mm` from a microlens axis.
+    pub fn front_sag_mm(&self, r_mm: f64) -> f64 {
+        let r = self.front_radius_mm();
+        r - (r * r - r_mm * r_mm).max(0.0).sqrt()
+    }
+
+    /// Back focal distance: from the flat back face to the focus of a collimated beam, mm
+    /// (`f_m − t / n` for the thick model, `f_m` for the thin one).
+    pub fn back_focal_distance_mm(&self) -> f64 {
+        match self.model {
+            MicrolensModel::Thick => self.f_m_mm - self.thickness_mm / self.n,
+            MicrolensModel::Thin => self.f_m_mm,
+        }
+    }
+
+    /// Number of microlenses.
+    pub fn len(&self) -> usize {
+        self.count_x as usize * self.count_y as usize
+    }
+
+    /// True when the array has no microlens.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Centre (x, y) in mm of microlens (i, j) in the MLA frame; i along x (0 = leftmost), j along
+    /// rows (0 = top row, matching sensor rows).
+    pub fn centre_mm(&self, i: u32, j: u32) -> (f64, f64) {
+        let (lx, ly) = self.lattice_mm(f64::from(i), f64::from(j));
+        self.to_mla_frame(lx, ly)
+    }
+
+    /// Lattice coordinates before rotation and offset.
+    fn lattice_mm(&self, i: f64, j: f64) -> (f64, f64) {
+        let cx = 0.5 * (f64::from(self.count_x) - 1.0);
+        let cy = 0.5 * (f64::from(self.count_y) - 1.0);
+        match self.lattice {
+            Lattice::Rectangular => ((i - cx) * self.d_ml_mm, (cy - j) * self.d_ml_mm),
+            Lattice::Hexagonal => {
+                let shift = if (j as u64) % 2 == 1 { 0.5 } else { 0.0 };
+                (
+                    (i - cx + shift) * self.d_ml_mm,
+                    (cy - j) * self.d_ml_mm * 3f64.sqrt() / 2.0,
+                )
+            }
+        }
+    }
+
+    fn to_mla_frame(&self, lx: f64, ly: f64) -> (f64, f64) {
+        let (s, c) = self.rotation_rad.sin_cos();
+        (
+            c * lx - s * ly + self.offset_mm[0],
+            s * lx + c * ly + self.offset_mm[1],
+        )
+    }
+
+    /// Index (i, j) of the microlens whose cell contains the MLA-frame point (x, y), if any.
+    pub fn nearest(&self, x_mm: f64, y_mm: f64) -> Option<(u32, u32)> {
+        // Undo offset and rotation.
+        let (s, c) = self.rotation_rad.sin_cos();
+        let (dx, dy) = (x_mm - self.offset_mm[0], y_mm - self.offset_mm[1]);
+        let (lx, ly) = (c * dx + s * dy, -s * dx + c * dy);
+        let cx = 0.5 * (f64::from(self.count_x) - 1.0);
+        let cy = 0.5 * (f64::from(self.count_y) - 1.0);
+        let candidate = |i: f64, j: f64| -> Option<(u32, u32)> {
+            (i >= 0.0 && j >= 0.0 && i < f64::from(self.count_x) && j < f64::from(self.count_y))
+                .then_some((i as u32, j as u32))
+        };
+        match self.lattice {
+            Lattice::Rectangular => candidate(
+                (lx / self.d_ml_mm + cx).round(),
+                (cy - ly / self.d_ml_mm).round(),
+            ),
+            Lattice::Hexagonal => {
+                let row_h = self.d_ml_mm * 3f64.sqrt() / 2.0;
+                let j0 = (cy - ly / row_h).floor();
+                let mut best: Option<((u32, u32), f64)> = None;
+                for j in [j0 - 1.0, j0, j0 + 1.0, j0 + 2.0] {
+                    if j < 0.0 || j >= f64::from(self.count_y) {
+                        continue;
+                    }
+                    let shift = if (j as u64) % 2 == 1 { 0.5 } else { 0.0 };
+                    let i = (lx / self.d_ml_mm + cx - shift).round();
+                    if let Some(ij) = candidate(i, j) {
+                        let (px, py) = self.lattice_mm(i, j);
+                        let d2 = (px - lx).powi(2) + (py - ly).powi(2);
+                        if best.is_none_or(|(_, b)| d2 < b) {
+                            best = Some((ij, d2));
+                        }
+                    }
+                }
+                best.map(|(ij, _)| ij)
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn mla(lattice: Lattice) -> Mla {
+        Mla {
+            lattice,
+            count_x: 5,
+            count_y: 4,
+            d_ml_mm: 0.18,
+            diameter_mm: 0.18,
+            f_m_mm: 1.3,
+            thickness_mm: 0.1,
+            n: 1.5,
+            offset_mm: [0.01, -0.02],
+            rotation_rad: 0.3,
+            model: MicrolensModel::Thick,
+        }
+    }
+
+    #[test]
+    fn nearest_inverts_centre() {
+        for lattice in [Lattice::Rectangular, Lattice::Hexagonal] {
+            let m = mla(lattice);
+            m.validate().unwrap();
+            for j in 0..m.count_y {
+                for i in 0..m.count_x {
+                    let (x, y) = m.centre_mm(i, j);
+                    assert_eq!(
+                        m.nearest(x + 0.03, y - 0.02),
+                        Some((i, j)),
+                        "{lattice:?} {i} {j}"
+                    );
+                }
+            }
+            assert_eq!(m.nearest(10.0, 0.0), None);
+        }
+    }
+
+    #[test]
+    fn rectangular_grid_is_centred_on_offset() {
+        let mut m = mla(Lattice::Rectangular);
+        m.count_x = 3;
+        m.count_y = 3;
+        let (x, y) = m.centre_mm(1, 1);
+        assert!((x - 0.01).abs() < 1e-15 && (y + 0.02).abs() < 1e-15);
+        // Neighbour distance equals the pitch whatever the rotation.
+        let (x2, y2) = m.centre_mm(2, 1);
+        assert!(((x2 - x).hypot(y2 - y) - 0.18).abs() < 1e-15);
+    }
+
+    #[test]
+    fn rejects_impossible_arrays() {
+        let mut m = mla(Lattice::Rectangular);
+        m.thickness_mm = 0.001;
+        assert!(m.validate().unwrap_err().to_string().contains("thickness"));
+        let mut m = mla(Lattice::Rectangular);
+        m.n = 1.0;
+        assert!(m.validate().is_err());
+    }
+}
