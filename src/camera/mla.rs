@@ -160,7 +160,7 @@ impl Mla {
     /// rows (0 = top row, matching sensor rows).
     pub fn centre_mm(&self, i: u32, j: u32) -> (f64, f64) {
         let (lx, ly) = self.lattice_mm(f64::from(i), f64::from(j));
-        self.to_mla_frame(lx, ly)
+        self.rotate_and_offset(lx, ly)
     }
 
     /// Lattice coordinates before rotation and offset.
@@ -179,7 +179,7 @@ impl Mla {
         }
     }
 
-    fn to_mla_frame(&self, lx: f64, ly: f64) -> (f64, f64) {
+    fn rotate_and_offset(&self, lx: f64, ly: f64) -> (f64, f64) {
         let (s, c) = self.rotation_rad.sin_cos();
         (
             c * lx - s * ly + self.offset_mm[0],
