@@ -1,1 +1,282 @@
-//! Backward path tracing from sensor pixels through MLA and main lens into the Embree scene.
+//! Backward tracing from sensor pixels through the MLA and the main lens into the scene.
+//!
+//! For each pixel and sample n, the [`sampler::PixelSampler`] gives a point on the pixel and on the
+//! aperture in front of it; [`crate::camera::raygen::generate`] turns them into a ray leaving the main
+//! lens with a geometric weight; the ray is moved into the scene frame (`scene_from_lens`) and the scene
+//! returns the radiance along it. The pixel value is the mean of radiance × weight over its samples
+//! (irradiance, up to the constant pixel area). Tiles render in parallel with rayon; results depend
+//! only on (camera, scene, spp, seed), never on tile order or thread count.
+//!
+//! **Scene frame** (the frame of scene files): origin on the optical axis at the sensor plane, +z toward
+//! the scene, +x to the photographer's right, +y down (right-handed, like OpenCV's camera frame).
+//! `scene_from_lens`: (x, y, z) ↦ (x, −y, z_sensor − z); directions (dx, dy, dz) ↦ (dx, −dy, −dz).
+//! The raw image is what the sensor records: the scene appears rotated by 180°.
+pub mod checkpoint;
+pub mod output;
+pub mod sampler;
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+
+use glam::{DVec2, DVec3};
+use rayon::prelude::*;
+
+use crate::camera::config::Camera;
+use crate::camera::raygen::generate;
+pub use output::Image;
+use sampler::PixelSampler;
+
+/// Errors of rendering and output.
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    /// A file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// Encoding an output image failed.
+    #[error("cannot encode {what}: {reason}")]
+    Encode {
+        /// Format.
+        what: String,
+        /// Why.
+        reason: String,
+    },
+    /// A file could not be decoded.
+    #[error("{path}: {reason}")]
+    Decode {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        reason: String,
+    },
+    /// Settings that cannot render.
+    #[error("invalid render settings: {0}")]
+    Settings(String),
+    /// The checkpoint belongs to other inputs or is damaged.
+    #[error("checkpoint {path}: {reason}")]
+    Checkpoint {
+        /// The checkpoint file.
+        path: PathBuf,
+        /// Why it cannot be used.
+        reason: String,
+    },
+    /// Interrupted; the work so far is in the checkpoint.
+    #[error("render interrupted after {tiles_done} of {tiles_total} tiles; rerun with --resume to continue from {checkpoint}")]
+    Interrupted {
+        /// Tiles finished.
+        tiles_done: usize,
+        /// Tiles in all.
+        tiles_total: usize,
+        /// Where the checkpoint is.
+        checkpoint: PathBuf,
+    },
+}
+
+/// Radiance of a scene along a ray given in the scene frame (see module docs).
+pub trait SceneRadiance: Sync {
+    /// Radiance arriving at `origin` from direction −`direction` (i.e. seen looking along `direction`).
+    fn radiance(&self, origin: DVec3, direction: DVec3) -> [f32; 3];
+}
+
+/// A uniform emitter filling every direction: rendering it gives the white image (vignetting).
+#[derive(Debug, Clone, Copy)]
+pub struct UniformEmitter(pub [f32; 3]);
+
+impl SceneRadiance for UniformEmitter {
+    fn radiance(&self, _: DVec3, _: DVec3) -> [f32; 3] {
+        self.0
+    }
+}
+
+/// Render settings.
+#[derive(Debug, Clone)]
+pub struct RenderSettings {
+    /// Samples per pixel.
+    pub spp: u32,
+    /// Seed of the per-pixel sample streams.
+    pub seed: u64,
+    /// Tile side in pixels.
+    pub tile_px: usize,
+    /// Checkpoint file (none: no checkpoints).
+    pub checkpoint: Option<PathBuf>,
+    /// Seconds between checkpoints.
+    pub checkpoint_interval_s: f64,
+    /// Hash of all inputs; a checkpoint with another hash is refused.
+    pub inputs_hash: String,
+    /// Continue from the checkpoint if it exists.
+    pub resume: bool,
+}
+
+impl Default for RenderSettings {
+    fn default() -> Self {
+        Self {
+            spp: 16,
+            seed: 0,
+            tile_px: 32,
+            checkpoint: None,
+            checkpoint_interval_s: 30.0,
+            inputs_hash: String::new(),
+            resume: false,
+        }
+    }
+}
+
+/// Maps a lens-frame ray into the scene frame.
+#[inline]
+pub fn scene_from_lens(sensor_z_mm: f64, origin: DVec3, direction: DVec3) -> (DVec3, DVec3) {
+    (
+        DVec3::new(origin.x, -origin.y, sensor_z_mm - origin.z),
+        DVec3::new(direction.x, -direction.y, -direction.z),
+    )
+}
+
+/// Renders the value of one pixel (mean over `spp` samples).
+pub fn render_pixel(camera: &Camera, scene: &dyn SceneRadiance, settings: &RenderSettings, col: usize, row: usize) -> [f32; 3] {
+    let width = camera.sensor.width_px as usize;
+    let sampler = PixelSampler::new(settings.seed, (row * width + col) as u64);
+    let mut acc = [0.0f64; 3];
+    for n in 0..u64::from(settings.spp) {
+        let (p, a) = sampler.sample(n);
+        let (x, y) = camera.sensor.position_mm(col as f64 + p.x, row as f64 + p.y);
+        if let Ok(cr) = generate(camera, DVec2::new(x, y), a) {
+            let (o, d) = scene_from_lens(camera.sensor_z_mm, cr.ray.origin, cr.ray.direction);
+            let l = scene.radiance(o, d);
+            for c in 0..3 {
+                acc[c] += f64::from(l[c]) * cr.weight;
+            }
+        }
+    }
+    let inv = 1.0 / f64::from(settings.spp.max(1));
+    [(acc[0] * inv) as f32, (acc[1] * inv) as f32, (acc[2] * inv) as f32]
+}
+
+/// A rectangular block of pixels.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Tile {
+    /// First column.
+    pub col0: usize,
+    /// First row.
+    pub row0: usize,
+    /// Width.
+    pub w: usize,
+    /// Height.
+    pub h: usize,
+}
+
+/// Tiles covering a `width × height` image in row-major order.
+pub fn tiles(width: usize, height: usize, tile_px: usize) -> Vec<Tile> {
+    let mut out = Vec::new();
+    for row0 in (0..height).step_by(tile_px) {
+        for col0 in (0..width).step_by(tile_px) {
+            out.push(Tile { col0, row0, w: tile_px.min(width - col0), h: tile_px.min(height - row0) });
+        }
+    }
+    out
+}
+
+/// Progress reported while rendering.
+#[derive(Debug, Clone, Copy)]
+pub struct Progress {
+    /// Camera samples done so far (this run and any resumed checkpoint).
+    pub samples_done: u64,
+    /// Camera samples in the whole render.
+    pub samples_total: u64,
+}
+
+/// Renders the whole sensor. `progress` is called from worker threads after each tile; `cancel`
+/// is polled between batches of tiles: when it turns true, a checkpoint is written (if configured)
+/// and [`RenderError::Interrupted`] is returned.
+pub fn render(
+    camera: &Camera,
+    scene: &dyn SceneRadiance,
+    settings: &RenderSettings,
+    progress: &(dyn Fn(Progress) + Sync),
+    cancel: &AtomicBool,
+) -> Result<Image, RenderError> {
+    if settings.spp == 0 {
+        return Err(RenderError::Settings("spp must be ≥ 1".into()));
+    }
+    if settings.tile_px == 0 {
+        return Err(RenderError::Settings("tile size must be ≥ 1".into()));
+    }
+    let (width, height) = (camera.sensor.width_px as usize, camera.sensor.height_px as usize);
+    let all = tiles(width, height, settings.tile_px);
+    let mut done: Vec<Option<Vec<[f32; 3]>>> = vec![None; all.len()];
+    if settings.resume {
+        if let Some(path) = &settings.checkpoint {
+            if path.exists() {
+                checkpoint::load(path, settings, width, height, &all, &mut done)?;
+            }
+        }
+    }
+    let per_px = u64::from(settings.spp);
+    let samples_total = (width * height) as u64 * per_px;
+    let counter = AtomicU64::new(
+        done.iter().zip(&all).filter(|(d, _)| d.is_some()).map(|(_, t)| (t.w * t.h) as u64 * per_px).sum(),
+    );
+    let todo: Vec<usize> = (0..all.len()).filter(|&i| done[i].is_none()).collect();
+    let batch = (rayon::current_num_threads() * 4).max(1);
+    let mut last_checkpoint = std::time::Instant::now();
+    for chunk in todo.chunks(batch) {
+        if cancel.load(Ordering::Relaxed) {
+            return Err(interrupted(settings, width, height, &all, &done));
+        }
+        let results: Vec<(usize, Vec<[f32; 3]>)> = chunk
+            .par_iter()
+            .map(|&ti| {
+                let t = all[ti];
+                let mut px = Vec::with_capacity(t.w * t.h);
+                for row in t.row0..t.row0 + t.h {
+                    for col in t.col0..t.col0 + t.w {
+                        px.push(render_pixel(camera, scene, settings, col, row));
+                    }
+                }
+                let n = counter.fetch_add((t.w * t.h) as u64 * per_px, Ordering::Relaxed) + (t.w * t.h) as u64 * per_px;
+                progress(Progress { samples_done: n, samples_total });
+                (ti, px)
+            })
+            .collect();
+        for (ti, px) in results {
+            done[ti] = Some(px);
+        }
+        if let Some(path) = &settings.checkpoint {
+            if last_checkpoint.elapsed().as_secs_f64() >= settings.checkpoint_interval_s {
+                checkpoint::save(path, settings, width, height, &all, &done)?;
+                last_checkpoint = std::time::Instant::now();
+            }
+        }
+    }
+    let mut image = Image::new(width, height);
+    for (t, px) in all.iter().zip(done) {
+        let px = px.expect("every tile rendered");
+        for r in 0..t.h {
+            let dst = (t.row0 + r) * width + t.col0;
+            image.pixels[dst..dst + t.w].copy_from_slice(&px[r * t.w..(r + 1) * t.w]);
+        }
+    }
+    Ok(image)
+}
+
+fn interrupted(
+    settings: &RenderSettings,
+    width: usize,
+    height: usize,
+    all: &[Tile],
+    done: &[Option<Vec<[f32; 3]>>],
+) -> RenderError {
+    let tiles_done = done.iter().filter(|d| d.is_some()).count();
+    match &settings.checkpoint {
+        Some(path) => match checkpoint::save(path, settings, width, height, all, done) {
+            Ok(()) => RenderError::Interrupted { tiles_done, tiles_total: all.len(), checkpoint: path.clone() },
+            Err(e) => e,
+        },
+        None => RenderError::Settings(format!(
+            "interrupted after {tiles_done} of {} tiles (no checkpoint file configured)",
+            all.len()
+        )),
+    }
+}

@@ -1,0 +1,292 @@
+//! Camera files (TOML) and the resolved [`Camera`]: main lens state + optional MLA + sensor.
+//!
+//! A camera file names a lens file (relative to the camera file), the f-number (stop sized at infinity,
+//! entrance pupil radius = f_M / 2N), the focus distance (mm from H_scene, the paper's Eq. 1, or
+//! `"infinity"`), the zoom position for zooms, the sensor and its position (`stop_to_sensor_mm`, the
+//! paper's "Aperture-Sensor Dist"), and optionally an `[mla]` table with `mla_to_sensor_mm`, the gap from
+//! the flat back face of the array to the sensor. Without `[mla]` it is a conventional camera.
+//!
+//! ```toml
+//! name = "Sironar-N SPC, 500 mm"
+//! [lens]
+//! file = "../lenses/rodenstock-sironar-n-100mm-f5.6.toml"
+//! f_number = 5.6
+//! focus = 500.0          # mm from H_scene, or "infinity"
+//! [sensor]
+//! width_px = 1161
+//! height_px = 1161
+//! s_px_mm = 0.02
+//! stop_to_sensor_mm = 118.0
+//! [mla]
+//! count_x = 129
+//! count_y = 129
+//! d_ml_mm = 0.17816
+//! diameter_mm = 0.17816
+//! f_m_mm = 1.26
+//! thickness_mm = 0.1
+//! n = 1.5
+//! mla_to_sensor_mm = 1.193
+//! ```
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use super::mla::Mla;
+use super::sensor::Sensor;
+use super::CameraError;
+use crate::optics::aperture::{size_apertures, ApertureSpec};
+use crate::optics::focus::{focus, object_z, FocusTarget};
+use crate::optics::paraxial::Conjugate;
+use crate::optics::{FirstOrder, Lens, LensState};
+
+/// Focus distance in a camera file: a number (mm from H_scene) or the string `"infinity"`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum FocusSetting {
+    /// Object distance from H_scene, mm.
+    Distance(f64),
+    /// The string "infinity".
+    Named(Infinity),
+}
+
+/// The word `infinity`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Infinity {
+    /// Focus at infinity.
+    Infinity,
+}
+
+impl FocusSetting {
+    /// Focus at infinity.
+    pub const INFINITY: FocusSetting = FocusSetting::Named(Infinity::Infinity);
+
+    /// The distance from H_scene in mm, `None` at infinity.
+    pub fn distance_mm(&self) -> Option<f64> {
+        match *self {
+            FocusSetting::Distance(o) => Some(o),
+            FocusSetting::Named(_) => None,
+        }
+    }
+}
+
+/// The `[lens]` table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LensSetting {
+    /// Lens file, relative to the camera file.
+    pub file: PathBuf,
+    /// f-number at infinity that sizes the stop.
+    pub f_number: f64,
+    /// Focus distance.
+    pub focus: FocusSetting,
+    /// Zoom coordinate (nominal focal length, mm) for zoom lenses.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub zoom_mm: Option<f64>,
+}
+
+/// The `[sensor]` table.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorSetting {
+    /// Pixel columns.
+    pub width_px: u32,
+    /// Pixel rows.
+    pub height_px: u32,
+    /// Pixel pitch, mm.
+    pub s_px_mm: f64,
+    /// Aperture stop → sensor plane along the axis, mm.
+    pub stop_to_sensor_mm: f64,
+}
+
+/// The `[mla]` table: an [`Mla`] plus its spacing to the sensor.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct MlaSetting {
+    /// The array.
+    #[serde(flatten)]
+    pub mla: Mla,
+    /// Flat back face of the array → sensor, mm.
+    pub mla_to_sensor_mm: f64,
+}
+
+/// A camera file as written on disk.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraFile {
+    /// Free-form name.
+    #[serde(default)]
+    pub name: String,
+    /// Main lens.
+    pub lens: LensSetting,
+    /// Sensor.
+    pub sensor: SensorSetting,
+    /// Microlens array; absent for a conventional camera.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mla: Option<MlaSetting>,
+}
+
+/// An MLA placed in the lens frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PlacedMla {
+    /// The array.
+    pub mla: Mla,
+    /// Lens-frame z of the front (curved) vertex plane, mm.
+    pub front_z_mm: f64,
+    /// Lens-frame z of the flat back face, mm.
+    pub back_z_mm: f64,
+}
+
+/// A resolved camera, ready to render.
+#[derive(Debug, Clone)]
+pub struct Camera {
+    /// Name from the file.
+    pub name: String,
+    /// Where the lens came from (for metadata).
+    pub lens_path: PathBuf,
+    /// The lens with sized apertures.
+    pub lens: Lens,
+    /// The focused (and zoomed) lens state.
+    pub state: LensState,
+    /// First-order data of that state at the focus conjugate.
+    pub first_order: FirstOrder,
+    /// Focus setting.
+    pub focus: FocusSetting,
+    /// Sensor.
+    pub sensor: Sensor,
+    /// Lens-frame z of the sensor plane, mm.
+    pub sensor_z_mm: f64,
+    /// Microlens array, if any.
+    pub mla: Option<PlacedMla>,
+    /// The file contents it was built from.
+    pub file: CameraFile,
+}
+
+fn invalid(field: &str, reason: impl Into<String>) -> CameraError {
+    CameraError::Invalid { field: field.into(), reason: reason.into() }
+}
+
+/// Loads the lens, sizes its apertures for `f_number` and the sensor's half-diagonal, and focuses it.
+/// Returns the lens, the state, and the first-order data at the focus conjugate.
+pub fn prepare_lens(
+    mut lens: Lens,
+    f_number: f64,
+    focus_setting: FocusSetting,
+    zoom_mm: Option<f64>,
+    field_half_diagonal_mm: f64,
+) -> Result<(Lens, LensState, FirstOrder), CameraError> {
+    if !(f_number.is_finite() && f_number > 0.0) {
+        return Err(invalid("lens.f_number", format!("must be positive, got {f_number}")));
+    }
+    if let Some(o) = focus_setting.distance_mm() {
+        if !(o.is_finite() && o > 0.0) {
+            return Err(invalid("lens.focus", format!("must be a positive distance or \"infinity\", got {o}")));
+        }
+    }
+    let spec = ApertureSpec { f_number, field_image_height_mm: field_half_diagonal_mm, margin: 0.05 };
+    size_apertures(&mut lens, spec, &[])?;
+    let target = match focus_setting.distance_mm() {
+        Some(o) => FocusTarget::FromHScene(o),
+        None => FocusTarget::Infinity,
+    };
+    let solution = focus(&lens, target, zoom_mm)?;
+    let state = lens.state(solution.focus, zoom_mm)?;
+    let conjugate = match object_z(&state, target)? {
+        Some(z) => Conjugate::ObjectZ(z),
+        None => Conjugate::Infinity,
+    };
+    let first_order = FirstOrder::compute(&state, conjugate)?;
+    // The lens cannot reach this f-number if the requested stop does not fit the clear apertures.
+    let fo_inf = FirstOrder::compute(&lens.design_state()?, Conjugate::Infinity)?;
+    if (fo_inf.f_number - f_number).abs() > 1e-6 * f_number {
+        return Err(invalid(
+            "lens.f_number",
+            format!("f/{f_number} cannot be set: the lens reaches f/{:.4}", fo_inf.f_number),
+        ));
+    }
+    Ok((lens, state, first_order))
+}
+
+impl Camera {
+    /// Reads and resolves a camera file; relative paths resolve against its directory.
+    pub fn load(path: &Path) -> Result<Camera, CameraError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| CameraError::Io { path: path.to_path_buf(), source: e })?;
+        let file: CameraFile = toml::from_str(&text)
+            .map_err(|e| CameraError::Parse { path: path.to_path_buf(), reason: e.to_string() })?;
+        let base = path.parent().unwrap_or(Path::new("."));
+        Camera::from_file(file, base).map_err(|e| e.in_file(path))
+    }
+
+    /// Resolves a parsed camera file; `base` is the directory relative lens paths start from.
+    pub fn from_file(file: CameraFile, base: &Path) -> Result<Camera, CameraError> {
+        let sensor = Sensor::new(file.sensor.width_px, file.sensor.height_px, file.sensor.s_px_mm)?;
+        let lens_path = base.join(&file.lens.file);
+        let lens = crate::optics::file::load_lens(&lens_path)?;
+        let (lens, state, first_order) = prepare_lens(
+            lens,
+            file.lens.f_number,
+            file.lens.focus,
+            file.lens.zoom_mm,
+            sensor.half_diagonal_mm(),
+        )?;
+        let s = file.sensor.stop_to_sensor_mm;
+        if !s.is_finite() {
+            return Err(invalid("sensor.stop_to_sensor_mm", "not finite"));
+        }
+        let sensor_z_mm = state.stop_z_mm() + s;
+        let last_z = state.last_vertex_z_mm();
+        if sensor_z_mm <= last_z {
+            return Err(invalid(
+                "sensor.stop_to_sensor_mm",
+                format!("sensor at {s} mm from the stop lies inside the lens (last vertex at {:.3} mm from the stop)", last_z - state.stop_z_mm()),
+            ));
+        }
+        let mla = match &file.mla {
+            None => None,
+            Some(m) => {
+                m.mla.validate()?;
+                if !(m.mla_to_sensor_mm.is_finite() && m.mla_to_sensor_mm > 0.0) {
+                    return Err(invalid(
+                        "mla.mla_to_sensor_mm",
+                        format!("the MLA must lie in front of the sensor (gap {} mm)", m.mla_to_sensor_mm),
+                    ));
+                }
+                let back_z_mm = sensor_z_mm - m.mla_to_sensor_mm;
+                let front_z_mm = back_z_mm - m.mla.thickness_mm;
+                if front_z_mm <= last_z {
+                    return Err(invalid("mla.mla_to_sensor_mm", "the MLA would lie inside the main lens"));
+                }
+                Some(PlacedMla { mla: m.mla, front_z_mm, back_z_mm })
+            }
+        };
+        Ok(Camera {
+            name: file.name.clone(),
+            lens_path,
+            lens,
+            state,
+            first_order,
+            focus: file.lens.focus,
+            sensor,
+            sensor_z_mm,
+            mla,
+            file,
+        })
+    }
+
+    /// d: distance from H_cam to the MLA's front principal plane (its curved vertex), mm.
+    pub fn d_mm(&self) -> Option<f64> {
+        self.mla.map(|m| m.front_z_mm - self.first_order.h_cam_z_mm)
+    }
+
+    /// Writes the camera file (TOML) to `path` atomically.
+    pub fn write_file(file: &CameraFile, path: &Path) -> Result<(), CameraError> {
+        let text = toml::to_string_pretty(file).map_err(|e| CameraError::Parse {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        })?;
+        let tmp = path.with_extension("toml.tmp");
+        std::fs::write(&tmp, text)
+            .and_then(|_| std::fs::rename(&tmp, path))
+            .map_err(|e| CameraError::Io { path: path.to_path_buf(), source: e })
+    }
+}

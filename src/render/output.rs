@@ -1,0 +1,137 @@
+//! Image output: linear radiance as EXR (f32 RGB), a PNG preview, and a JSON sidecar with metadata.
+//! Every file is written to a temporary name beside its target and renamed into place, so a crash or a
+//! full disk never leaves a truncated file under the final name.
+use std::path::{Path, PathBuf};
+
+use super::RenderError;
+
+/// A linear RGB image, row-major, row 0 at the top.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Image {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// Pixels, `width * height` RGB triples.
+    pub pixels: Vec<[f32; 3]>,
+}
+
+impl Image {
+    /// A black image.
+    pub fn new(width: usize, height: usize) -> Self {
+        Self { width, height, pixels: vec![[0.0; 3]; width * height] }
+    }
+
+    /// Pixel at (col, row).
+    pub fn get(&self, col: usize, row: usize) -> [f32; 3] {
+        self.pixels[row * self.width + col]
+    }
+
+    /// Mean of the three channels of every pixel (luminance proxy), row-major.
+    pub fn mono(&self) -> Vec<f32> {
+        self.pixels.iter().map(|p| (p[0] + p[1] + p[2]) / 3.0).collect()
+    }
+}
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> RenderError + '_ {
+    move |e| RenderError::Io { path: path.to_path_buf(), source: e }
+}
+
+/// The temporary name used while writing `path`.
+pub fn temp_path(path: &Path) -> PathBuf {
+    let mut name = path.file_name().map(|n| n.to_os_string()).unwrap_or_default();
+    name.push(".partial");
+    path.with_file_name(name)
+}
+
+/// Writes `bytes` to `path` atomically (temp file, fsync, rename).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), RenderError> {
+    use std::io::Write;
+    let tmp = temp_path(path);
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result.map_err(io_err(path))
+}
+
+/// Encodes an image as an uncompressed-free (ZIP) f32 RGB EXR in memory.
+pub fn encode_exr(image: &Image) -> Result<Vec<u8>, RenderError> {
+    use exr::prelude::*;
+    let (w, h) = (image.width, image.height);
+    let channels = SpecificChannels::rgb(|pos: Vec2<usize>| {
+        let p = image.pixels[pos.y() * w + pos.x()];
+        (p[0], p[1], p[2])
+    });
+    let layer = Layer::new(
+        (w, h),
+        LayerAttributes::named("raw"),
+        Encoding::SMALL_LOSSLESS,
+        channels,
+    );
+    let mut out = std::io::Cursor::new(Vec::new());
+    exr::image::Image::from_layer(layer)
+        .write()
+        .non_parallel()
+        .to_buffered(&mut out)
+        .map_err(|e| RenderError::Encode { what: "EXR".into(), reason: e.to_string() })?;
+    Ok(out.into_inner())
+}
+
+/// Reads an RGB(A) EXR into an [`Image`] (alpha ignored).
+pub fn read_exr(path: &Path) -> Result<Image, RenderError> {
+    use exr::prelude::*;
+    let img = read_first_rgba_layer_from_file(
+        path,
+        |res, _| Image::new(res.width(), res.height()),
+        |img: &mut Image, pos, (r, g, b, _a): (f32, f32, f32, f32)| {
+            let w = img.width;
+            img.pixels[pos.y() * w + pos.x()] = [r, g, b];
+        },
+    )
+    .map_err(|e| RenderError::Decode { path: path.to_path_buf(), reason: e.to_string() })?;
+    Ok(img.layer_data.channel_data.pixels)
+}
+
+/// Encodes an 8-bit sRGB PNG preview, scaled so the 99.5th percentile maps to white.
+pub fn encode_png_preview(image: &Image) -> Result<Vec<u8>, RenderError> {
+    let mut lum: Vec<f32> = image.mono().into_iter().filter(|v| v.is_finite()).collect();
+    lum.sort_by(|a, b| a.total_cmp(b));
+    let white = lum.get((lum.len() as f64 * 0.995) as usize).copied().unwrap_or(1.0).max(1e-20);
+    let to_srgb = |v: f32| {
+        let x = (v / white).clamp(0.0, 1.0);
+        let s = if x <= 0.003_130_8 { 12.92 * x } else { 1.055 * x.powf(1.0 / 2.4) - 0.055 };
+        (s * 255.0 + 0.5) as u8
+    };
+    let mut buf = image::RgbImage::new(image.width as u32, image.height as u32);
+    for (dst, src) in buf.pixels_mut().zip(&image.pixels) {
+        *dst = image::Rgb([to_srgb(src[0]), to_srgb(src[1]), to_srgb(src[2])]);
+    }
+    let mut out = std::io::Cursor::new(Vec::new());
+    buf.write_to(&mut out, image::ImageFormat::Png)
+        .map_err(|e| RenderError::Encode { what: "PNG".into(), reason: e.to_string() })?;
+    Ok(out.into_inner())
+}
+
+/// Writes `raw.exr`, its PNG preview (`raw.png`) and metadata sidecar (`raw.exr.json`), each atomically.
+/// The EXR is renamed into place last, so its presence means the set is complete.
+pub fn write_outputs(image: &Image, exr_path: &Path, metadata: &serde_json::Value) -> Result<(), RenderError> {
+    let png = encode_png_preview(image)?;
+    let exr = encode_exr(image)?;
+    let json = serde_json::to_vec_pretty(metadata).expect("metadata serialises");
+    write_atomic(&exr_path.with_extension("png"), &png)?;
+    write_atomic(&sidecar_path(exr_path), &json)?;
+    write_atomic(exr_path, &exr)
+}
+
+/// The metadata sidecar of an EXR: `NAME.exr.json`.
+pub fn sidecar_path(exr_path: &Path) -> PathBuf {
+    let mut name = exr_path.file_name().map(|n| n.to_os_string()).unwrap_or_default();
+    name.push(".json");
+    exr_path.with_file_name(name)
+}
