@@ -24,5 +24,4 @@ pub mod lightfield;
 pub mod model;
 pub mod optics;
 pub mod render;
-#[allow(unsafe_code)]
 pub mod scene;

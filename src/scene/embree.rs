@@ -1,0 +1,520 @@
+//! Safe wrapper over the Embree shim: build a [`SceneBuilder`], [`SceneBuilder::commit`] it into an
+//! immutable [`Scene`], query it from any number of threads.
+//!
+//! Precision: the public API is `f64` (`glam::DVec3`), Embree works in `f32`. Ray origins, directions,
+//! ranges and vertices are rounded to `f32` on the way in; hit distances, barycentrics and normals are
+//! widened back. Expect relative errors of a few `f32` ulps (≈1e-7 relative to the scene's extent).
+//!
+//! Triangle convention (Embree's): a hit at barycentrics (u, v) on triangle (v0, v1, v2) is the point
+//! `(1 − u − v)·v0 + u·v1 + v·v2`; [`Hit::normal`] is the unit geometric normal along
+//! `(v1 − v0) × (v2 − v0)` (counter-clockwise winding faces the viewer), regardless of the ray side.
+#![allow(unsafe_code)]
+
+use super::sys;
+use glam::DVec3;
+use std::ffi::{CStr, CString};
+use std::ptr::NonNull;
+
+/// Index of an object in the order it was added to a [`SceneBuilder`] (0, 1, 2, ...).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct ObjectId(pub usize);
+
+/// Errors from Embree or from invalid geometry handed to it.
+#[derive(Debug, thiserror::Error)]
+pub enum EmbreeError {
+    /// `rtcNewDevice` failed (bad config string, unsupported CPU, out of memory).
+    #[error("creating the Embree device failed: {message} (Embree error code {code})")]
+    Device {
+        /// Embree's `RTCError` code.
+        code: i32,
+        /// Message from the shim / Embree.
+        message: String,
+    },
+    /// An Embree call reported an error through the device's error callback.
+    #[error("Embree error while {context}: {message} (Embree error code {code})")]
+    Call {
+        /// What the wrapper was doing.
+        context: &'static str,
+        /// Embree's `RTCError` code.
+        code: i32,
+        /// Message from Embree's error callback.
+        message: String,
+    },
+    /// A mesh the builder refused before handing it to Embree.
+    #[error("object {object}: invalid mesh: {reason}")]
+    InvalidMesh {
+        /// Index the object would have had.
+        object: usize,
+        /// Why it was refused.
+        reason: String,
+    },
+    /// A batch query was given slices of different lengths.
+    #[error("batch query: {rays} rays but {results} result slots")]
+    LengthMismatch {
+        /// Number of rays.
+        rays: usize,
+        /// Number of output slots.
+        results: usize,
+    },
+    /// The device config string contained a NUL byte.
+    #[error("Embree config string contains a NUL byte")]
+    ConfigNul,
+}
+
+/// The Embree major version the shim was compiled against (3 on Debian 12, 4 on Debian 13).
+pub fn embree_major_version() -> i32 {
+    // SAFETY: a pure function of the shim with no arguments and no state.
+    unsafe { sys::pse_embree_major_version() }
+}
+
+/// A ray `origin + t·direction`, `t ∈ [t_near, t_far]`. The direction need not be unit length;
+/// [`Hit::t`] is in units of it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ray {
+    /// Origin (scene frame, mm).
+    pub origin: DVec3,
+    /// Direction (scene frame; any non-zero length).
+    pub direction: DVec3,
+    /// Start of the parametric range.
+    pub t_near: f64,
+    /// End of the parametric range (`f64::INFINITY` for unbounded).
+    pub t_far: f64,
+}
+
+impl Ray {
+    /// A ray over `[0, ∞)`.
+    pub fn new(origin: DVec3, direction: DVec3) -> Self {
+        Self {
+            origin,
+            direction,
+            t_near: 0.0,
+            t_far: f64::INFINITY,
+        }
+    }
+
+    /// A ray over `[t_near, t_far]`.
+    pub fn with_range(origin: DVec3, direction: DVec3, t_near: f64, t_far: f64) -> Self {
+        Self {
+            origin,
+            direction,
+            t_near,
+            t_far,
+        }
+    }
+
+    /// The point at parameter `t`.
+    pub fn at(&self, t: f64) -> DVec3 {
+        self.origin + t * self.direction
+    }
+
+    fn to_sys(self) -> sys::pse_ray {
+        sys::pse_ray {
+            org: self.origin.as_vec3().to_array(),
+            tnear: self.t_near as f32,
+            dir: self.direction.as_vec3().to_array(),
+            tfar: self.t_far as f32,
+        }
+    }
+}
+
+/// The closest hit of a ray.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    /// Ray parameter of the hit (units of the ray's direction).
+    pub t: f64,
+    /// Object that was hit.
+    pub object: ObjectId,
+    /// Triangle index within that object's mesh.
+    pub primitive: u32,
+    /// Barycentric weight of the triangle's second vertex.
+    pub u: f64,
+    /// Barycentric weight of the triangle's third vertex.
+    pub v: f64,
+    /// Unit geometric normal along `(v1 − v0) × (v2 − v0)` (not flipped toward the ray).
+    pub normal: DVec3,
+}
+
+/// Owns a `pse_device` (an Embree device plus the error state its callback writes).
+struct Device {
+    raw: NonNull<sys::pse_device>,
+}
+
+fn message_of(err: &sys::pse_error) -> String {
+    // SAFETY: the shim always NUL-terminates `message` within its fixed-size array.
+    let c = unsafe { CStr::from_ptr(err.message.as_ptr()) };
+    c.to_string_lossy().into_owned()
+}
+
+fn empty_error() -> sys::pse_error {
+    sys::pse_error {
+        code: 0,
+        message: [0; sys::PSE_ERROR_MESSAGE_LEN as usize],
+    }
+}
+
+impl Device {
+    fn new(config: Option<&str>) -> Result<Self, EmbreeError> {
+        let config = config
+            .map(CString::new)
+            .transpose()
+            .map_err(|_| EmbreeError::ConfigNul)?;
+        let mut err = empty_error();
+        let ptr = config.as_ref().map_or(std::ptr::null(), |c| c.as_ptr());
+        // SAFETY: `ptr` is NULL or a NUL-terminated string alive for the call; `err` is a valid
+        // out-pointer. The shim returns NULL or a device we now own.
+        let raw = unsafe { sys::pse_device_new(ptr, &mut err) };
+        NonNull::new(raw).map(|raw| Self { raw }).ok_or_else(|| EmbreeError::Device {
+            code: err.code,
+            message: message_of(&err),
+        })
+    }
+
+    /// Takes the first error recorded since the last call, if any.
+    fn take_error(&self, context: &'static str) -> Result<(), EmbreeError> {
+        let mut err = empty_error();
+        // SAFETY: `raw` is a live device; the shim locks its error state, so this is safe from any
+        // thread; `err` is a valid out-pointer.
+        let code = unsafe { sys::pse_device_take_error(self.raw.as_ptr(), &mut err) };
+        if code == 0 {
+            Ok(())
+        } else {
+            Err(EmbreeError::Call {
+                context,
+                code,
+                message: message_of(&err),
+            })
+        }
+    }
+}
+
+impl Drop for Device {
+    fn drop(&mut self) {
+        // SAFETY: we own one reference on the device; scenes hold their own.
+        unsafe { sys::pse_device_release(self.raw.as_ptr()) }
+    }
+}
+
+/// Collects meshes; [`commit`](Self::commit) builds the acceleration structure.
+pub struct SceneBuilder {
+    device: Device,
+    scene: NonNull<sys::pse_scene>,
+    /// `object_of_geometry[embree geometry id]`.
+    object_of_geometry: Vec<Option<ObjectId>>,
+    object_count: usize,
+    triangle_count: usize,
+}
+
+impl SceneBuilder {
+    /// A builder on a new Embree device with the default configuration.
+    pub fn new() -> Result<Self, EmbreeError> {
+        Self::with_device_config(None)
+    }
+
+    /// A builder on a new device with an Embree config string (e.g. `"threads=1,verbose=1"`).
+    pub fn with_device_config(config: Option<&str>) -> Result<Self, EmbreeError> {
+        let device = Device::new(config)?;
+        // SAFETY: the device is live; the shim returns NULL or a scene holding its own device
+        // reference, which we own.
+        let raw = unsafe { sys::pse_scene_new(device.raw.as_ptr()) };
+        let scene = match NonNull::new(raw) {
+            Some(s) => s,
+            None => {
+                device.take_error("creating a scene")?;
+                return Err(EmbreeError::Call {
+                    context: "creating a scene",
+                    code: sys::pse_error_code_PSE_ERROR_UNKNOWN as i32,
+                    message: "pse_scene_new returned NULL".into(),
+                });
+            }
+        };
+        Ok(Self {
+            device,
+            scene,
+            object_of_geometry: Vec::new(),
+            object_count: 0,
+            triangle_count: 0,
+        })
+    }
+
+    /// Adds a triangle mesh (positions in mm, each triangle three indices into `positions`) and
+    /// returns its object id. Positions are rounded to `f32`.
+    pub fn add_mesh(
+        &mut self,
+        positions: &[DVec3],
+        triangles: &[[u32; 3]],
+    ) -> Result<ObjectId, EmbreeError> {
+        let v: Vec<[f32; 3]> = positions.iter().map(|p| p.as_vec3().to_array()).collect();
+        self.add_mesh_f32(&v, triangles)
+    }
+
+    /// Like [`add_mesh`](Self::add_mesh) with `f32` vertices.
+    pub fn add_mesh_f32(
+        &mut self,
+        vertices: &[[f32; 3]],
+        triangles: &[[u32; 3]],
+    ) -> Result<ObjectId, EmbreeError> {
+        let object = self.object_count;
+        let invalid = |reason: String| EmbreeError::InvalidMesh { object, reason };
+        if triangles.is_empty() {
+            return Err(invalid("no triangles".into()));
+        }
+        if let Some(i) = vertices.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
+            return Err(invalid(format!("vertex {i} is not finite: {:?}", vertices[i])));
+        }
+        let n = vertices.len();
+        if let Some(i) = triangles.iter().position(|t| t.iter().any(|&k| k as usize >= n)) {
+            return Err(invalid(format!(
+                "triangle {i} {:?} indexes past the {n} vertices",
+                triangles[i]
+            )));
+        }
+        let mut geom_id = 0u32;
+        // SAFETY: `vertices` / `triangles` are contiguous `[f32; 3]` / `[u32; 3]` arrays of the given
+        // lengths (so 3·n floats and 3·m indices), all indices were checked < n above, the shim
+        // copies them before returning, and `scene` is a live, uncommitted scene used only here.
+        let code = unsafe {
+            sys::pse_scene_add_triangle_mesh(
+                self.scene.as_ptr(),
+                vertices.as_ptr().cast::<f32>(),
+                n,
+                triangles.as_ptr().cast::<u32>(),
+                triangles.len(),
+                &mut geom_id,
+            )
+        };
+        self.device.take_error("adding a triangle mesh")?;
+        if code != 0 {
+            return Err(EmbreeError::Call {
+                context: "adding a triangle mesh",
+                code,
+                message: "pse_scene_add_triangle_mesh failed".into(),
+            });
+        }
+        let g = geom_id as usize;
+        if self.object_of_geometry.len() <= g {
+            self.object_of_geometry.resize(g + 1, None);
+        }
+        self.object_of_geometry[g] = Some(ObjectId(object));
+        self.object_count += 1;
+        self.triangle_count += triangles.len();
+        Ok(ObjectId(object))
+    }
+
+    /// Number of objects added so far.
+    pub fn object_count(&self) -> usize {
+        self.object_count
+    }
+
+    /// Builds the BVH and returns the immutable, queryable scene.
+    pub fn commit(self) -> Result<Scene, EmbreeError> {
+        // SAFETY: `scene` is live and only this thread touches it.
+        let code = unsafe { sys::pse_scene_commit(self.scene.as_ptr()) };
+        self.device.take_error("committing the scene")?;
+        if code != 0 {
+            return Err(EmbreeError::Call {
+                context: "committing the scene",
+                code,
+                message: "pse_scene_commit failed".into(),
+            });
+        }
+        // Move the handles out without running the builder's Drop.
+        let this = std::mem::ManuallyDrop::new(self);
+        // SAFETY: `this` is never used or dropped again, so each field is moved out exactly once.
+        let (device, object_of_geometry) =
+            unsafe { (std::ptr::read(&this.device), std::ptr::read(&this.object_of_geometry)) };
+        Ok(Scene {
+            scene: this.scene,
+            device,
+            object_of_geometry,
+            object_count: this.object_count,
+            triangle_count: this.triangle_count,
+        })
+    }
+}
+
+impl Drop for SceneBuilder {
+    fn drop(&mut self) {
+        // SAFETY: we own the scene handle; the device field is dropped after this.
+        unsafe { sys::pse_scene_release(self.scene.as_ptr()) }
+    }
+}
+
+/// A committed, immutable Embree scene. Owns its device and scene handles (released on drop).
+pub struct Scene {
+    // Field order: `scene` is released in `Drop::drop`, then `device` drops.
+    scene: NonNull<sys::pse_scene>,
+    device: Device,
+    object_of_geometry: Vec<Option<ObjectId>>,
+    object_count: usize,
+    triangle_count: usize,
+}
+
+// SAFETY: Embree's API reference (rtcIntersect1 / rtcOccluded1, "Thread safety" of rtcCommitScene)
+// allows a committed scene to be traced by any number of threads concurrently, and devices and
+// scenes are reference counted with atomic operations, so handles may move between threads.
+// `Scene` exposes no way to modify the scene after commit. The only shared mutable state, the shim's
+// error record, is guarded by a mutex inside the shim.
+unsafe impl Send for Scene {}
+// SAFETY: see the `Send` impl: all `&self` methods are read-only traversals of a committed scene.
+unsafe impl Sync for Scene {}
+
+impl Drop for Scene {
+    fn drop(&mut self) {
+        // SAFETY: we own the scene handle; no queries can be running (we have `&mut self`).
+        unsafe { sys::pse_scene_release(self.scene.as_ptr()) }
+    }
+}
+
+impl std::fmt::Debug for Scene {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Scene")
+            .field("object_count", &self.object_count)
+            .field("triangle_count", &self.triangle_count)
+            .finish()
+    }
+}
+
+impl Scene {
+    /// Number of objects.
+    pub fn object_count(&self) -> usize {
+        self.object_count
+    }
+
+    /// Total number of triangles.
+    pub fn triangle_count(&self) -> usize {
+        self.triangle_count
+    }
+
+    fn convert(&self, h: &sys::pse_hit) -> Option<Hit> {
+        if h.geom_id == sys::PSE_INVALID_ID {
+            return None;
+        }
+        let object = (*self.object_of_geometry.get(h.geom_id as usize)?)?;
+        let ng = DVec3::new(h.ng[0] as f64, h.ng[1] as f64, h.ng[2] as f64);
+        Some(Hit {
+            t: h.t as f64,
+            object,
+            primitive: h.prim_id,
+            u: h.u as f64,
+            v: h.v as f64,
+            normal: ng.normalize_or_zero(),
+        })
+    }
+
+    /// Closest hit of one ray, or `None`.
+    pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
+        let r = ray.to_sys();
+        let mut h = sys::pse_hit {
+            t: 0.0,
+            u: 0.0,
+            v: 0.0,
+            ng: [0.0; 3],
+            geom_id: sys::PSE_INVALID_ID,
+            prim_id: sys::PSE_INVALID_ID,
+        };
+        // SAFETY: the scene is committed and immutable (concurrent queries allowed); `r` and `h`
+        // are valid for the call.
+        unsafe { sys::pse_intersect1(self.scene.as_ptr(), &r, &mut h) };
+        self.convert(&h)
+    }
+
+    /// Closest hits of many rays: `hits[i]` for `rays[i]`. Errors are checked once per batch.
+    pub fn intersect_batch(&self, rays: &[Ray], hits: &mut [Option<Hit>]) -> Result<(), EmbreeError> {
+        if rays.len() != hits.len() {
+            return Err(EmbreeError::LengthMismatch {
+                rays: rays.len(),
+                results: hits.len(),
+            });
+        }
+        const CHUNK: usize = 256;
+        let blank = sys::pse_hit {
+            t: 0.0,
+            u: 0.0,
+            v: 0.0,
+            ng: [0.0; 3],
+            geom_id: sys::PSE_INVALID_ID,
+            prim_id: sys::PSE_INVALID_ID,
+        };
+        let mut in_buf = [Ray::new(DVec3::ZERO, DVec3::Z).to_sys(); CHUNK];
+        let mut out_buf = [blank; CHUNK];
+        for (rs, hs) in rays.chunks(CHUNK).zip(hits.chunks_mut(CHUNK)) {
+            for (dst, src) in in_buf.iter_mut().zip(rs) {
+                *dst = src.to_sys();
+            }
+            // SAFETY: committed scene; `in_buf` / `out_buf` hold at least `rs.len()` elements.
+            unsafe {
+                sys::pse_intersect_batch(
+                    self.scene.as_ptr(),
+                    in_buf.as_ptr(),
+                    out_buf.as_mut_ptr(),
+                    rs.len(),
+                )
+            };
+            for (dst, src) in hs.iter_mut().zip(&out_buf) {
+                *dst = self.convert(src);
+            }
+        }
+        self.device.take_error("intersecting a batch of rays")
+    }
+
+    /// Whether anything blocks the ray within `[t_near, t_far]`.
+    pub fn occluded(&self, ray: &Ray) -> bool {
+        let r = ray.to_sys();
+        // SAFETY: committed scene, valid ray for the call.
+        unsafe { sys::pse_occluded1(self.scene.as_ptr(), &r) != 0 }
+    }
+
+    /// Occlusion of many rays: `occluded[i]` for `rays[i]`. Errors are checked once per batch.
+    pub fn occluded_batch(&self, rays: &[Ray], occluded: &mut [bool]) -> Result<(), EmbreeError> {
+        if rays.len() != occluded.len() {
+            return Err(EmbreeError::LengthMismatch {
+                rays: rays.len(),
+                results: occluded.len(),
+            });
+        }
+        const CHUNK: usize = 256;
+        let mut in_buf = [Ray::new(DVec3::ZERO, DVec3::Z).to_sys(); CHUNK];
+        let mut out_buf = [0u8; CHUNK];
+        for (rs, os) in rays.chunks(CHUNK).zip(occluded.chunks_mut(CHUNK)) {
+            for (dst, src) in in_buf.iter_mut().zip(rs) {
+                *dst = src.to_sys();
+            }
+            // SAFETY: committed scene; both buffers hold at least `rs.len()` elements.
+            unsafe {
+                sys::pse_occluded_batch(
+                    self.scene.as_ptr(),
+                    in_buf.as_ptr(),
+                    out_buf.as_mut_ptr(),
+                    rs.len(),
+                )
+            };
+            for (dst, &src) in os.iter_mut().zip(&out_buf) {
+                *dst = src != 0;
+            }
+        }
+        self.device.take_error("occlusion-testing a batch of rays")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn invalid_config_is_an_error() {
+        // A non-numeric thread count makes rtcNewDevice fail (unknown keys are ignored).
+        let e = SceneBuilder::with_device_config(Some("threads=abc"));
+        let e = e.err();
+        assert!(
+            matches!(e, Some(EmbreeError::Device { .. }) | Some(EmbreeError::Call { .. })),
+            "{e:?}"
+        );
+    }
+
+    #[test]
+    fn bad_index_is_refused() {
+        let mut b = SceneBuilder::new().unwrap();
+        let e = b.add_mesh(&[DVec3::ZERO, DVec3::X, DVec3::Y], &[[0, 1, 3]]);
+        assert!(matches!(e, Err(EmbreeError::InvalidMesh { object: 0, .. })));
+    }
+}
