@@ -38,12 +38,15 @@ fn wanted_versions() -> Vec<u32> {
 
 fn from_prefix(prefix: &Path, versions: &[u32]) -> Option<Embree> {
     let inc = prefix.join("include");
-    versions.iter().find(|&&m| header(&inc, m).is_file()).map(|&m| Embree {
-        major: m,
-        include_dirs: vec![inc.clone()],
-        lib_dirs: vec![prefix.join("lib"), prefix.join("lib64")],
-        how: format!("PLENOSIM_EMBREE_DIR={}", prefix.display()),
-    })
+    versions
+        .iter()
+        .find(|&&m| header(&inc, m).is_file())
+        .map(|&m| Embree {
+            major: m,
+            include_dirs: vec![inc.clone()],
+            lib_dirs: vec![prefix.join("lib"), prefix.join("lib64")],
+            how: format!("PLENOSIM_EMBREE_DIR={}", prefix.display()),
+        })
 }
 
 fn from_pkg_config(versions: &[u32]) -> Option<Embree> {
@@ -76,7 +79,11 @@ fn from_pkg_config(versions: &[u32]) -> Option<Embree> {
 }
 
 fn from_system_headers(versions: &[u32]) -> Option<Embree> {
-    let roots = ["/usr/include", "/usr/local/include", "/opt/homebrew/include"];
+    let roots = [
+        "/usr/include",
+        "/usr/local/include",
+        "/opt/homebrew/include",
+    ];
     for &m in versions {
         for root in roots {
             let inc = Path::new(root);
@@ -84,8 +91,16 @@ fn from_system_headers(versions: &[u32]) -> Option<Embree> {
                 let prefix = inc.parent().unwrap_or(Path::new("/usr"));
                 return Some(Embree {
                     major: m,
-                    include_dirs: if root == "/usr/include" { vec![] } else { vec![inc.into()] },
-                    lib_dirs: if root == "/usr/include" { vec![] } else { vec![prefix.join("lib")] },
+                    include_dirs: if root == "/usr/include" {
+                        vec![]
+                    } else {
+                        vec![inc.into()]
+                    },
+                    lib_dirs: if root == "/usr/include" {
+                        vec![]
+                    } else {
+                        vec![prefix.join("lib")]
+                    },
                     how: format!("header {}", header(inc, m).display()),
                 });
             }
@@ -119,7 +134,10 @@ fn main() {
     println!("cargo:rustc-env=PLENOSIM_EMBREE_MAJOR={}", embree.major);
 
     let mut build = cc::Build::new();
-    build.file("ffi/plenosim_embree.c").include("ffi").flag_if_supported("-std=c11");
+    build
+        .file("ffi/plenosim_embree.c")
+        .include("ffi")
+        .flag_if_supported("-std=c11");
     for d in &embree.include_dirs {
         build.include(d);
     }

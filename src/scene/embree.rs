@@ -163,10 +163,12 @@ impl Device {
         // SAFETY: `ptr` is NULL or a NUL-terminated string alive for the call; `err` is a valid
         // out-pointer. The shim returns NULL or a device we now own.
         let raw = unsafe { sys::pse_device_new(ptr, &mut err) };
-        NonNull::new(raw).map(|raw| Self { raw }).ok_or_else(|| EmbreeError::Device {
-            code: err.code,
-            message: message_of(&err),
-        })
+        NonNull::new(raw)
+            .map(|raw| Self { raw })
+            .ok_or_else(|| EmbreeError::Device {
+                code: err.code,
+                message: message_of(&err),
+            })
     }
 
     /// Takes the first error recorded since the last call, if any.
@@ -258,11 +260,20 @@ impl SceneBuilder {
         if triangles.is_empty() {
             return Err(invalid("no triangles".into()));
         }
-        if let Some(i) = vertices.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
-            return Err(invalid(format!("vertex {i} is not finite: {:?}", vertices[i])));
+        if let Some(i) = vertices
+            .iter()
+            .position(|p| !p.iter().all(|c| c.is_finite()))
+        {
+            return Err(invalid(format!(
+                "vertex {i} is not finite: {:?}",
+                vertices[i]
+            )));
         }
         let n = vertices.len();
-        if let Some(i) = triangles.iter().position(|t| t.iter().any(|&k| k as usize >= n)) {
+        if let Some(i) = triangles
+            .iter()
+            .position(|t| t.iter().any(|&k| k as usize >= n))
+        {
             return Err(invalid(format!(
                 "triangle {i} {:?} indexes past the {n} vertices",
                 triangles[i]
@@ -320,8 +331,12 @@ impl SceneBuilder {
         // Move the handles out without running the builder's Drop.
         let this = std::mem::ManuallyDrop::new(self);
         // SAFETY: `this` is never used or dropped again, so each field is moved out exactly once.
-        let (device, object_of_geometry) =
-            unsafe { (std::ptr::read(&this.device), std::ptr::read(&this.object_of_geometry)) };
+        let (device, object_of_geometry) = unsafe {
+            (
+                std::ptr::read(&this.device),
+                std::ptr::read(&this.object_of_geometry),
+            )
+        };
         Ok(Scene {
             scene: this.scene,
             device,
@@ -419,7 +434,11 @@ impl Scene {
     }
 
     /// Closest hits of many rays: `hits[i]` for `rays[i]`. Errors are checked once per batch.
-    pub fn intersect_batch(&self, rays: &[Ray], hits: &mut [Option<Hit>]) -> Result<(), EmbreeError> {
+    pub fn intersect_batch(
+        &self,
+        rays: &[Ray],
+        hits: &mut [Option<Hit>],
+    ) -> Result<(), EmbreeError> {
         if rays.len() != hits.len() {
             return Err(EmbreeError::LengthMismatch {
                 rays: rays.len(),
@@ -506,7 +525,10 @@ mod tests {
         let e = SceneBuilder::with_device_config(Some("threads=abc"));
         let e = e.err();
         assert!(
-            matches!(e, Some(EmbreeError::Device { .. }) | Some(EmbreeError::Call { .. })),
+            matches!(
+                e,
+                Some(EmbreeError::Device { .. }) | Some(EmbreeError::Call { .. })
+            ),
             "{e:?}"
         );
     }

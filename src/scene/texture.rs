@@ -1,0 +1,191 @@
+//! Textures: images (PNG/JPEG/TIFF via `image`, EXR via `exr`) and the procedural targets.
+//!
+//! Values are linear radiance, RGB `f32`. 8- and 16-bit images are decoded from sRGB to linear;
+//! EXR and 32-bit float images are taken as linear. Lookup is bilinear with repeat wrapping;
+//! `v` is up (OBJ convention), so image row 0 is at v = 1.
+use super::target::{ResolutionChart, SiemensStar, DEFAULT_FOOTPRINT_UV};
+use glam::DVec2;
+use std::path::{Path, PathBuf};
+
+/// Errors reading a texture file.
+#[derive(Debug, thiserror::Error)]
+pub enum TextureError {
+    /// The image crate could not read or decode the file.
+    #[error("texture {path}: {reason}")]
+    Decode {
+        /// The file.
+        path: PathBuf,
+        /// Why it failed.
+        reason: String,
+    },
+}
+
+/// An RGB image texture in linear radiance.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ImageTexture {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// Row-major pixels, row 0 at the top (v = 1).
+    pub pixels: Vec<[f32; 3]>,
+}
+
+fn srgb_to_linear(c: f32) -> f32 {
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+impl ImageTexture {
+    /// Reads a texture; `.exr` with the `exr` crate, anything else with `image`.
+    pub fn load(path: &Path) -> Result<Self, TextureError> {
+        let err = |reason: String| TextureError::Decode {
+            path: path.to_path_buf(),
+            reason,
+        };
+        let is_exr = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
+        let tex = if is_exr {
+            let img = exr::prelude::read_first_rgba_layer_from_file(
+                path,
+                |res, _| (res.width(), vec![[0.0f32; 3]; res.width() * res.height()]),
+                |(w, px): &mut (usize, Vec<[f32; 3]>), pos, (r, g, b, _a): (f32, f32, f32, f32)| {
+                    px[pos.y() * *w + pos.x()] = [r, g, b];
+                },
+            )
+            .map_err(|e| err(e.to_string()))?;
+            let size = img.layer_data.size;
+            Self {
+                width: size.width(),
+                height: size.height(),
+                pixels: img.layer_data.channel_data.pixels.1,
+            }
+        } else {
+            let img = image::open(path).map_err(|e| err(e.to_string()))?;
+            let linear_input = matches!(
+                img.color(),
+                image::ColorType::Rgb32F | image::ColorType::Rgba32F
+            );
+            let rgb = img.to_rgb32f();
+            let (w, h) = rgb.dimensions();
+            let f = |c: f32| if linear_input { c } else { srgb_to_linear(c) };
+            Self {
+                width: w as usize,
+                height: h as usize,
+                pixels: rgb.pixels().map(|p| [f(p[0]), f(p[1]), f(p[2])]).collect(),
+            }
+        };
+        if tex.width == 0 || tex.height == 0 {
+            return Err(err("image is empty".into()));
+        }
+        if let Some(i) = tex
+            .pixels
+            .iter()
+            .position(|p| !p.iter().all(|c| c.is_finite()))
+        {
+            return Err(err(format!("pixel {i} is not finite")));
+        }
+        Ok(tex)
+    }
+
+    fn texel(&self, x: i64, y: i64) -> [f32; 3] {
+        let x = x.rem_euclid(self.width as i64) as usize;
+        let y = y.rem_euclid(self.height as i64) as usize;
+        self.pixels[y * self.width + x]
+    }
+
+    /// Bilinear lookup with repeat wrapping (texel centres at half-integer pixel coordinates).
+    pub fn lookup(&self, uv: DVec2) -> [f32; 3] {
+        let x = uv.x * self.width as f64 - 0.5;
+        let y = (1.0 - uv.y) * self.height as f64 - 0.5;
+        let (x0, y0) = (x.floor(), y.floor());
+        let (fx, fy) = ((x - x0) as f32, (y - y0) as f32);
+        let (x0, y0) = (x0 as i64, y0 as i64);
+        let mut out = [0.0f32; 3];
+        for (dx, dy, wgt) in [
+            (0, 0, (1.0 - fx) * (1.0 - fy)),
+            (1, 0, fx * (1.0 - fy)),
+            (0, 1, (1.0 - fx) * fy),
+            (1, 1, fx * fy),
+        ] {
+            let t = self.texel(x0 + dx, y0 + dy);
+            for c in 0..3 {
+                out[c] += wgt * t[c];
+            }
+        }
+        out
+    }
+}
+
+/// A texture: an image or a procedural target.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Texture {
+    /// An image file.
+    Image(ImageTexture),
+    /// A Siemens star (grey).
+    SiemensStar(SiemensStar),
+    /// plenosim's resolution chart (grey).
+    ResolutionChart(ResolutionChart),
+}
+
+impl Texture {
+    /// Radiance at `uv` with the default footprint ([`DEFAULT_FOOTPRINT_UV`]) for procedural
+    /// textures; images are looked up bilinearly.
+    pub fn eval(&self, uv: DVec2) -> [f32; 3] {
+        self.eval_filtered(uv, DEFAULT_FOOTPRINT_UV)
+    }
+
+    /// Radiance at `uv`, procedural textures box-filtered over a square of side `footprint_uv`.
+    pub fn eval_filtered(&self, uv: DVec2, footprint_uv: f64) -> [f32; 3] {
+        match self {
+            Texture::Image(img) => img.lookup(uv),
+            Texture::SiemensStar(s) => [s.radiance(uv, footprint_uv); 3],
+            Texture::ResolutionChart(c) => [c.radiance(uv, footprint_uv); 3],
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bilinear_interpolates_between_texel_centres() {
+        // 2×1 image: left black, right white; halfway between centres is 0.5.
+        let t = ImageTexture {
+            width: 2,
+            height: 1,
+            pixels: vec![[0.0; 3], [1.0; 3]],
+        };
+        assert_eq!(t.lookup(DVec2::new(0.25, 0.5)), [0.0; 3]);
+        assert_eq!(t.lookup(DVec2::new(0.75, 0.5)), [1.0; 3]);
+        assert!((t.lookup(DVec2::new(0.5, 0.5))[0] - 0.5).abs() < 1e-6);
+    }
+
+    #[test]
+    fn png_and_exr_roundtrip() {
+        let dir = tempfile::tempdir().unwrap();
+        let png = dir.path().join("t.png");
+        image::RgbImage::from_fn(4, 2, |x, _| image::Rgb([if x < 2 { 0 } else { 255 }, 0, 0]))
+            .save(&png)
+            .unwrap();
+        let t = ImageTexture::load(&png).unwrap();
+        assert_eq!((t.width, t.height), (4, 2));
+        assert_eq!(t.pixels[3], [1.0, 0.0, 0.0]);
+        let exr_path = dir.path().join("t.exr");
+        exr::prelude::write_rgb_file(&exr_path, 3, 2, |x, y| (x as f32, y as f32 * 2.0, 0.25f32))
+            .unwrap();
+        let e = ImageTexture::load(&exr_path).unwrap();
+        assert_eq!((e.width, e.height), (3, 2));
+        assert_eq!(e.pixels[3 + 2], [2.0, 2.0, 0.25]);
+        let bad = dir.path().join("bad.png");
+        std::fs::write(&bad, b"not a png").unwrap();
+        let msg = ImageTexture::load(&bad).unwrap_err().to_string();
+        assert!(msg.contains("bad.png"), "{msg}");
+    }
+}

@@ -1,0 +1,159 @@
+//! A renderable scene: objects (mesh + surface), background radiance, and the committed Embree
+//! [`Scene`] built from them. Surface values are emitted radiance (RGB, linear); the renderer
+//! looks them up per hit with [`World::radiance`].
+use super::embree::{EmbreeError, Hit, ObjectId, Scene, SceneBuilder};
+use super::mesh::{Bounds, TriangleMesh};
+use super::target::DEFAULT_FOOTPRINT_UV;
+use super::texture::Texture;
+use std::sync::Arc;
+
+/// What an object's surface radiates toward the camera.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Surface {
+    /// Constant radiance (RGB). `[0, 0, 0]` is a black absorber (e.g. the housing).
+    Emission([f32; 3]),
+    /// A texture looked up at the hit's interpolated texture coordinate (the mesh must have them).
+    Texture(Arc<Texture>),
+}
+
+/// One object of a [`World`].
+#[derive(Clone, Debug)]
+pub struct SceneObject {
+    /// Display name (`file.obj:model`, `siemens-star`, ...).
+    pub name: String,
+    /// The mesh in the scene frame (already transformed; mm).
+    pub mesh: TriangleMesh,
+    /// Its surface.
+    pub surface: Surface,
+}
+
+/// Summary of one object.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ObjectSummary {
+    /// Display name.
+    pub name: String,
+    /// `"emission"` or `"texture"`.
+    pub surface: String,
+    /// Triangle count.
+    pub triangles: usize,
+    /// Bounding box (mm).
+    pub bounds: Bounds,
+}
+
+/// What `plenosim scene check` prints.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct SceneSummary {
+    /// Background radiance (RGB).
+    pub background: [f32; 3],
+    /// One entry per object.
+    pub objects: Vec<ObjectSummary>,
+    /// Total triangle count.
+    pub triangle_count: usize,
+    /// Bounds of all objects (mm), `None` for an empty scene.
+    pub bounds: Option<Bounds>,
+    /// Embree major version in use.
+    pub embree_major_version: i32,
+}
+
+/// Objects, background, and their committed Embree scene. `ObjectId(i)` is `objects[i]`.
+#[derive(Debug)]
+pub struct World {
+    /// Radiance of rays that hit nothing.
+    pub background: [f32; 3],
+    /// The objects, indexed by [`ObjectId`].
+    pub objects: Vec<SceneObject>,
+    /// The Embree scene (query it for [`Hit`]s).
+    pub scene: Scene,
+}
+
+impl World {
+    /// Commits `objects` into an Embree scene. Fails if a mesh is invalid (the error's object index
+    /// is the position in `objects`) or a textured mesh lacks texture coordinates.
+    pub fn build(background: [f32; 3], objects: Vec<SceneObject>) -> Result<Self, EmbreeError> {
+        let mut b = SceneBuilder::new()?;
+        for (i, o) in objects.iter().enumerate() {
+            if let Surface::Texture(_) = o.surface {
+                if o.mesh.texcoords.len() != o.mesh.positions.len() {
+                    return Err(EmbreeError::InvalidMesh {
+                        object: i,
+                        reason: format!("{}: textured mesh has no texture coordinates", o.name),
+                    });
+                }
+            }
+            o.mesh
+                .validate()
+                .map_err(|reason| EmbreeError::InvalidMesh {
+                    object: i,
+                    reason: format!("{}: {reason}", o.name),
+                })?;
+            let id = b.add_mesh(&o.mesh.positions, &o.mesh.triangles)?;
+            debug_assert_eq!(id, ObjectId(i));
+        }
+        Ok(Self {
+            background,
+            objects,
+            scene: b.commit()?,
+        })
+    }
+
+    /// Radiance of `object` at barycentrics (u, v) of triangle `primitive` (Embree convention),
+    /// procedural textures filtered over [`DEFAULT_FOOTPRINT_UV`]. Unknown ids give the background.
+    pub fn radiance(&self, object: ObjectId, primitive: u32, u: f64, v: f64) -> [f32; 3] {
+        self.radiance_filtered(object, primitive, u, v, DEFAULT_FOOTPRINT_UV)
+    }
+
+    /// Like [`radiance`](Self::radiance) with an explicit texture footprint (UV units).
+    pub fn radiance_filtered(
+        &self,
+        object: ObjectId,
+        primitive: u32,
+        u: f64,
+        v: f64,
+        footprint_uv: f64,
+    ) -> [f32; 3] {
+        let Some(o) = self.objects.get(object.0) else {
+            return self.background;
+        };
+        match &o.surface {
+            Surface::Emission(e) => *e,
+            Surface::Texture(t) => match o.mesh.texcoord_at(primitive, u, v) {
+                Some(uv) => t.eval_filtered(uv, footprint_uv),
+                None => self.background,
+            },
+        }
+    }
+
+    /// Radiance seen along a ray with this hit (or the background for `None`).
+    pub fn hit_radiance(&self, hit: Option<&Hit>) -> [f32; 3] {
+        match hit {
+            Some(h) => self.radiance(h.object, h.primitive, h.u, h.v),
+            None => self.background,
+        }
+    }
+
+    /// Objects, triangle count and bounds.
+    pub fn summary(&self) -> SceneSummary {
+        let objects: Vec<ObjectSummary> = self
+            .objects
+            .iter()
+            .filter_map(|o| {
+                Some(ObjectSummary {
+                    name: o.name.clone(),
+                    surface: match o.surface {
+                        Surface::Emission(_) => "emission".into(),
+                        Surface::Texture(_) => "texture".into(),
+                    },
+                    triangles: o.mesh.triangle_count(),
+                    bounds: o.mesh.bounds()?,
+                })
+            })
+            .collect();
+        SceneSummary {
+            background: self.background,
+            triangle_count: objects.iter().map(|o| o.triangles).sum(),
+            bounds: objects.iter().map(|o| o.bounds).reduce(Bounds::union),
+            objects,
+            embree_major_version: super::embree::embree_major_version(),
+        }
+    }
+}
