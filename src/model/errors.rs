@@ -26,7 +26,12 @@ fn lambda_arg(lambda: f64) -> Result<f64, ModelError> {
     object_distance("lambda", lambda, false)
 }
 
-fn pole(equation: &'static str, name: &'static str, value: f64, reason: &'static str) -> ModelError {
+fn pole(
+    equation: &'static str,
+    name: &'static str,
+    value: f64,
+    reason: &'static str,
+) -> ModelError {
     ModelError::Pole {
         equation,
         name,

@@ -281,16 +281,16 @@ pub fn fit(
         a1: ax1[bj],
     };
     let step = |ax: &[f64], k: usize| {
-        let nb = if k + 1 < ax.len() { ax[k + 1] - ax[k] } else { ax[k] - ax[k - 1] };
+        let nb = if k + 1 < ax.len() {
+            ax[k + 1] - ax[k]
+        } else {
+            ax[k] - ax[k - 1]
+        };
         nb.abs().max(1e-12 * ax[k].abs().max(1.0))
     };
     let (h0, h1) = (step(&ax0, bi), step(&ax1, bj));
     let p0 = vec![grid_best.a0, grid_best.a1];
-    let simplex = vec![
-        p0.clone(),
-        vec![p0[0] + h0, p0[1]],
-        vec![p0[0], p0[1] + h1],
-    ];
+    let simplex = vec![p0.clone(), vec![p0[0] + h0, p0[1]], vec![p0[0], p0[1] + h1]];
     let cost = RmseCost { data, o_f_mm };
     let solver = NelderMead::new(simplex)
         .with_sd_tolerance(grid_rmse.max(1e-300) * 1e-12)

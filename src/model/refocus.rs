@@ -142,7 +142,7 @@ fn distance_with_delta(
         });
     }
     let o = f * (d * delta - s_px * x) / den;
-    if !(o > 0.0) || !o.is_finite() {
+    if !o.is_finite() || o <= 0.0 {
         return Err(ModelError::OutOfDomain {
             equation,
             name: "s_px",
