@@ -1,9 +1,19 @@
-//! Plenoptic camera: microlens array, sensor, SPC configuration, ray generation.
+//! Plenoptic camera: microlens array, sensor, SPC configuration (camera files and the design
+//! assistant), and ray generation from the sensor through the MLA and the main lens.
+pub mod config;
+pub mod design;
 pub mod mla;
+pub mod raygen;
 pub mod sensor;
 
+use std::path::PathBuf;
+
+pub use config::{Camera, CameraFile, FocusSetting};
+pub use design::{design_spc, Design, DesignRequest};
 pub use mla::{Lattice, MicrolensModel, Mla};
 pub use sensor::Sensor;
+
+use crate::optics::{LensFileError, OpticsError};
 
 /// Errors of camera construction and validation.
 #[derive(Debug, thiserror::Error)]
@@ -24,4 +34,44 @@ pub enum CameraError {
         /// The known preset names.
         known: String,
     },
+    /// The camera file cannot be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The camera file is not valid TOML or misses a field.
+    #[error("{path}: {reason}")]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong (names the field).
+        reason: String,
+    },
+    /// The lens file is malformed.
+    #[error(transparent)]
+    LensFile(#[from] LensFileError),
+    /// The lens cannot be set up as asked (f-number, focus, zoom).
+    #[error(transparent)]
+    Optics(#[from] OpticsError),
+    /// An error while resolving a camera file, with the file named.
+    #[error("{path}: {source}")]
+    InFile {
+        /// The camera file.
+        path: PathBuf,
+        /// The error.
+        source: Box<CameraError>,
+    },
+}
+
+impl CameraError {
+    /// Wraps the error with the camera file it came from (unless it already names a file).
+    pub fn in_file(self, path: &std::path::Path) -> CameraError {
+        match self {
+            e @ (CameraError::Io { .. } | CameraError::Parse { .. } | CameraError::InFile { .. }) => e,
+            e => CameraError::InFile { path: path.to_path_buf(), source: Box::new(e) },
+        }
+    }
 }

@@ -280,3 +280,10 @@ fn interrupted(
         )),
     }
 }
+
+impl SceneRadiance for crate::scene::world::World {
+    fn radiance(&self, origin: DVec3, direction: DVec3) -> [f32; 3] {
+        let ray = crate::scene::embree::Ray::new(origin, direction);
+        self.hit_radiance(self.scene.intersect(&ray).as_ref())
+    }
+}

@@ -62,7 +62,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), RenderError> {
 
 /// Encodes an image as an uncompressed-free (ZIP) f32 RGB EXR in memory.
 pub fn encode_exr(image: &Image) -> Result<Vec<u8>, RenderError> {
-    use exr::prelude::*;
+    use exr::prelude::{Encoding, Layer, LayerAttributes, SpecificChannels, Vec2, WritableImage};
     let (w, h) = (image.width, image.height);
     let channels = SpecificChannels::rgb(|pos: Vec2<usize>| {
         let p = image.pixels[pos.y() * w + pos.x()];
@@ -85,11 +85,10 @@ pub fn encode_exr(image: &Image) -> Result<Vec<u8>, RenderError> {
 
 /// Reads an RGB(A) EXR into an [`Image`] (alpha ignored).
 pub fn read_exr(path: &Path) -> Result<Image, RenderError> {
-    use exr::prelude::*;
-    let img = read_first_rgba_layer_from_file(
+    let img = exr::prelude::read_first_rgba_layer_from_file(
         path,
         |res, _| Image::new(res.width(), res.height()),
-        |img: &mut Image, pos, (r, g, b, _a): (f32, f32, f32, f32)| {
+        |img: &mut Image, pos: exr::prelude::Vec2<usize>, (r, g, b, _a): (f32, f32, f32, f32)| {
             let w = img.width;
             img.pixels[pos.y() * w + pos.x()] = [r, g, b];
         },

@@ -2,8 +2,10 @@
 //! library call (see the modules beside this file).
 #![deny(unsafe_code)]
 
+mod camera;
 mod lens;
 mod lightfield;
+mod render;
 mod scene;
 
 use clap::{Parser, Subcommand};
@@ -26,6 +28,11 @@ enum Command {
     /// Scene tools: validate a scene file and print its summary.
     #[command(subcommand)]
     Scene(scene::SceneCommand),
+    /// Plenoptic camera tools: the SPC design assistant, camera file inspection.
+    #[command(subcommand)]
+    Camera(camera::CameraCommand),
+    /// Render a raw sensor image of a scene (or a white image) through a camera.
+    Render(render::RenderArgs),
     #[command(flatten)]
     LightField(lightfield::LightFieldCommand),
 }
@@ -36,6 +43,8 @@ fn main() -> anyhow::Result<()> {
         None => scene::run_default(),
         Some(Command::Lens(cmd)) => lens::run(cmd),
         Some(Command::Scene(cmd)) => scene::run(cmd),
+        Some(Command::Camera(cmd)) => camera::run(cmd),
+        Some(Command::Render(args)) => render::run(args),
         Some(Command::LightField(cmd)) => lightfield::run(cmd),
     }
 }

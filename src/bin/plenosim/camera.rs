@@ -1,0 +1,120 @@
+//! `plenosim camera ...`: the SPC design assistant and camera file inspection.
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use clap::Subcommand;
+use plenosim::camera::{design_spc, Camera, DesignRequest, FocusSetting, Sensor};
+
+/// Camera subcommands.
+#[derive(Subcommand)]
+pub enum CameraCommand {
+    /// Design a standard plenoptic camera for a lens (the paper's Section 5.2) and write its file.
+    Design {
+        /// Lens file (TOML).
+        #[arg(long)]
+        lens: PathBuf,
+        /// Focus distance from H_scene in mm; omit for infinity.
+        #[arg(long)]
+        focus_mm: Option<f64>,
+        /// Zoom position (focal length, mm) for zoom lenses.
+        #[arg(long)]
+        zoom_mm: Option<f64>,
+        /// f-number at infinity (default: the lens's nominal f-number).
+        #[arg(long)]
+        f_number: Option<f64>,
+        /// Sensor preset (paper, paper-small, full-frame, aps-c).
+        #[arg(long, default_value = "paper")]
+        sensor: String,
+        /// Microlenses along the sensor width.
+        #[arg(long, default_value_t = 129)]
+        microlenses: u32,
+        /// MLA thickness, mm.
+        #[arg(long, default_value_t = 0.1)]
+        mla_thickness_mm: f64,
+        /// Output camera file.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Print the design as JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Load a camera file and print its resolved geometry.
+    Info {
+        /// Camera file (TOML).
+        camera: PathBuf,
+    },
+}
+
+/// Runs one camera subcommand.
+pub fn run(cmd: CameraCommand) -> anyhow::Result<()> {
+    match cmd {
+        CameraCommand::Design {
+            lens,
+            focus_mm,
+            zoom_mm,
+            f_number,
+            sensor,
+            microlenses,
+            mla_thickness_mm,
+            output,
+            json,
+        } => {
+            let lens_data = plenosim::optics::file::load_lens(&lens)?;
+            let focus = focus_mm.map_or(FocusSetting::INFINITY, FocusSetting::Distance);
+            let out_dir = output.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+            let mut req = DesignRequest::new(relative_to(&lens, out_dir)?, lens_data, focus, Sensor::preset(&sensor)?);
+            req.zoom_mm = zoom_mm;
+            req.f_number = f_number;
+            req.microlenses = microlenses;
+            req.mla_thickness_mm = mla_thickness_mm;
+            let design = design_spc(&req)?;
+            Camera::write_file(&design.file, &output)?;
+            // Check that what was written loads back.
+            Camera::load(&output).with_context(|| format!("re-reading {}", output.display()))?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&design)?);
+            } else {
+                print!("{design}");
+                println!("\nwrote {}", output.display());
+            }
+            Ok(())
+        }
+        CameraCommand::Info { camera } => {
+            let cam = Camera::load(&camera)?;
+            println!("{}", cam.name);
+            println!("lens: {} ({})", cam.lens.name, cam.lens_path.display());
+            print!("{}", cam.first_order);
+            println!("sensor: {} × {} px of {} mm, at {:.4} mm from the stop", cam.sensor.width_px, cam.sensor.height_px, cam.sensor.s_px_mm, cam.sensor_z_mm - cam.state.stop_z_mm());
+            if let (Some(m), Some(d)) = (cam.mla, cam.d_mm()) {
+                let k = plenosim::camera::raygen::mic_magnification(&cam).expect("MLA present");
+                println!(
+                    "MLA: {} × {} microlenses, d_ML = {:.6} mm, f_m = {:.5} mm, t = {} mm; d = {:.4} mm; predicted d_MLI = {:.5} px",
+                    m.mla.count_x, m.mla.count_y, m.mla.d_ml_mm, m.mla.f_m_mm, m.mla.thickness_mm, d,
+                    m.mla.d_ml_mm * k / cam.sensor.s_px_mm
+                );
+            } else {
+                println!("conventional camera (no MLA)");
+            }
+            Ok(())
+        }
+    }
+}
+
+/// `target` expressed relative to directory `base` (both made absolute first).
+pub fn relative_to(target: &Path, base: &Path) -> anyhow::Result<PathBuf> {
+    let t = std::path::absolute(target)?;
+    let b = std::path::absolute(base)?;
+    let (tc, bc): (Vec<_>, Vec<_>) = (t.components().collect(), b.components().collect());
+    let common = tc.iter().zip(&bc).take_while(|(a, b)| a == b).count();
+    if common == 0 {
+        return Ok(t);
+    }
+    let mut out = PathBuf::new();
+    for _ in common..bc.len() {
+        out.push("..");
+    }
+    for c in &tc[common..] {
+        out.push(c);
+    }
+    Ok(out)
+}

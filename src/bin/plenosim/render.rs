@@ -1,0 +1,159 @@
+//! `plenosim render`: render a raw sensor image (EXR + PNG preview + JSON metadata).
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+use anyhow::Context;
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use plenosim::camera::Camera;
+use plenosim::render::{self, output, RenderError, RenderSettings, SceneRadiance, UniformEmitter};
+use sha2::{Digest, Sha256};
+
+/// Arguments of `plenosim render`.
+#[derive(Args)]
+pub struct RenderArgs {
+    /// Camera file (TOML), e.g. from `plenosim camera design`.
+    #[arg(long)]
+    pub camera: PathBuf,
+    /// Scene file (TOML); not needed with --white.
+    #[arg(long, required_unless_present = "white")]
+    pub scene: Option<PathBuf>,
+    /// Samples per pixel.
+    #[arg(long, default_value_t = 64)]
+    pub spp: u32,
+    /// Seed of the sample streams.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Output EXR (a PNG preview and a .json sidecar are written beside it).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// White image: a uniform emitter instead of the scene (for vignetting normalisation).
+    #[arg(long)]
+    pub white: bool,
+    /// Continue from the checkpoint `OUTPUT.ckpt` if present.
+    #[arg(long)]
+    pub resume: bool,
+    /// Seconds between checkpoints.
+    #[arg(long, default_value_t = 30.0)]
+    pub checkpoint_every_s: f64,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// The checkpoint file of an output.
+pub fn checkpoint_path(output: &Path) -> PathBuf {
+    let mut name = output.file_name().map(|n| n.to_os_string()).unwrap_or_default();
+    name.push(".ckpt");
+    output.with_file_name(name)
+}
+
+fn file_bytes(path: &Path) -> anyhow::Result<Vec<u8>> {
+    std::fs::read(path).with_context(|| format!("reading {}", path.display()))
+}
+
+/// Runs the render.
+pub fn run(args: RenderArgs) -> anyhow::Result<()> {
+    if let Some(t) = args.threads {
+        rayon::ThreadPoolBuilder::new().num_threads(t).build_global().ok();
+    }
+    // Everything is loaded and checked before any pixel is rendered.
+    let camera = Camera::load(&args.camera)?;
+    let scene_world = match (&args.scene, args.white) {
+        (_, true) => None,
+        (Some(s), false) => Some(plenosim::scene::load_scene_file(s)?),
+        (None, false) => anyhow::bail!("--scene is required unless --white is given"),
+    };
+    let white = UniformEmitter([1.0; 3]);
+    let scene: &dyn SceneRadiance = match &scene_world {
+        Some(w) => w,
+        None => &white,
+    };
+    if let Some(dir) = args.output.parent().filter(|p| !p.as_os_str().is_empty()) {
+        anyhow::ensure!(dir.is_dir(), "output directory {} does not exist", dir.display());
+    }
+
+    let mut hasher = Sha256::new();
+    hasher.update(file_bytes(&args.camera)?);
+    hasher.update(file_bytes(&camera.lens_path)?);
+    if let Some(s) = &args.scene {
+        hasher.update(file_bytes(s)?);
+    }
+    hasher.update(format!("white={} spp={} seed={} version={}", args.white, args.spp, args.seed, env!("CARGO_PKG_VERSION")));
+    let inputs_hash = format!("{:x}", hasher.finalize());
+
+    let ckpt = checkpoint_path(&args.output);
+    let settings = RenderSettings {
+        spp: args.spp,
+        seed: args.seed,
+        checkpoint: Some(ckpt.clone()),
+        checkpoint_interval_s: args.checkpoint_every_s,
+        inputs_hash: inputs_hash.clone(),
+        resume: args.resume,
+        ..RenderSettings::default()
+    };
+    if !args.resume && ckpt.exists() {
+        anyhow::bail!(
+            "a checkpoint {} exists from an unfinished render: pass --resume to continue it, or delete it",
+            ckpt.display()
+        );
+    }
+
+    let cancel = Arc::new(AtomicBool::new(false));
+    {
+        let cancel = cancel.clone();
+        // A second Ctrl-C while the checkpoint is written is ignored; the first one stops the render.
+        let _ = ctrlc::set_handler(move || cancel.store(true, Ordering::Relaxed));
+    }
+    let total = u64::from(camera.sensor.width_px) * u64::from(camera.sensor.height_px) * u64::from(args.spp);
+    let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new(total) };
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:40} {percent}% {human_pos}/{human_len} samples, {per_sec}, ETA {eta}")
+            .expect("valid template"),
+    );
+    let started = std::time::Instant::now();
+    let result = render::render(&camera, scene, &settings, &|p| bar.set_position(p.samples_done), &cancel);
+    bar.finish_and_clear();
+    let image = match result {
+        Ok(img) => img,
+        Err(e @ RenderError::Interrupted { .. }) => {
+            eprintln!("{e}");
+            std::process::exit(130);
+        }
+        Err(e) => return Err(e.into()),
+    };
+    let seconds = started.elapsed().as_secs_f64();
+    let metadata = serde_json::json!({
+        "plenosim_version": env!("CARGO_PKG_VERSION"),
+        "camera_file": args.camera,
+        "camera": camera.file,
+        "lens": camera.lens.name,
+        "scene_file": args.scene,
+        "white": args.white,
+        "spp": args.spp,
+        "seed": args.seed,
+        "inputs_hash": inputs_hash,
+        "width_px": camera.sensor.width_px,
+        "height_px": camera.sensor.height_px,
+        "render_seconds": seconds,
+        "first_order": camera.first_order,
+    });
+    output::write_outputs(&image, &args.output, &metadata)?;
+    let _ = std::fs::remove_file(&ckpt);
+    if !args.quiet {
+        eprintln!(
+            "wrote {} ({} × {} px, {} spp, {:.1} s, {:.2} M samples/s)",
+            args.output.display(),
+            image.width,
+            image.height,
+            args.spp,
+            seconds,
+            total as f64 / seconds / 1e6
+        );
+    }
+    Ok(())
+}
