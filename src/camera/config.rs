@@ -183,7 +183,11 @@ pub fn prepare_lens(
         }
     }
     let spec = ApertureSpec { f_number, field_image_height_mm: field_half_diagonal_mm, margin: 0.05 };
-    size_apertures(&mut lens, spec, &[])?;
+    // The stop is sized for the f-number and every other clear aperture for the marginal and chief
+    // rays; an f-number the lens cannot reach shows up as a clear aperture beyond its sag limit.
+    size_apertures(&mut lens, spec, &[]).map_err(|e| {
+        invalid("lens.f_number", format!("f/{f_number} cannot be set on {}: {e}", lens.name))
+    })?;
     let target = match focus_setting.distance_mm() {
         Some(o) => FocusTarget::FromHScene(o),
         None => FocusTarget::Infinity,
@@ -195,14 +199,6 @@ pub fn prepare_lens(
         None => Conjugate::Infinity,
     };
     let first_order = FirstOrder::compute(&state, conjugate)?;
-    // The lens cannot reach this f-number if the requested stop does not fit the clear apertures.
-    let fo_inf = FirstOrder::compute(&lens.design_state()?, Conjugate::Infinity)?;
-    if (fo_inf.f_number - f_number).abs() > 1e-6 * f_number {
-        return Err(invalid(
-            "lens.f_number",
-            format!("f/{f_number} cannot be set: the lens reaches f/{:.4}", fo_inf.f_number),
-        ));
-    }
     Ok((lens, state, first_order))
 }
 

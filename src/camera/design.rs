@@ -228,3 +228,28 @@ impl fmt::Display for Design {
         Ok(())
     }
 }
+
+/// A conventional camera (no MLA): the sensor at the paraxial image plane of the focused lens.
+pub fn conventional_camera(
+    lens_file: std::path::PathBuf,
+    lens: &Lens,
+    focus: FocusSetting,
+    zoom_mm: Option<f64>,
+    f_number: Option<f64>,
+    sensor: Sensor,
+) -> Result<CameraFile, CameraError> {
+    sensor.validate()?;
+    let f_number = f_number.unwrap_or(lens.f_number);
+    let (_, state, _) = prepare_lens(lens.clone(), f_number, focus, zoom_mm, sensor.half_diagonal_mm())?;
+    Ok(CameraFile {
+        name: format!("{} conventional camera", lens.name),
+        lens: LensSetting { file: lens_file, f_number, focus, zoom_mm },
+        sensor: SensorSetting {
+            width_px: sensor.width_px,
+            height_px: sensor.height_px,
+            s_px_mm: sensor.s_px_mm,
+            stop_to_sensor_mm: state.image_plane_z_mm() - state.stop_z_mm(),
+        },
+        mla: None,
+    })
+}

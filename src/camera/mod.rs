@@ -9,7 +9,7 @@ pub mod sensor;
 use std::path::PathBuf;
 
 pub use config::{Camera, CameraFile, FocusSetting};
-pub use design::{design_spc, Design, DesignRequest};
+pub use design::{conventional_camera, design_spc, Design, DesignRequest};
 pub use mla::{Lattice, MicrolensModel, Mla};
 pub use sensor::Sensor;
 

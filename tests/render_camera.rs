@@ -1,0 +1,267 @@
+//! Camera + renderer: conventional-camera imaging against paraxial magnification, SPC microlens image
+//! centres against d_ML · (1 + f_m / (d − X)), determinism and resume, and impossible cameras.
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+use plenosim::camera::raygen::mic_magnification;
+use plenosim::camera::{conventional_camera, design_spc, Camera, CameraFile, DesignRequest, FocusSetting, Sensor};
+use plenosim::render::{render, Image, RenderError, RenderSettings, SceneRadiance, UniformEmitter};
+use plenosim::scene::SceneFile;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn lens_file(stem: &str) -> PathBuf {
+    PathBuf::from("lenses").join(format!("{stem}.toml"))
+}
+
+fn load_lens(stem: &str) -> plenosim::optics::Lens {
+    plenosim::optics::file::load_lens(&root().join(lens_file(stem))).expect("lens loads")
+}
+
+fn spc(stem: &str, focus: FocusSetting, f_number: Option<f64>, sensor: Sensor, microlenses: u32) -> Camera {
+    let mut req = DesignRequest::new(lens_file(stem), load_lens(stem), focus, sensor);
+    req.f_number = f_number;
+    req.microlenses = microlenses;
+    let design = design_spc(&req).expect("design");
+    Camera::from_file(design.file, &root()).expect("camera resolves")
+}
+
+fn settings(spp: u32) -> RenderSettings {
+    RenderSettings { spp, seed: 1, tile_px: 16, ..RenderSettings::default() }
+}
+
+fn run(camera: &Camera, scene: &dyn SceneRadiance, s: &RenderSettings) -> Image {
+    render(camera, scene, s, &|_| {}, &AtomicBool::new(false)).expect("render")
+}
+
+fn world(toml_text: &str) -> plenosim::scene::World {
+    SceneFile::parse(toml_text, Path::new("<test>")).unwrap().build(Path::new("."), Path::new("<test>")).unwrap()
+}
+
+/// Scene-frame z (from the sensor) of an object `o_mm` in front of H_scene.
+fn scene_z(camera: &Camera, o_mm: f64) -> f64 {
+    camera.sensor_z_mm - (camera.first_order.h_scene_z_mm - o_mm)
+}
+
+fn variance_of_laplacian(img: &[f64], w: usize, h: usize) -> f64 {
+    let mut vals = Vec::new();
+    for y in 1..h - 1 {
+        for x in 1..w - 1 {
+            let c = img[y * w + x];
+            vals.push(img[y * w + x - 1] + img[y * w + x + 1] + img[(y - 1) * w + x] + img[(y + 1) * w + x] - 4.0 * c);
+        }
+    }
+    let m = vals.iter().sum::<f64>() / vals.len() as f64;
+    vals.iter().map(|v| (v - m).powi(2)).sum::<f64>() / vals.len() as f64
+}
+
+#[test]
+fn conventional_camera_images_at_paraxial_magnification_and_focuses() {
+    let stem = "rodenstock-sironar-n-100mm-f5.6";
+    let lens = load_lens(stem);
+    let o_f = 500.0;
+    let sensor = Sensor::new(200, 200, 0.02).unwrap();
+    let file = conventional_camera(lens_file(stem), &lens, FocusSetting::Distance(o_f), None, Some(5.6), sensor).unwrap();
+    let camera = Camera::from_file(file, &root()).unwrap();
+    let m = camera.first_order.magnification;
+    // A bright square spanning ~10 % of the field at the focus distance, on black.
+    let side_image_px = 20.0;
+    let side_obj = side_image_px * sensor.s_px_mm / m.abs();
+    let z = scene_z(&camera, o_f);
+    let square = world(&format!(
+        "[[object]]\ntarget = \"plane\"\nsize_mm = {side_obj}\nemission = [1.0, 1.0, 1.0]\ntranslate = [0.0, 0.0, {z}]\n"
+    ));
+    let s = settings(64);
+    let img = run(&camera, &square, &s);
+    let white = run(&camera, &UniformEmitter([1.0; 3]), &s);
+    // Flux-weighted centre and area of the white-normalised image.
+    let (mut sum, mut sx, mut sy) = (0.0, 0.0, 0.0);
+    for r in 0..200 {
+        for c in 0..200 {
+            let v = f64::from(img.get(c, r)[0]) / f64::from(white.get(c, r)[0]);
+            sum += v;
+            sx += v * (c as f64 + 0.5);
+            sy += v * (r as f64 + 0.5);
+        }
+    }
+    let (cx, cy) = (sx / sum, sy / sum);
+    let side = sum.sqrt();
+    println!("centre ({cx:.4}, {cy:.4}) px, side {side:.4} px, paraxial {side_image_px} px (m = {m:.6})");
+    assert!((cx - 100.0).abs() < 0.1 && (cy - 100.0).abs() < 0.1, "centre ({cx}, {cy})");
+    assert!((side - side_image_px).abs() < 0.1, "side {side} vs {side_image_px}");
+
+    // A Siemens star at the focus distance is sharper than one 20 % nearer or farther.
+    let star_at = |o: f64| {
+        let z = scene_z(&camera, o);
+        let size = 60.0 * sensor.s_px_mm / m.abs() * o / o_f;
+        let w = world(&format!("[[object]]\ntarget = \"siemens-star\"\nsize_mm = {size}\ntranslate = [0.0, 0.0, {z}]\n"));
+        let img = run(&camera, &w, &settings(16));
+        let v: Vec<f64> = img
+            .pixels
+            .iter()
+            .zip(&white.pixels)
+            .map(|(a, b)| f64::from(a[0]) / f64::from(b[0]))
+            .collect();
+        variance_of_laplacian(&v, 200, 200)
+    };
+    let (near, focus, far) = (star_at(0.8 * o_f), star_at(o_f), star_at(1.2 * o_f));
+    println!("variance of Laplacian: 0.8 o_f {near:.5}, o_f {focus:.5}, 1.2 o_f {far:.5}");
+    assert!(focus > near && focus > far);
+}
+
+/// Measures MIC centroids from a white image: per microlens, the intensity centroid of a window of
+/// one MIC pitch, re-centred twice on the previous estimate.
+fn measured_mics(camera: &Camera, white: &Image) -> Vec<((u32, u32), (f64, f64))> {
+    let m = camera.mla.unwrap().mla;
+    let k = mic_magnification(camera).unwrap();
+    let pitch_px = m.d_ml_mm * k / camera.sensor.s_px_mm;
+    let half = (pitch_px / 2.0).floor() as i64;
+    let mut out = Vec::new();
+    for j in 0..m.count_y {
+        for i in 0..m.count_x {
+            let (x, y) = m.centre_mm(i, j);
+            let (mut c, mut r) = camera.sensor.pixel_coords(x * k, y * k);
+            for _ in 0..3 {
+                let (c0, r0) = (c.floor() as i64, r.floor() as i64);
+                let (mut s, mut sc, mut sr) = (0.0, 0.0, 0.0);
+                for rr in r0 - half..=r0 + half {
+                    for cc in c0 - half..=c0 + half {
+                        if rr < 0 || cc < 0 || rr >= white.height as i64 || cc >= white.width as i64 {
+                            continue;
+                        }
+                        let v = f64::from(white.get(cc as usize, rr as usize)[0]);
+                        s += v;
+                        sc += v * (cc as f64 + 0.5);
+                        sr += v * (rr as f64 + 0.5);
+                    }
+                }
+                if s > 0.0 {
+                    c = sc / s;
+                    r = sr / s;
+                }
+            }
+            out.push(((i, j), (c, r)));
+        }
+    }
+    out
+}
+
+/// Max deviation (px) between measured MICs and the prediction c · (1 + f_m / (d − x)) over the
+/// microlenses within `fraction` of the array's half-width from the centre.
+fn mic_deviation(camera: &Camera, mics: &[((u32, u32), (f64, f64))], x_mm: f64, fraction: f64) -> f64 {
+    let m = camera.mla.unwrap().mla;
+    let d = camera.d_mm().unwrap();
+    let k = 1.0 + m.f_m_mm / (d - x_mm);
+    let (ci, cj) = (f64::from(m.count_x - 1) / 2.0, f64::from(m.count_y - 1) / 2.0);
+    let mut worst: f64 = 0.0;
+    for &((i, j), (c, r)) in mics {
+        if (f64::from(i) - ci).abs() > fraction * ci || (f64::from(j) - cj).abs() > fraction * cj {
+            continue;
+        }
+        let (x, y) = m.centre_mm(i, j);
+        let (pc, pr) = camera.sensor.pixel_coords(x * k, y * k);
+        worst = worst.max((pc - c).hypot(pr - r));
+    }
+    worst
+}
+
+#[test]
+fn spc_mics_follow_the_exit_pupil_projection() {
+    for (stem, f_number) in [("rodenstock-sironar-n-100mm-f5.6", 5.6), ("zeiss-batis-85mm-f1.8", 5.87)] {
+        let camera = spc(stem, FocusSetting::INFINITY, Some(f_number), Sensor::preset("paper").unwrap(), 129);
+        let white = run(&camera, &UniformEmitter([1.0; 3]), &settings(4));
+        let mics = measured_mics(&camera, &white);
+        let x = camera.first_order.x_mm;
+        let with_x = mic_deviation(&camera, &mics, x, 0.25);
+        let with_x0 = mic_deviation(&camera, &mics, 0.0, 0.25);
+        let whole = mic_deviation(&camera, &mics, x, 1.0);
+        println!(
+            "{stem}: X = {x:.3} mm; max MIC deviation, central 25 %: {with_x:.4} px (X = 0 model: {with_x0:.4} px); whole array: {whole:.4} px"
+        );
+        assert!(with_x < 0.2, "{stem}: {with_x} px");
+        if x.abs() > 20.0 {
+            assert!(with_x0 > 5.0 * with_x.max(0.2), "{stem}: X = 0 model off by only {with_x0} px");
+        }
+    }
+}
+
+#[test]
+fn renders_are_bit_identical_across_threads_and_resume() {
+    let camera = spc(
+        "rodenstock-sironar-n-100mm-f5.6",
+        FocusSetting::Distance(500.0),
+        Some(5.6),
+        Sensor::preset("paper-small").unwrap(),
+        43,
+    );
+    let z = scene_z(&camera, 500.0);
+    let star = world(&format!("[[object]]\ntarget = \"siemens-star\"\nsize_mm = 60\ntranslate = [0.0, 0.0, {z}]\n"));
+    let s = settings(4);
+    let pool1 = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let pool2 = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    let one = pool1.install(|| run(&camera, &star, &s));
+    let two = pool2.install(|| run(&camera, &star, &s));
+    assert!(one.pixels.iter().any(|p| p[0] > 0.0));
+    assert_eq!(one, two);
+
+    // Interrupt after a few tiles, then resume from the checkpoint.
+    let dir = tempfile::tempdir().unwrap();
+    let ckpt = dir.path().join("raw.exr.ckpt");
+    let mut s2 = s.clone();
+    s2.checkpoint = Some(ckpt.clone());
+    s2.checkpoint_interval_s = 0.0;
+    s2.inputs_hash = "test-inputs".into();
+    let cancel = AtomicBool::new(false);
+    let tiles = AtomicUsize::new(0);
+    let r = pool2.install(|| {
+        render(&camera, &star, &s2, &|_| {
+            if tiles.fetch_add(1, Ordering::Relaxed) >= 20 {
+                cancel.store(true, Ordering::Relaxed);
+            }
+        }, &cancel)
+    });
+    assert!(matches!(r, Err(RenderError::Interrupted { .. })), "{r:?}");
+    assert!(ckpt.exists());
+    s2.resume = true;
+    let resumed = pool1.install(|| run(&camera, &star, &s2));
+    assert_eq!(resumed, one);
+    // A checkpoint of other inputs is refused.
+    let mut other = s2.clone();
+    other.inputs_hash = "other".into();
+    let err = render(&camera, &star, &other, &|_| {}, &AtomicBool::new(false)).unwrap_err();
+    assert!(err.to_string().contains("other inputs"), "{err}");
+}
+
+#[test]
+fn impossible_cameras_fail_before_rendering() {
+    let stem = "rodenstock-sironar-n-100mm-f5.6";
+    let mut req = DesignRequest::new(lens_file(stem), load_lens(stem), FocusSetting::INFINITY, Sensor::preset("paper-small").unwrap());
+    req.microlenses = 43;
+    let good: CameraFile = design_spc(&req).unwrap().file;
+    Camera::from_file(good.clone(), &root()).unwrap();
+
+    let mut behind = good.clone();
+    behind.mla.as_mut().unwrap().mla_to_sensor_mm = -0.5;
+    let e = Camera::from_file(behind, &root()).unwrap_err().to_string();
+    assert!(e.contains("mla_to_sensor_mm"), "{e}");
+
+    let mut fast = good.clone();
+    fast.lens.f_number = 0.3;
+    let e = Camera::from_file(fast, &root()).unwrap_err().to_string();
+    assert!(e.contains("f_number") && e.contains("cannot be set"), "{e}");
+
+    let mut empty = good.clone();
+    empty.sensor.width_px = 0;
+    let e = Camera::from_file(empty, &root()).unwrap_err().to_string();
+    assert!(e.contains("zero pixels"), "{e}");
+
+    let mut missing = good;
+    missing.lens.file = PathBuf::from("lenses/no-such-lens.toml");
+    let e = Camera::from_file(missing, &root()).unwrap_err().to_string();
+    assert!(e.contains("no-such-lens.toml"), "{e}");
+
+    let e = Camera::load(Path::new("/nonexistent/camera.toml")).unwrap_err().to_string();
+    assert!(e.contains("/nonexistent/camera.toml"), "{e}");
+}
