@@ -1,13 +1,17 @@
 //! Apertures: the stop radius from a requested f-number, and clear semi-diameters of the other
 //! surfaces from paraxial marginal and chief rays, checked against the sag limits.
 //!
-//! Sizing rule: at every tabulated zoom position and focus state, trace the paraxial marginal ray
+//! Sizing rule: at every tabulated zoom position (infinity focus; closer focus states may vignette
+//! more, as real lenses do), trace the paraxial marginal ray
 //! (object at infinity, height = entrance-pupil radius) and the paraxial chief ray (through the
 //! entrance-pupil centre, slope = field image height / EFL); a surface's semi-diameter is
-//! `(|y_marginal| + |y_chief|)·(1 + margin)`, the maximum over states (a paraxially unvignetted field).
+//! `max(|y_marginal|, |y_chief| + (1 − 2v)|y_marginal|)·(1 + margin)`, the maximum over states, where
+//! `v` is the allowed vignetting: the fraction of the full-field beam's meridional width that may be
+//! clipped at that surface (v = 0: paraxially unvignetted field; v = 0.5: the full-field chief ray
+//! still passes; the axial beam is never clipped except by the stop).
 //! Checks: `sd < |R|` (or the conic's domain limit) and, for each gap at its thinnest state, no
 //! interpenetration at the rim: `t + sag_{i+1}(r) − sag_i(r) > 0` at `r = min(sd_i, sd_{i+1})`.
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::error::OpticsError;
 use super::lens::{Lens, LensState, SurfaceKind};
@@ -17,7 +21,7 @@ use super::paraxial::{surface_power, Conjugate, FirstOrder};
 pub const DEFAULT_FIELD_HALF_DIAGONAL_MM: f64 = 23.22 * std::f64::consts::FRAC_1_SQRT_2;
 
 /// How to size the apertures.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ApertureSpec {
     /// f-number at infinity at the design state (entrance pupil radius = EFL / (2N)).
     pub f_number: f64,
@@ -25,6 +29,8 @@ pub struct ApertureSpec {
     pub field_image_height_mm: f64,
     /// Relative margin added to every non-stop semi-diameter (0.05 = 5 %).
     pub margin: f64,
+    /// Allowed vignetting v of the full-field beam at each surface, 0 ≤ v ≤ 0.5 (see module docs).
+    pub vignetting: f64,
 }
 
 impl ApertureSpec {
@@ -34,6 +40,7 @@ impl ApertureSpec {
             f_number: lens.f_number,
             field_image_height_mm: DEFAULT_FIELD_HALF_DIAGONAL_MM,
             margin: 0.05,
+            vignetting: 0.0,
         }
     }
 }
@@ -96,6 +103,9 @@ pub fn size_apertures(lens: &mut Lens, spec: ApertureSpec, fixed: &[bool]) -> Re
             format!("must be ≥ 0, got {}", spec.field_image_height_mm),
         ));
     }
+    if !(0.0..=0.5).contains(&spec.vignetting) {
+        return Err(arg("vignetting", format!("must be in [0, 0.5], got {}", spec.vignetting)));
+    }
     if !(spec.margin.is_finite() && spec.margin >= 0.0) {
         return Err(arg("margin", format!("must be ≥ 0, got {}", spec.margin)));
     }
@@ -106,13 +116,20 @@ pub fn size_apertures(lens: &mut Lens, spec: ApertureSpec, fixed: &[bool]) -> Re
     }
     let n = lens.surfaces.len();
     let mut need = vec![0.0f64; n];
-    for st in tabulated_states(lens)? {
+    let zooms: Vec<Option<f64>> = if lens.is_zoom() {
+        lens.zoom_positions_mm.iter().map(|&z| Some(z)).collect()
+    } else {
+        vec![None]
+    };
+    for z in zooms {
+        let st = lens.state(0.0, z)?;
         let fo = FirstOrder::compute(&st, Conjugate::Infinity)?;
         let u_chief = spec.field_image_height_mm / fo.efl_mm.abs();
         let (mut ym, mut num) = (fo.entrance_pupil_radius_mm, 0.0);
         let (mut yc, mut nuc) = (-fo.entrance_pupil_z_mm * u_chief, u_chief);
         for (i, s) in st.surfaces.iter().enumerate() {
-            need[i] = need[i].max(ym.abs() + yc.abs());
+            let v = spec.vignetting;
+            need[i] = need[i].max(ym.abs().max(yc.abs() + (1.0 - 2.0 * v) * ym.abs()));
             let phi = surface_power(&st, i);
             num -= ym * phi;
             nuc -= yc * phi;

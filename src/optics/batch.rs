@@ -1,1 +1,347 @@
-//! placeholder
+//! Structure-of-arrays block tracing for throughput: blocks of [`BLOCK`] rays, one loop per surface
+//! over all lanes, written branch-free (selects instead of branches, masks for dead lanes) so the
+//! compiler vectorises it. Same physics as [`super::trace`]: near-vertex sphere root, Newton for
+//! aspheres (all lanes iterate until every live lane converged or the cap), vector Snell, TIR,
+//! clear-aperture and stop tests. Generated for `f64` ([`f64x`]) and `f32` ([`f32x`]).
+//!
+//! Lane status after a trace: [`ALIVE`] (passed) or `kind << 16 | surface` with kind one of
+//! [`VIGNETTED`], [`TIR`], [`MISSED`], [`NO_CONVERGENCE`]. Dead lanes may hold garbage numbers; only
+//! live lanes are meaningful.
+use std::time::Instant;
+
+use glam::DVec3;
+use serde::Serialize;
+
+use super::error::OpticsError;
+use super::lens::LensState;
+use super::paraxial::{Conjugate, FirstOrder};
+use super::trace::{trace, Direction, Ray};
+
+/// Rays per block.
+pub const BLOCK: usize = 256;
+/// Lane status: alive / passed.
+pub const ALIVE: u32 = 0;
+/// Status kind: vignetted.
+pub const VIGNETTED: u32 = 1;
+/// Status kind: total internal reflection.
+pub const TIR: u32 = 2;
+/// Status kind: missed the surface.
+pub const MISSED: u32 = 3;
+/// Status kind: Newton did not converge.
+pub const NO_CONVERGENCE: u32 = 4;
+
+macro_rules! soa_tracer {
+    ($modname:ident, $t:ty, $tol:expr, $doc:expr) => {
+        #[doc = $doc]
+        pub mod $modname {
+            use super::*;
+
+            /// One surface, flattened for the kernel.
+            #[derive(Debug, Clone, Copy)]
+            pub struct FlatSurface {
+                /// Vertex z (lens frame).
+                pub z: $t,
+                /// Vertex curvature.
+                pub c: $t,
+                /// Squared clear semi-diameter.
+                pub sd2: $t,
+                /// n_before / n_after (forward).
+                pub eta_forward: $t,
+                /// n_after / n_before (reverse).
+                pub eta_reverse: $t,
+                /// Refracts (false for the stop and index-matched dummies).
+                pub refract: bool,
+                /// Even-asphere data (conic k+1, A4..A20), `None` for plane/sphere.
+                pub asphere: Option<($t, [$t; 9])>,
+            }
+
+            /// A lens state flattened for block tracing.
+            #[derive(Debug, Clone)]
+            pub struct FlatLens {
+                /// Surfaces in order.
+                pub surfaces: Vec<FlatSurface>,
+                /// Newton iteration cap.
+                pub max_iterations: u32,
+            }
+
+            impl FlatLens {
+                /// Flattens a state.
+                pub fn new(state: &LensState) -> Self {
+                    use super::super::lens::SurfaceKind;
+                    use super::super::profile::Profile;
+                    let surfaces = state
+                        .surfaces
+                        .iter()
+                        .map(|s| FlatSurface {
+                            z: s.z_mm as $t,
+                            c: s.profile.curvature_per_mm() as $t,
+                            sd2: (s.semi_diameter_mm * s.semi_diameter_mm) as $t,
+                            eta_forward: (s.n_before / s.n_after) as $t,
+                            eta_reverse: (s.n_after / s.n_before) as $t,
+                            refract: s.kind == SurfaceKind::Refracting && s.n_before != s.n_after,
+                            asphere: match &s.profile {
+                                Profile::EvenAsphere { conic, coefficients, .. } => {
+                                    let mut a = [0.0 as $t; 9];
+                                    for (d, s) in a.iter_mut().zip(coefficients) {
+                                        *d = *s as $t;
+                                    }
+                                    Some(((1.0 + conic) as $t, a))
+                                }
+                                _ => None,
+                            },
+                        })
+                        .collect();
+                    Self { surfaces, max_iterations: 40 }
+                }
+            }
+
+            /// A block of rays, structure of arrays (lens frame, unit directions).
+            #[derive(Debug, Clone)]
+            pub struct Block {
+                /// Origin x.
+                pub ox: [$t; BLOCK],
+                /// Origin y.
+                pub oy: [$t; BLOCK],
+                /// Origin z.
+                pub oz: [$t; BLOCK],
+                /// Direction x.
+                pub dx: [$t; BLOCK],
+                /// Direction y.
+                pub dy: [$t; BLOCK],
+                /// Direction z.
+                pub dz: [$t; BLOCK],
+                /// Lane status (see module docs).
+                pub status: [u32; BLOCK],
+            }
+
+            impl Default for Block {
+                fn default() -> Self {
+                    Self {
+                        ox: [0.0; BLOCK],
+                        oy: [0.0; BLOCK],
+                        oz: [0.0; BLOCK],
+                        dx: [0.0; BLOCK],
+                        dy: [0.0; BLOCK],
+                        dz: [1.0; BLOCK],
+                        status: [ALIVE; BLOCK],
+                    }
+                }
+            }
+
+            #[inline(always)]
+            fn sel(c: bool, a: $t, b: $t) -> $t {
+                if c { a } else { b }
+            }
+
+            /// Even-asphere sag and dsag/dρ (ρ = r²); NaN outside the domain.
+            #[inline(always)]
+            fn asph(c: $t, kk: $t, a: &[$t; 9], rho: $t) -> ($t, $t) {
+                let q = (1.0 - kk * c * c * rho).sqrt();
+                let mut p: $t = 0.0;
+                let mut dp: $t = 0.0;
+                let mut j = 9;
+                while j > 0 {
+                    j -= 1;
+                    p = p * rho + a[j];
+                    dp = dp * rho + ((j + 2) as $t) * a[j];
+                }
+                (c * rho / (1.0 + q) + p * rho * rho, 0.5 * c / q + dp * rho)
+            }
+
+            /// Traces every live lane of `b` through all surfaces in `direction`.
+            pub fn trace_block(lens: &FlatLens, b: &mut Block, direction: Direction) {
+                let n = lens.surfaces.len();
+                for step in 0..n {
+                    let i = match direction {
+                        Direction::Forward => step,
+                        Direction::Reverse => n - 1 - step,
+                    };
+                    let s = lens.surfaces[i];
+                    let eta = match direction {
+                        Direction::Forward => s.eta_forward,
+                        Direction::Reverse => s.eta_reverse,
+                    };
+                    let code = |kind: u32| (kind << 16) | i as u32;
+                    let (c, z0, sd2) = (s.c, s.z, s.sd2);
+                    let mut t = [0.0 as $t; BLOCK];
+                    // base sphere / plane
+                    for l in 0..BLOCK {
+                        let (px, py, pz) = (b.ox[l], b.oy[l], b.oz[l] - z0);
+                        let (dx, dy, dz) = (b.dx[l], b.dy[l], b.dz[l]);
+                        let bb = c * (px * dx + py * dy + pz * dz) - dz;
+                        let e = c * (px * px + py * py + pz * pz) - 2.0 * pz;
+                        let disc = bb * bb - c * e;
+                        let den = bb + disc.max(0.0).sqrt().copysign(bb);
+                        let tt = -e / den;
+                        let ok = disc >= 0.0 && den != 0.0 && tt.is_finite();
+                        t[l] = sel(ok, tt, 0.0);
+                        let alive = b.status[l] == ALIVE;
+                        b.status[l] = if alive && !ok && s.asphere.is_none() { code(MISSED) } else { b.status[l] };
+                    }
+                    if let Some((kk, ref a)) = s.asphere {
+                        let mut converged = [false; BLOCK];
+                        for _ in 0..lens.max_iterations {
+                            let mut all = true;
+                            for l in 0..BLOCK {
+                                let qx = b.ox[l] + t[l] * b.dx[l];
+                                let qy = b.oy[l] + t[l] * b.dy[l];
+                                let qz = b.oz[l] - z0 + t[l] * b.dz[l];
+                                let rho = qx * qx + qy * qy;
+                                let (sg, ds) = asph(c, kk, a, rho);
+                                let f = qz - sg;
+                                let df = b.dz[l] - 2.0 * ds * (qx * b.dx[l] + qy * b.dy[l]);
+                                let stp = f / df;
+                                let done = converged[l] || b.status[l] != ALIVE;
+                                t[l] = sel(done, t[l], t[l] - stp);
+                                let conv = done || stp.abs() <= $tol;
+                                converged[l] = conv;
+                                all &= conv;
+                            }
+                            if all {
+                                break;
+                            }
+                        }
+                        for l in 0..BLOCK {
+                            let alive = b.status[l] == ALIVE;
+                            let ok = converged[l] && t[l].is_finite();
+                            b.status[l] = if alive && !ok { code(NO_CONVERGENCE) } else { b.status[l] };
+                        }
+                    }
+                    for l in 0..BLOCK {
+                        let hx = b.ox[l] + t[l] * b.dx[l];
+                        let hy = b.oy[l] + t[l] * b.dy[l];
+                        let hz = b.oz[l] - z0 + t[l] * b.dz[l];
+                        let r2 = hx * hx + hy * hy;
+                        let alive = b.status[l] == ALIVE;
+                        let vign = !(r2 <= sd2);
+                        b.status[l] = if alive && vign { code(VIGNETTED) } else { b.status[l] };
+                        b.ox[l] = hx;
+                        b.oy[l] = hy;
+                        b.oz[l] = hz + z0;
+                    }
+                    if !s.refract {
+                        continue;
+                    }
+                    for l in 0..BLOCK {
+                        let (hx, hy, hz) = (b.ox[l], b.oy[l], b.oz[l] - z0);
+                        let (mut nx, mut ny, mut nz) = (-c * hx, -c * hy, 1.0 - c * hz);
+                        if let Some((kk, ref a)) = s.asphere {
+                            let (_, ds) = asph(c, kk, a, hx * hx + hy * hy);
+                            nx = -2.0 * hx * ds;
+                            ny = -2.0 * hy * ds;
+                            nz = 1.0;
+                        }
+                        let inv = 1.0 / (nx * nx + ny * ny + nz * nz).sqrt();
+                        let (nx, ny, nz) = (nx * inv, ny * inv, nz * inv);
+                        let (dx, dy, dz) = (b.dx[l], b.dy[l], b.dz[l]);
+                        let cos = nx * dx + ny * dy + nz * dz;
+                        let k = 1.0 - eta * eta * (1.0 - cos * cos);
+                        let g = k.max(0.0).sqrt().copysign(cos) - eta * cos;
+                        b.dx[l] = eta * dx + g * nx;
+                        b.dy[l] = eta * dy + g * ny;
+                        b.dz[l] = eta * dz + g * nz;
+                        let alive = b.status[l] == ALIVE;
+                        b.status[l] = if alive && k < 0.0 { code(TIR) } else { b.status[l] };
+                    }
+                }
+            }
+        }
+    };
+}
+
+soa_tracer!(f64x, f64, 1e-12, "Block tracer in f64 (exact trace, same tolerance as the scalar one).");
+soa_tracer!(f32x, f32, 1e-5, "Block tracer in f32 (Newton tolerance 1e-5 mm).");
+
+/// Deterministic test rays for benches: from z = −5 mm, aimed at random points of the entrance
+/// pupil (uniform in the disk), field angles uniform in the disk up to `field_image_height_mm / EFL`.
+pub fn bench_rays(state: &LensState, count: usize, field_image_height_mm: f64, seed: u64) -> Result<Vec<Ray>, OpticsError> {
+    let fo = FirstOrder::compute(state, Conjugate::Infinity)?;
+    let mut s = seed;
+    let mut next = move || {
+        // splitmix64
+        s = s.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = s;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let tmax = field_image_height_mm / fo.efl_mm.abs();
+    let mut out = Vec::with_capacity(count);
+    while out.len() < count {
+        let (u, v) = (2.0 * next() - 1.0, 2.0 * next() - 1.0);
+        let (a, b) = (2.0 * next() - 1.0, 2.0 * next() - 1.0);
+        if u * u + v * v > 1.0 || a * a + b * b > 1.0 {
+            continue;
+        }
+        let p = DVec3::new(u * fo.entrance_pupil_radius_mm, v * fo.entrance_pupil_radius_mm, fo.entrance_pupil_z_mm);
+        let d = DVec3::new(a * tmax, b * tmax, 1.0).normalize();
+        let o = p - d * ((p.z + 5.0) / d.z);
+        out.push(Ray { origin: o, direction: d });
+    }
+    Ok(out)
+}
+
+/// Throughput report of `plenosim lens trace-bench`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Throughput {
+    /// Rays traced.
+    pub rays: usize,
+    /// Worker threads.
+    pub threads: usize,
+    /// Rays per second, SoA f64 blocks (exact).
+    pub rays_per_s: f64,
+    /// Rays per second, scalar one-ray-at-a-time tracer.
+    pub scalar_rays_per_s: f64,
+    /// Fraction of rays that passed.
+    pub passed_fraction: f64,
+}
+
+/// Measures rays/s of the f64 block tracer and the scalar tracer on `threads` threads.
+pub fn throughput(state: &LensState, rays: usize, threads: usize) -> Result<Throughput, OpticsError> {
+    use rayon::prelude::*;
+    if rays == 0 || threads == 0 {
+        return Err(OpticsError::Argument { name: "rays/threads".into(), reason: "must be > 0".into() });
+    }
+    let input = bench_rays(state, rays, super::aperture::DEFAULT_FIELD_HALF_DIAGONAL_MM, 1)?;
+    let flat = f64x::FlatLens::new(state);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| OpticsError::Argument { name: "threads".into(), reason: e.to_string() })?;
+    let (t_soa, passed) = pool.install(|| {
+        let t0 = Instant::now();
+        let passed: usize = input
+            .par_chunks(BLOCK)
+            .map(|ch| {
+                let mut b = f64x::Block::default();
+                for (l, r) in ch.iter().enumerate() {
+                    b.ox[l] = r.origin.x;
+                    b.oy[l] = r.origin.y;
+                    b.oz[l] = r.origin.z;
+                    b.dx[l] = r.direction.x;
+                    b.dy[l] = r.direction.y;
+                    b.dz[l] = r.direction.z;
+                }
+                f64x::trace_block(&flat, &mut b, Direction::Forward);
+                b.status[..ch.len()].iter().filter(|&&s| s == ALIVE).count()
+            })
+            .sum();
+        (t0.elapsed().as_secs_f64(), passed)
+    });
+    let t_scalar = pool.install(|| {
+        let t0 = Instant::now();
+        let n: usize = input
+            .par_iter()
+            .map(|r| trace(state, *r, Direction::Forward).passed().is_some() as usize)
+            .sum();
+        std::hint::black_box(n);
+        t0.elapsed().as_secs_f64()
+    });
+    Ok(Throughput {
+        rays,
+        threads,
+        rays_per_s: rays as f64 / t_soa,
+        scalar_rays_per_s: rays as f64 / t_scalar,
+        passed_fraction: passed as f64 / rays as f64,
+    })
+}

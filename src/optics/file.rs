@@ -29,6 +29,7 @@ struct RawLens {
     zoom_positions_mm: Vec<f64>,
     #[serde(default)]
     focus_positions: Vec<f64>,
+    apertures: Option<RawApertures>,
     #[serde(default)]
     surface: Vec<RawSurface>,
     #[serde(default)]
@@ -47,6 +48,14 @@ struct RawSurface {
     kind: Option<String>,
     semi_diameter_mm: Option<f64>,
     asphere: Option<BTreeMap<String, f64>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawApertures {
+    field_image_height_mm: Option<f64>,
+    margin: Option<f64>,
+    vignetting: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -282,12 +291,19 @@ pub fn parse_lens_toml(text: &str, file: &Path) -> Result<Lens, LensFileError> {
         focus_description: raw.focus_description,
         f_number,
         design_focal_length_mm: raw.design_focal_length_mm,
+        aperture_sizing: None,
     };
     if let Err(e) = lens.state(0.0, None) {
         return Err(field(file, "lens", "surface", e.to_string()));
     }
     if fixed.iter().any(|f| !f) {
-        let spec = ApertureSpec::nominal(&lens);
+        let mut spec = ApertureSpec::nominal(&lens);
+        if let Some(a) = &raw.apertures {
+            spec.field_image_height_mm = a.field_image_height_mm.unwrap_or(spec.field_image_height_mm);
+            spec.margin = a.margin.unwrap_or(spec.margin);
+            spec.vignetting = a.vignetting.unwrap_or(spec.vignetting);
+        }
+        lens.aperture_sizing = Some(spec);
         size_apertures(&mut lens, spec, &fixed)
             .map_err(|e| field(file, "lens", "semi_diameter_mm", format!("aperture sizing failed: {e}")))?;
     }
@@ -339,6 +355,14 @@ pub fn to_toml_string(lens: &Lens, header_comments: &[String], with_semi_diamete
     }
     let fp: Vec<String> = lens.focus_positions.iter().map(|&x| fmt_f(x)).collect();
     o += &format!("focus_positions = [{}]\n", fp.join(", "));
+    if let Some(a) = &lens.aperture_sizing {
+        o += &format!(
+            "# Clear semi-diameters: sized at load from the nominal f-number (lenses/README.md, [apertures]).\napertures = {{ field_image_height_mm = {}, margin = {}, vignetting = {} }}\n",
+            fmt_f(a.field_image_height_mm),
+            fmt_f(a.margin),
+            fmt_f(a.vignetting)
+        );
+    }
     o += "notes = [\n";
     for n in &lens.notes {
         o += &format!("  {},\n", toml_str(n));
@@ -392,4 +416,13 @@ pub fn to_toml_string(lens: &Lens, header_comments: &[String], with_semi_diamete
 pub fn toml_path_for(input: &Path, out_dir: &Path) -> PathBuf {
     let stem = input.file_stem().unwrap_or_default().to_string_lossy();
     out_dir.join(format!("{stem}.toml"))
+}
+
+/// Loads `.toml` (our format) or `.json` (neutral prescription form, converted on the fly).
+pub fn load_lens_any(path: &Path) -> Result<Lens, LensFileError> {
+    if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json")) {
+        super::import::import_json_file(path)
+    } else {
+        load_lens(path)
+    }
 }

@@ -184,7 +184,7 @@ pub fn import_json_str(text: &str, file: &Path) -> Result<Lens, LensFileError> {
         .and_then(Value::as_array)
         .map(|a| a.iter().filter_map(Value::as_str).map(str::to_string).collect())
         .unwrap_or_default();
-    let mut lens = Lens {
+    let lens = Lens {
         name,
         source: j.get("source").and_then(Value::as_str).unwrap_or_default().to_string(),
         notes,
@@ -198,9 +198,29 @@ pub fn import_json_str(text: &str, file: &Path) -> Result<Lens, LensFileError> {
         focus_description: j.get("focus").and_then(Value::as_str).unwrap_or_default().to_string(),
         f_number,
         design_focal_length_mm,
+        aperture_sizing: None,
     };
-    let spec = ApertureSpec::nominal(&lens);
-    size_apertures(&mut lens, spec, &[])
-        .map_err(|e| fe(file, "lens", "semi_diameter_mm", format!("aperture sizing failed: {e}")))?;
-    Ok(lens)
+    // First sizing rule (margin 5 %, 2 %, 0 %; then vignetting 0, 0.25, 0.5) that passes the sag
+    // checks; the rule used is recorded in the lens (and in the TOML `apertures` line).
+    let mut last_err = None;
+    for (v, margin) in [0.0, 0.25, 0.5]
+        .into_iter()
+        .flat_map(|v| [0.05, 0.02, 0.0].into_iter().map(move |m| (v, m)))
+    {
+        let mut l = lens.clone();
+        let spec = ApertureSpec {
+            vignetting: v,
+            margin,
+            ..ApertureSpec::nominal(&lens)
+        };
+        match size_apertures(&mut l, spec, &[]) {
+            Ok(()) => {
+                l.aperture_sizing = Some(spec);
+                return Ok(l);
+            }
+            Err(e) => last_err = Some(e),
+        }
+    }
+    let e = last_err.map(|e| e.to_string()).unwrap_or_default();
+    Err(fe(file, "lens", "semi_diameter_mm", format!("aperture sizing failed even with vignetting 0.5: {e}")))
 }

@@ -104,6 +104,8 @@ pub struct Lens {
     pub f_number: f64,
     /// Design focal length(s) from the source, mm (one per end of the zoom range for zooms).
     pub design_focal_length_mm: Vec<f64>,
+    /// The rule the clear semi-diameters were sized with (`None` when all come from the file).
+    pub aperture_sizing: Option<super::aperture::ApertureSpec>,
 }
 
 /// One surface of a resolved state, with its vertex position.

@@ -25,10 +25,12 @@
 
 pub mod aperture;
 pub mod batch;
+pub mod draw;
 pub mod error;
 pub mod file;
 pub mod focus;
 pub mod import;
+pub mod info;
 pub mod lens;
 pub mod paraxial;
 pub mod profile;
