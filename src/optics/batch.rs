@@ -1,6 +1,6 @@
 //! Structure-of-arrays block tracing for throughput: blocks of [`BLOCK`] rays, one loop per surface
 //! over all lanes, written branch-free (selects instead of branches, masks for dead lanes) so the
-//! compiler vectorises it. Same physics as [`super::trace`]: near-vertex sphere root, Newton for
+//! compiler vectorises it. Same physics as [`super::trace`]: vertex-cap sphere root (pbrt's rule), Newton for
 //! aspheres (all lanes iterate until every live lane converged or the cap), vector Snell, TIR,
 //! clear-aperture and stop tests. Generated for `f64` ([`f64x`]) and `f32` ([`f32x`]).
 //!
@@ -171,9 +171,11 @@ macro_rules! soa_tracer {
                         let bb = c * (px * dx + py * dy + pz * dz) - dz;
                         let e = c * (px * px + py * py + pz * pz) - 2.0 * pz;
                         let disc = bb * bb - c * e;
-                        let den = bb + disc.max(0.0).sqrt().copysign(bb);
-                        let tt = -e / den;
-                        let ok = disc >= 0.0 && den != 0.0 && tt.is_finite();
+                        let q = -(bb + disc.max(0.0).sqrt().copysign(bb));
+                        let (ta, tb) = (q / c, e / q);
+                        let closer = (dz > 0.0) ^ (c < 0.0);
+                        let tt = if closer { ta.min(tb) } else { ta.max(tb) };
+                        let ok = disc >= 0.0 && q != 0.0 && tt.is_finite();
                         t[l] = sel(ok, tt, 0.0);
                         let alive = b.status[l] == ALIVE;
                         b.status[l] = if alive && !ok && s.asphere.is_none() { code(MISSED) } else { b.status[l] };

@@ -376,9 +376,7 @@ pub fn to_toml_string(lens: &Lens, header_comments: &[String], with_semi_diamete
         }
         match &s.profile {
             Profile::Plane => o += "flat = true\n",
-            Profile::Sphere { curvature_per_mm } => {
-                o += &format!("radius_mm = {}\n", fmt_f(1.0 / curvature_per_mm))
-            }
+            Profile::Sphere { radius_mm, .. } => o += &format!("radius_mm = {}\n", fmt_f(*radius_mm)),
             Profile::EvenAsphere { radius_mm, .. } => o += &format!("radius_mm = {}\n", fmt_f(*radius_mm)),
         }
         o += &format!("thickness_mm = {}\n", fmt_f(s.thickness_mm));

@@ -6,7 +6,8 @@
 //! plane, of a ray from the axial object point (unit reduced angle; for infinity, a unit-height
 //! parallel ray): zero exactly when the paraxial image lies on the image plane. The object distance
 //! is measured from H_scene of the *same* state (paper Eq. 1), or from the image plane. Bracketing on
-//! the tabulated knots (then outward, up to p ∈ [−4, 5]), then bisection with secant steps
+//! the tabulated knots and a 1/32 grid over p ∈ [−4, 16] (the sign change nearest to [0, 1]; probes
+//! where a gap would turn negative are skipped), then bisection with secant steps
 //! (Illinois) to |Δp| ≤ 1e-14. Infinity is solved the same way (exactly parallel input ray).
 //! Optional refinement: minimum RMS spot of an exact on-axis bundle ([`refine_focus_rms`]).
 //!
@@ -91,42 +92,60 @@ pub fn focus(
         _ => {}
     }
     let f = |p: f64| -> Result<f64, OpticsError> { residual(&lens.state(p, zoom_mm)?, target) };
-    let mut knots: Vec<f64> = if lens.focus_positions.len() > 1 {
-        lens.focus_positions.clone()
-    } else {
-        vec![0.0, 1.0]
-    };
-    // outward probes for extrapolation
-    for e in [0.5, 1.0, 2.0, 4.0] {
-        knots.insert(0, -e);
-        knots.push(1.0 + e);
-    }
+    // probes: the tabulated states plus a grid of step 1/32 over [-4, 16] (states with a negative
+    // gap are skipped)
+    let mut knots: Vec<f64> = lens.focus_positions.clone();
+    knots.extend((0..=640).map(|k| -4.0 + k as f64 / 32.0));
     knots.sort_by(|a, b| a.total_cmp(b));
+    knots.dedup();
     // find the bracket nearest to [0, 1]
     let mut vals = Vec::with_capacity(knots.len());
     for &p in &knots {
         vals.push(lens.state(p, zoom_mm).ok().and_then(|s| residual(&s, target).ok()));
     }
-    let mut best: Option<(f64, f64, f64, f64)> = None;
-    let mut best_dist = f64::INFINITY;
+    let mut brackets: Vec<(f64, (f64, f64, f64, f64))> = Vec::new();
     for w in 0..knots.len() - 1 {
         if let (Some(a), Some(b)) = (vals[w], vals[w + 1]) {
             if a == 0.0 || a.signum() != b.signum() {
                 let mid = 0.5 * (knots[w] + knots[w + 1]);
                 let dist = if (0.0..=1.0).contains(&mid) { 0.0 } else { (mid - 0.5).abs() };
-                if dist < best_dist {
-                    best_dist = dist;
-                    best = Some((knots[w], a, knots[w + 1], b));
-                }
+                brackets.push((dist, (knots[w], a, knots[w + 1], b)));
             }
         }
     }
-    let Some((mut a, mut fa, mut b, mut fb)) = best else {
-        return Err(focus_err(
+    brackets.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let fail = || {
+        focus_err(
             lens,
-            format!("cannot focus at {target:?}: no focus parameter in [-4, 5] brings the image onto the image plane"),
-        ));
+            format!(
+                "cannot focus at {target:?}: no focus parameter in [-4, 16] brings the image onto the image plane{}",
+                if vals.iter().any(Option::is_none) {
+                    " (the focus group runs out of travel: beyond the feasible range a gap turns negative)"
+                } else {
+                    ""
+                }
+            ),
+        )
     };
+    // A sign change can also be a pole (H_scene at infinity near an afocal state): such brackets
+    // fail to converge to a small image error and the next bracket is tried.
+    for (_, br) in brackets {
+        if let Ok(sol) = solve_bracket(lens, target, zoom_mm, br, &f) {
+            if sol.image_error_mm.abs() < 1e-6 {
+                return Ok(sol);
+            }
+        }
+    }
+    Err(fail())
+}
+
+fn solve_bracket(
+    lens: &Lens,
+    target: FocusTarget,
+    zoom_mm: Option<f64>,
+    (mut a, mut fa, mut b, mut fb): (f64, f64, f64, f64),
+    f: &dyn Fn(f64) -> Result<f64, OpticsError>,
+) -> Result<FocusSolution, OpticsError> {
     // Illinois regula falsi
     let mut side = 0;
     for _ in 0..200 {

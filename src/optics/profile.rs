@@ -9,8 +9,8 @@
 //!   (conic constant `k`: k = 0 sphere, −1 < k < 0 prolate ellipse, k = −1 paraboloid, k < −1
 //!   hyperboloid, k > 0 oblate ellipse; coefficients A4…A20, mm^(1−2j)).
 //!
-//! Intersections: plane and sphere analytically (the root continuous with the vertex, computed in the
-//! cancellation-free form `t = −E / (B + sign(B)·sqrt(B² − cE))`); even aspheres by Newton iteration on
+//! Intersections: plane and sphere analytically (cancellation-free quadratic roots, the root on the vertex
+//! cap chosen as in pbrt); even aspheres by Newton iteration on
 //! `f(t) = z(t) − sag(r(t))`, started at the base-sphere hit, with a tolerance and an iteration cap
 //! (Spencer & Murty 1962; Welford, *Aberrations of Optical Systems*, §4).
 use glam::DVec3;
@@ -42,9 +42,13 @@ pub type AsphereCoefficients = [f64; 9];
 pub enum Profile {
     /// Flat surface perpendicular to the axis.
     Plane,
-    /// Sphere of curvature `curvature_per_mm` = 1/R (never zero: a flat is [`Profile::Plane`]).
+    /// Sphere of radius R (never infinite: a flat is [`Profile::Plane`]); both R (as written in the
+    /// prescription, kept exactly) and c = 1/R (used by the tracer) are stored. Build with
+    /// [`Profile::sphere`].
     Sphere {
-        /// Curvature 1/R in 1/mm; positive when the centre of curvature lies at +z.
+        /// Radius R in mm; positive when the centre of curvature lies at +z.
+        radius_mm: f64,
+        /// Curvature 1/R in 1/mm (= 1/radius_mm).
         curvature_per_mm: f64,
     },
     /// Even asphere: conic base of radius R plus A4…A20 polynomial terms.
@@ -71,6 +75,7 @@ impl Profile {
     /// A sphere of radius `radius_mm` (positive: centre at +z).
     pub fn sphere(radius_mm: f64) -> Self {
         Profile::Sphere {
+            radius_mm,
             curvature_per_mm: 1.0 / radius_mm,
         }
     }
@@ -80,7 +85,9 @@ impl Profile {
     pub fn curvature_per_mm(&self) -> f64 {
         match *self {
             Profile::Plane => 0.0,
-            Profile::Sphere { curvature_per_mm } => curvature_per_mm,
+            Profile::Sphere {
+                curvature_per_mm, ..
+            } => curvature_per_mm,
             Profile::EvenAsphere { radius_mm, .. } => 1.0 / radius_mm,
         }
     }
@@ -89,7 +96,7 @@ impl Profile {
     pub fn radius_mm(&self) -> Option<f64> {
         match *self {
             Profile::Plane => None,
-            Profile::Sphere { curvature_per_mm } => Some(1.0 / curvature_per_mm),
+            Profile::Sphere { radius_mm, .. } => Some(radius_mm),
             Profile::EvenAsphere { radius_mm, .. } => Some(radius_mm),
         }
     }
@@ -99,7 +106,7 @@ impl Profile {
     pub fn max_radius_mm(&self) -> f64 {
         match *self {
             Profile::Plane => f64::INFINITY,
-            Profile::Sphere { curvature_per_mm } => 1.0 / curvature_per_mm.abs(),
+            Profile::Sphere { radius_mm, .. } => radius_mm.abs(),
             Profile::EvenAsphere {
                 radius_mm, conic, ..
             } => {
@@ -118,7 +125,10 @@ impl Profile {
     pub fn sag_and_slope_rho(&self, rho: f64) -> Option<(f64, f64)> {
         match *self {
             Profile::Plane => Some((0.0, 0.0)),
-            Profile::Sphere { curvature_per_mm: c } => {
+            Profile::Sphere {
+                curvature_per_mm: c,
+                ..
+            } => {
                 let q2 = 1.0 - c * c * rho;
                 if q2 < 0.0 {
                     return None;
@@ -190,7 +200,10 @@ impl Profile {
                 }
                 Ok((-p.z / d.z, DVec3::Z))
             }
-            Profile::Sphere { curvature_per_mm: c } => {
+            Profile::Sphere {
+                curvature_per_mm: c,
+                ..
+            } => {
                 let t = sphere_t(c, p, d).ok_or(IntersectError::Missed)?;
                 let q = p + t * d;
                 let n = DVec3::new(-c * q.x, -c * q.y, 1.0 - c * q.z);
@@ -241,8 +254,11 @@ impl Profile {
     }
 }
 
-/// Root of `c t² + 2B t + E = 0` continuous with the vertex (plane limit c → 0), for the sphere
-/// `c(x²+y²+z²) − 2z = 0` and the line `p + t d` (|d| = 1).
+/// Intersection parameter of the line `p + t d` (|d| = 1) with the sphere `c(x²+y²+z²) − 2z = 0`:
+/// roots of `c t² + 2B t + E = 0`, computed without cancellation as `t_a = q/c`, `t_b = E/q` with
+/// `q = −(B + sign(B)·sqrt(B² − cE))`. The root on the cap through the vertex is chosen as in pbrt's
+/// `IntersectSphericalElement`: the nearer one when `(d_z > 0) XOR (c < 0)`, else the farther one
+/// (for c → 0, `t_a` → ±∞ and the plane root `t_b` is selected).
 #[inline]
 fn sphere_t(c: f64, p: DVec3, d: DVec3) -> Option<f64> {
     let b = c * p.dot(d) - d.z;
@@ -251,11 +267,14 @@ fn sphere_t(c: f64, p: DVec3, d: DVec3) -> Option<f64> {
     if disc < 0.0 {
         return None;
     }
-    let den = b + disc.sqrt().copysign(b);
-    if den == 0.0 {
+    let q = -(b + disc.sqrt().copysign(b));
+    if q == 0.0 {
         return None;
     }
-    Some(-e / den)
+    let (ta, tb) = (q / c, e / q);
+    let closer = (d.z > 0.0) ^ (c < 0.0);
+    let t = if closer { ta.min(tb) } else { ta.max(tb) };
+    t.is_finite().then_some(t)
 }
 
 #[cfg(test)]

@@ -255,7 +255,7 @@ pub fn run(cmd: LensCommand) -> anyhow::Result<()> {
                     format!("{} — {}", l.name, l.source),
                     format!("Converted from {} by `plenosim lens import`.", input.file_name().unwrap_or_default().to_string_lossy()),
                     "Clear semi-diameters are not in the source; they are sized at load time from the nominal".into(),
-                    "f-number, the 23.22 mm sensor half-diagonal and a 5 % margin (lenses/README.md).".into(),
+                    "f-number with the rule in the `apertures` line below (lenses/README.md).".into(),
                 ];
                 std::fs::write(&out, to_toml_string(&l, &header, false))
                     .with_context(|| format!("writing {}", out.display()))?;
