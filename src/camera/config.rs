@@ -182,7 +182,11 @@ pub fn prepare_lens(
             return Err(invalid("lens.focus", format!("must be a positive distance or \"infinity\", got {o}")));
         }
     }
-    let spec = ApertureSpec { f_number, field_image_height_mm: field_half_diagonal_mm, margin: 0.05 };
+    let spec = ApertureSpec {
+        f_number,
+        field_image_height_mm: field_half_diagonal_mm,
+        ..ApertureSpec::nominal(&lens)
+    };
     // The stop is sized for the f-number and every other clear aperture for the marginal and chief
     // rays; an f-number the lens cannot reach shows up as a clear aperture beyond its sag limit.
     size_apertures(&mut lens, spec, &[]).map_err(|e| {
