@@ -189,3 +189,38 @@ fn sign_of_errors_for_a_pupil_behind_h_cam() {
     // Eq. 16 at λ = 2: 30/(1000·(0.3 − 1) − 4·30) = −30/820.
     assert!((errors::err_s_tilde_lambda(&cam, 2.0).unwrap() + 30.0 / 820.0).abs() < 1e-12);
 }
+
+fn is_pole(r: Result<f64, ModelError>) -> bool {
+    matches!(r, Err(ModelError::Pole { .. }))
+}
+
+proptest! {
+    /// The pole locators point at real poles: the λ form fails there and changes sign across it.
+    #[test]
+    fn pole_locators(cam in camera(true)) {
+        if let Some(lp) = errors::err_o_tilde_pole_lambda(&cam).unwrap() {
+            prop_assert!(is_pole(errors::err_o_tilde_lambda(&cam, lp)));
+            let a = errors::err_o_tilde_lambda(&cam, lp * (1.0 - 1e-6)).unwrap();
+            let b = errors::err_o_tilde_lambda(&cam, lp * (1.0 + 1e-6)).unwrap();
+            prop_assert!(a * b < 0.0 && a.abs() > 1e3);
+            prop_assert!(cam.x_mm > 0.0);
+        } else {
+            prop_assert!(cam.x_mm <= 0.0);
+        }
+        if let Some(lp) = errors::err_s_tilde_pole_lambda(&cam).unwrap() {
+            prop_assert!(is_pole(errors::err_s_tilde_lambda(&cam, lp)));
+            let a = errors::err_s_tilde_lambda(&cam, lp * (1.0 - 1e-6)).unwrap();
+            let b = errors::err_s_tilde_lambda(&cam, lp * (1.0 + 1e-6)).unwrap();
+            prop_assert!(a * b < 0.0 && a.abs() > 1e3);
+            prop_assert!(cam.x_mm < 0.0);
+        } else {
+            prop_assert!(cam.x_mm >= 0.0);
+        }
+        match refocus::shift_pole_distance_mm(&cam).unwrap() {
+            Some(o) => prop_assert!(is_pole(refocus::shift_px(&cam, o))),
+            None => prop_assert!(cam.x_mm >= 0.0),
+        }
+        let s_inf = refocus::shift_at_infinity_px(&cam).unwrap();
+        prop_assert!(is_pole(refocus::distance_mm(&cam, s_inf)));
+    }
+}

@@ -150,3 +150,31 @@ pub fn err_s_tilde_lambda(cam: &SpcParams, lambda: f64) -> Result<f64, ModelErro
     }
     finite("ERR_S̃", x * (l - 1.0).powi(2) / (a - b))
 }
+
+/// λ of the pole of ERR_õ (Eq. 14), λ = 1 + o_f(d − X)/(X·d): beyond it the X = 0 distance model
+/// assigns no real distance to the correct shift. `None` if it is not at λ > 0 (X ≤ 0 or X = 0) or
+/// the camera is focused at infinity.
+pub fn err_o_tilde_pole_lambda(cam: &SpcParams) -> Result<Option<f64>, ModelError> {
+    cam.validate()?;
+    let o_f = cam.focus_distance_mm()?;
+    let (x, d) = (cam.x_mm, cam.d_mm);
+    if !o_f.is_finite() || x == 0.0 {
+        return Ok(None);
+    }
+    let l = 1.0 + o_f * (d - x) / (x * d);
+    Ok((l > 0.0).then_some(l))
+}
+
+/// λ of the pole of ERR_S̃ (Eq. 16), λ = o_f(X/f_M − 1)/X: beyond it the X = 0 shift refocuses
+/// the correct model past infinity. `None` if it is not at λ > 0 (0 ≤ X < f_M) or the camera is
+/// focused at infinity.
+pub fn err_s_tilde_pole_lambda(cam: &SpcParams) -> Result<Option<f64>, ModelError> {
+    cam.validate()?;
+    let o_f = cam.focus_distance_mm()?;
+    let (f, x) = (cam.f_main_mm, cam.x_mm);
+    if !o_f.is_finite() || x == 0.0 {
+        return Ok(None);
+    }
+    let l = o_f * (x / f - 1.0) / x;
+    Ok((l > 0.0).then_some(l))
+}

@@ -152,3 +152,22 @@ fn distance_with_delta(
     }
     Ok(o)
 }
+
+/// S(∞) = Δ(f_M − d)/(f_M − X), pixels: the shift that refocuses to infinity, i.e. the pole of
+/// Eq. 7. Shifts on the far side of it (S < S(∞) for X < f_M) have no real object distance.
+pub fn shift_at_infinity_px(cam: &SpcParams) -> Result<f64, ModelError> {
+    shift_px(cam, f64::INFINITY)
+}
+
+/// The object distance o = −f_M·X/(f_M − X) (mm) at the pole of Eq. 6, where the image lies in
+/// the exit pupil (α = 0); `None` when that distance is not a real object (≤ 0 or X = f_M), which
+/// is the case for 0 ≤ X < f_M.
+pub fn shift_pole_distance_mm(cam: &SpcParams) -> Result<Option<f64>, ModelError> {
+    cam.validate()?;
+    let (f, x) = (cam.f_main_mm, cam.x_mm);
+    if is_pole(f - x, f) {
+        return Ok(None);
+    }
+    let o = -f * x / (f - x);
+    Ok((o > 0.0).then_some(o))
+}
