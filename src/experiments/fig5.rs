@@ -342,22 +342,14 @@ fn plot(path: &Path, cfg: &Fig5Config, curves: &[Vec<Fig5Sample>]) -> Result<(),
                 let xf = curve.first().map_or(0.0, |s| s.x_over_f);
                 let color = curve_color(xf, x_min, x_max);
                 let width = if xf.abs() < 1e-9 { 3 } else { 2 };
-                // Split the curve where it leaves the plotted range or hits a pole.
-                let mut seg: Vec<(f64, f64)> = Vec::new();
-                let mut segments = Vec::new();
-                for s in curve {
-                    let v = [s.err_s, s.err_o_tilde, s.err_s_tilde][k];
-                    match v {
-                        Some(v) if v.abs() <= y => seg.push((s.lambda, v)),
-                        Some(v) => {
-                            seg.push((s.lambda, v.clamp(-y, y)));
-                            segments.push(std::mem::take(&mut seg));
-                        }
-                        None => segments.push(std::mem::take(&mut seg)),
-                    }
-                }
-                segments.push(seg);
-                for seg in segments.into_iter().filter(|s| s.len() > 1) {
+                let segments = report::clipped_segments(
+                    curve
+                        .iter()
+                        .map(|s| (s.lambda, [s.err_s, s.err_o_tilde, s.err_s_tilde][k])),
+                    -y,
+                    y,
+                );
+                for seg in segments {
                     chart
                         .draw_series(LineSeries::new(seg, color.stroke_width(width)))
                         .map_err(|e| perr(&e))?;

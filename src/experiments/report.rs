@@ -165,3 +165,28 @@ pub fn rel_link(path: &Path, base: &Path) -> String {
         .to_string_lossy()
         .replace('\\', "/")
 }
+
+/// Splits a sampled curve into drawable segments: a `None` value (a pole) ends a segment, and a
+/// value outside `[y_min, y_max]` is clamped to the edge and ends the segment, so a plot neither
+/// joins across a pole nor draws outside its axes.
+pub fn clipped_segments(
+    points: impl IntoIterator<Item = (f64, Option<f64>)>,
+    y_min: f64,
+    y_max: f64,
+) -> Vec<Vec<(f64, f64)>> {
+    let mut out = Vec::new();
+    let mut seg: Vec<(f64, f64)> = Vec::new();
+    for (x, v) in points {
+        match v {
+            Some(v) if v.is_finite() && (y_min..=y_max).contains(&v) => seg.push((x, v)),
+            Some(v) if v.is_finite() => {
+                seg.push((x, v.clamp(y_min, y_max)));
+                out.push(std::mem::take(&mut seg));
+            }
+            _ => out.push(std::mem::take(&mut seg)),
+        }
+    }
+    out.push(seg);
+    out.retain(|s| s.len() > 1);
+    out
+}
