@@ -34,12 +34,14 @@ proptest! {
         }
     }
 
-    /// Eq. 7 ↔ Eq. 22 for arbitrary shifts, including those Eq. 7 rejects: wherever Eq. 7 gives a
-    /// real distance, Hahne's geometry gives the same one.
+    /// Eq. 7 ↔ Eq. 22 for arbitrary shifts, including those Eq. 7 rejects: both give the same
+    /// distance, or both reject the shift (beyond infinity or at a pole).
     #[test]
     fn hahne_equals_eq7_any_shift(cam in camera(), s in -20.0..20.0f64) {
-        if let (Ok(o7), Ok(oh)) = (refocus::distance_mm(&cam, s), hahne::refocus_distance_mm(&cam, s)) {
-            prop_assert!((oh - o7).abs() <= 1e-7 * o7.abs());
+        match (refocus::distance_mm(&cam, s), hahne::refocus_distance_mm(&cam, s)) {
+            (Ok(o7), Ok(oh)) => prop_assert!((oh - o7).abs() <= 1e-7 * o7.abs(), "{oh} vs {o7}"),
+            (Err(_), Err(_)) => {}
+            (a, b) => prop_assert!(false, "Eq. 7 {a:?} vs Eq. 22 {b:?}"),
         }
     }
 

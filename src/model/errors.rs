@@ -62,7 +62,7 @@ pub fn err_s_lambda(cam: &SpcParams, lambda: f64) -> Result<f64, ModelError> {
 pub fn err_s_lambda_limit(cam: &SpcParams) -> Result<f64, ModelError> {
     let o_f = finite_focus("ERR_S(λ → ∞)", cam)?;
     let (x, d) = (cam.x_mm, cam.d_mm);
-    Ok(x / (o_f * (x / d - 1.0)))
+    finite("ERR_S limit", x / (o_f * (x / d - 1.0)))
 }
 
 /// ERR_õ(o) = (õ(S(o)) − o)/o in the closed form of Eq. 13:
@@ -162,7 +162,7 @@ pub fn err_o_tilde_pole_lambda(cam: &SpcParams) -> Result<Option<f64>, ModelErro
         return Ok(None);
     }
     let l = 1.0 + o_f * (d - x) / (x * d);
-    Ok((l > 0.0).then_some(l))
+    Ok((l.is_finite() && l > 0.0).then_some(l))
 }
 
 /// λ of the pole of ERR_S̃ (Eq. 16), λ = o_f(X/f_M − 1)/X: beyond it the X = 0 shift refocuses
@@ -176,5 +176,5 @@ pub fn err_s_tilde_pole_lambda(cam: &SpcParams) -> Result<Option<f64>, ModelErro
         return Ok(None);
     }
     let l = o_f * (x / f - 1.0) / x;
-    Ok((l > 0.0).then_some(l))
+    Ok((l.is_finite() && l > 0.0).then_some(l))
 }

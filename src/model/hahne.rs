@@ -69,8 +69,8 @@ pub fn chief_ray(cam: &SpcParams, j: i64, pixel_offset_mm: f64) -> Result<ChiefR
     let s_j = j as f64 * cam.d_ml_mm;
     let u = j as f64 * d_mli + pixel_offset_mm;
     Ok(ChiefRay {
-        slope: (s_j - u) / cam.f_m_mm,
-        y0_mm: s_j,
+        slope: finite("slope", (s_j - u) / cam.f_m_mm)?,
+        y0_mm: finite("s_j", s_j)?,
     })
 }
 
@@ -90,9 +90,19 @@ pub fn intersection_z_mm(cam: &SpcParams, s_px: f64) -> Result<f64, ModelError> 
 }
 
 /// Hahne et al.'s refocusing distance o = (1/f_M − 1/i)⁻¹ with i = d − z_i (Eq. 22), mm from
-/// H_scene, for a sub-aperture shift `s_px` (this crate's sign of S). Numerically equal to Eq. 7.
+/// H_scene, for a sub-aperture shift `s_px` (this crate's sign of S). Numerically equal to Eq. 7,
+/// with the same domain: a shift whose distance would be ≤ 0 is [`ModelError::OutOfDomain`].
 pub fn refocus_distance_mm(cam: &SpcParams, s_px: f64) -> Result<f64, ModelError> {
     let z_i = intersection_z_mm(cam, s_px)?;
     let i_mm = cam.d_mm - z_i;
-    thin_lens::object_distance_mm(cam.f_main_mm, i_mm)
+    let o = thin_lens::object_distance_mm(cam.f_main_mm, i_mm)?;
+    if o <= 0.0 {
+        return Err(ModelError::OutOfDomain {
+            equation: "Eq. 22 o(S)",
+            name: "s_px",
+            value: s_px,
+            reason: "no real object (o > 0) refocuses with this shift (beyond infinity)",
+        });
+    }
+    Ok(o)
 }

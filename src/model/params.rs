@@ -95,19 +95,19 @@ impl SpcParams {
     /// F = d − X: distance between the UV plane (exit pupil) and the ST plane (MLA), mm (Sec. 2.2).
     pub fn f_uv_st_mm(&self) -> Result<f64, ModelError> {
         self.validate()?;
-        Ok(self.d_mm - self.x_mm)
+        finite("F", self.d_mm - self.x_mm)
     }
 
     /// Δ = Δ_UV/Δ_ST = s_px·(d − X)/(f_m·d_ML) (Sec. 2.3, used in Eqs. 5–7), dimensionless.
     pub fn delta(&self) -> Result<f64, ModelError> {
         self.validate()?;
-        Ok(self.s_px_mm * (self.d_mm - self.x_mm) / (self.f_m_mm * self.d_ml_mm))
+        delta_checked(self.s_px_mm * (self.d_mm - self.x_mm) / (self.f_m_mm * self.d_ml_mm))
     }
 
     /// Δ̃ = Δ at X = 0 = s_px·d/(f_m·d_ML) (Eq. 8), dimensionless.
     pub fn delta_x0(&self) -> Result<f64, ModelError> {
         self.validate()?;
-        Ok(self.s_px_mm * self.d_mm / (self.f_m_mm * self.d_ml_mm))
+        delta_checked(self.s_px_mm * self.d_mm / (self.f_m_mm * self.d_ml_mm))
     }
 
     /// True when d = f_M (within 1e-12 relative): the camera is focused at infinity.
@@ -128,5 +128,20 @@ impl SpcParams {
     /// The same camera with X = 0 (the exit pupil moved into H_cam), the assumption of Eqs. 8–10.
     pub fn with_x0(&self) -> Self {
         Self { x_mm: 0.0, ..*self }
+    }
+}
+
+/// Δ must be finite and > 0 (it is a ratio of positive lengths; 0 or ∞ means the parameters are
+/// too extreme for f64).
+fn delta_checked(delta: f64) -> Result<f64, ModelError> {
+    if delta.is_finite() && delta > 0.0 {
+        Ok(delta)
+    } else {
+        Err(ModelError::InvalidParameter {
+            name: "delta",
+            value: delta,
+            reason:
+                "Δ = s_px(d − X)/(f_m·d_ML) under- or overflows: camera parameters out of range",
+        })
     }
 }

@@ -56,6 +56,13 @@ impl PertuzModel {
     }
 }
 
+fn checked(m: PertuzModel) -> Result<PertuzModel, ModelError> {
+    finite("o_f_mm", m.o_f_mm)?;
+    finite("a0", m.a0)?;
+    finite("a1", m.a1)?;
+    Ok(m)
+}
+
 /// The camera and focus distance the Pertuz-type models are evaluated with: `cam` and its o_f if
 /// finite; for a camera focused at infinity, a copy with d = f_M·o_f/(o_f − f_M) for
 /// o_f = [`INFINITE_FOCUS_APPROX_MM`] (d = f_M + ε, paper Eq. 33).
@@ -88,7 +95,7 @@ pub fn rho(cam: &SpcParams, o_mm: f64) -> Result<f64, ModelError> {
 pub fn pertuz_params(cam: &SpcParams) -> Result<PertuzModel, ModelError> {
     let (c, o_f) = model_camera(cam)?;
     let a0 = c.f_m_mm * c.d_ml_mm / (c.s_px_mm * c.d_mm);
-    Ok(PertuzModel {
+    checked(PertuzModel {
         o_f_mm: o_f,
         a0,
         a1: o_f * a0 / c.f_main_mm,
@@ -101,7 +108,7 @@ pub fn pertuz_params(cam: &SpcParams) -> Result<PertuzModel, ModelError> {
 pub fn corrected_params(cam: &SpcParams) -> Result<PertuzModel, ModelError> {
     let (c, o_f) = model_camera(cam)?;
     let delta = c.delta()?;
-    Ok(PertuzModel {
+    checked(PertuzModel {
         o_f_mm: o_f,
         a0: -c.x_mm / (delta * c.d_mm),
         a1: (c.f_main_mm - c.x_mm) / (delta * (c.d_mm - c.f_main_mm)),
@@ -113,7 +120,7 @@ pub fn corrected_params(cam: &SpcParams) -> Result<PertuzModel, ModelError> {
 /// from Eq. 10, f_M/(Δ̃(d − f_M)), and the paper's following sentence give f_m.)
 pub fn corrected_params_x0(cam: &SpcParams) -> Result<PertuzModel, ModelError> {
     let (c, o_f) = model_camera(cam)?;
-    Ok(PertuzModel {
+    checked(PertuzModel {
         o_f_mm: o_f,
         a0: 0.0,
         a1: o_f * c.f_m_mm * c.d_ml_mm / (c.d_mm * c.d_mm * c.s_px_mm),
@@ -133,7 +140,7 @@ pub fn a1_ratio_pertuz_over_corrected(cam: &SpcParams) -> Result<f64, ModelError
             reason: "X = f_M: the corrected a1 vanishes",
         });
     }
-    Ok((c.d_mm - c.x_mm) / den)
+    finite("a1 ratio", (c.d_mm - c.x_mm) / den)
 }
 
 /// One measurement of Experiment II used in the fit: a shift and the distance it belongs to.

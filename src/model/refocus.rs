@@ -39,7 +39,7 @@ pub fn alpha(cam: &SpcParams, o_mm: f64) -> Result<f64, ModelError> {
     let o = object_distance("o_mm", o_mm, true)?;
     let (f, x, d) = (cam.f_main_mm, cam.x_mm, cam.d_mm);
     if o == f64::INFINITY {
-        return Ok((f - x) / (d - x));
+        return finite("alpha", (f - x) / (d - x));
     }
     let den = (o - f) * (d - x);
     if is_pole(o - f, f) {
@@ -65,7 +65,7 @@ pub fn shift_from_alpha_px(cam: &SpcParams, alpha: f64) -> Result<f64, ModelErro
             reason: "α = 0: the virtual sensor lies in the exit pupil",
         });
     }
-    Ok(delta * (1.0 - 1.0 / alpha))
+    finite("S", delta * (1.0 - 1.0 / alpha))
 }
 
 /// S(o) = Δ·(o(f_M − d) + f_M·d)/(o(f_M − X) + f_M·X) (Eq. 6), pixels.
@@ -93,7 +93,7 @@ fn shift_with_delta(
     let o = object_distance("o_mm", o_mm, true)?;
     let (f, d) = (cam.f_main_mm, cam.d_mm);
     if o == f64::INFINITY {
-        return Ok(delta * (f - d) / (f - x));
+        return finite("S", delta * (f - d) / (f - x));
     }
     let den = o * (f - x) + f * x;
     if is_pole(den, o * f) {
@@ -169,5 +169,5 @@ pub fn shift_pole_distance_mm(cam: &SpcParams) -> Result<Option<f64>, ModelError
         return Ok(None);
     }
     let o = -f * x / (f - x);
-    Ok((o > 0.0).then_some(o))
+    Ok((o.is_finite() && o > 0.0).then_some(o))
 }
