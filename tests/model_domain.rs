@@ -92,11 +92,14 @@ proptest! {
         }
         ok_finite(pertuz::rho(&cam, v))?;
         ok_finite(pertuz::a1_ratio_pertuz_over_corrected(&cam))?;
-        for m in [pertuz::pertuz_params(&cam), pertuz::corrected_params(&cam), pertuz::corrected_params_x0(&cam)] {
-            if let Ok(m) = m {
-                prop_assert!(m.o_f_mm.is_finite() && m.a0.is_finite() && m.a1.is_finite(), "{m:?}");
-                ok_finite(m.distance_mm(v))?;
-            }
+        let direct = [
+            pertuz::pertuz_params(&cam),
+            pertuz::corrected_params(&cam),
+            pertuz::corrected_params_x0(&cam),
+        ];
+        for m in direct.into_iter().flatten() {
+            prop_assert!(m.o_f_mm.is_finite() && m.a0.is_finite() && m.a1.is_finite(), "{m:?}");
+            ok_finite(m.distance_mm(v))?;
         }
         let m = PertuzModel { o_f_mm: w, a0: v, a1: w };
         ok_finite(m.distance_mm(v))?;
