@@ -2,12 +2,19 @@
 //! writes CSV, PNG and a Markdown summary into an output directory and returns a report struct.
 //!
 //! - [`fig5`]: the error-model curves of the paper's Fig. 5 (Eqs. 12, 14, 16).
+//! - [`exp2`]: Experiment II, measured S vs Eq. 6 and measured o vs Eq. 7.
+//! - [`exp3`], [`exp4`]: Experiments III and IV, measured ERR_õ / ERR_S̃ vs Eqs. 13 / 15.
 //! - [`exp5`]: Experiment V, Table 2 (Pertuz et al., Eq. 32, fitted).
+//! - [`paper`]: the paper's published summary figures.
 //! - [`report`]: shared CSV/Markdown table and file helpers.
 
 pub mod error;
+pub mod exp2;
+pub mod exp3;
+pub mod exp4;
 pub mod exp5;
 pub mod fig5;
+pub mod paper;
 pub mod report;
 
 pub use error::ExperimentError;
