@@ -187,3 +187,67 @@ fn keep(dir: &std::path::Path, files: &[&str]) {
         }
     }
 }
+
+#[test]
+fn report_md_links_everything_and_pairs_paper_figures() {
+    use plenosim::experiments::summary::{self, ReproduceSummary};
+    use plenosim::experiments::{fig5, paper};
+    let dir = tempfile::tempdir().unwrap();
+    let (name, cam, os) = cams().remove(0);
+    let measured_shifts: Vec<ShiftDistance> = os
+        .iter()
+        .map(|&o| ShiftDistance {
+            s_px: s_ref(&cam, cam.x_mm, o) + 0.02,
+            o_mm: o,
+        })
+        .collect();
+    let e2 = exp2::run(
+        dir.path(),
+        &[Exp2Setup {
+            name: name.clone(),
+            camera: cam,
+            measured_shifts: measured_shifts.clone(),
+            measured_distances: measured_shifts.clone(),
+        }],
+    )
+    .unwrap();
+    let e3 = exp3::run(
+        dir.path(),
+        &[Exp3Setup {
+            name,
+            camera: cam,
+            measured_shifts,
+        }],
+    )
+    .unwrap();
+    let f5 = fig5::run(dir.path()).unwrap();
+    let s = ReproduceSummary {
+        title: "test run".into(),
+        fig5: Some(&f5),
+        exp2: Some(&e2),
+        exp3: Some(&e3),
+        extra_sections: vec![("Experiment I".into(), "not run".into())],
+        ..Default::default()
+    };
+    let t = summary::comparison_table(&s).unwrap();
+    assert_eq!(t.rows.len(), paper::PUBLISHED.len());
+    // Row 0: the pooled mean shift difference, ours 0.02 px by construction.
+    assert_eq!(t.rows[0][2], "0.00800");
+    assert_eq!(t.rows[0][3], "0.0200");
+    // Experiment IV and V were not run: empty cells.
+    let iv = t.rows.iter().find(|r| r[0] == "IV").unwrap();
+    assert_eq!(iv[3], "");
+    let path = summary::write_report_md(dir.path(), &s).unwrap();
+    let md = std::fs::read_to_string(&path).unwrap();
+    for f in [
+        "fig5.png",
+        "exp2_shift.png",
+        "exp2_distance.png",
+        "exp3.png",
+        "exp3_points.csv",
+    ] {
+        assert!(md.contains(&format!("]({f})")), "{f} not linked");
+        assert!(dir.path().join(f).exists());
+    }
+    assert!(md.contains("## Experiment I\n\nnot run"));
+}

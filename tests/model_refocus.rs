@@ -236,3 +236,19 @@ proptest! {
         prop_assert!(rel(thin_lens::object_distance_mm(f, i).unwrap(), o) < 1e-9);
     }
 }
+
+proptest! {
+    /// do/dS (closed form) against a central finite difference of Eq. 7.
+    #[test]
+    fn distance_sensitivity_matches_finite_difference(cam in camera(), o_rel in 1.5..50.0f64) {
+        let o = o_rel * cam.f_main_mm;
+        let s = refocus::shift_px(&cam, o).unwrap();
+        let h = 1e-6 * (1.0 + s.abs());
+        if let (Ok(a), Ok(b)) = (refocus::distance_mm(&cam, s + h), refocus::distance_mm(&cam, s - h)) {
+            let fd = (a - b) / (2.0 * h);
+            let g = refocus::distance_per_shift_mm_per_px(&cam, s).unwrap();
+            prop_assert!(g < 0.0);
+            prop_assert!((g - fd).abs() <= 1e-4 * fd.abs(), "{g} vs {fd}");
+        }
+    }
+}

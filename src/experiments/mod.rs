@@ -6,7 +6,8 @@
 //! - [`exp3`], [`exp4`]: Experiments III and IV, measured ERR_õ / ERR_S̃ vs Eqs. 13 / 15.
 //! - [`exp5`]: Experiment V, Table 2 (Pertuz et al., Eq. 32, fitted).
 //! - [`paper`]: the paper's published summary figures.
-//! - [`report`]: shared CSV/Markdown table and file helpers.
+//! - [`report`]: shared CSV/Markdown table, plot and file helpers.
+//! - [`summary`]: `REPORT.md` with the paper's published figures beside ours.
 
 pub mod error;
 pub mod exp2;
@@ -16,5 +17,6 @@ pub mod exp5;
 pub mod fig5;
 pub mod paper;
 pub mod report;
+pub mod summary;
 
 pub use error::ExperimentError;

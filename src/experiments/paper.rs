@@ -6,6 +6,8 @@ use serde::Serialize;
 /// One published number.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct PaperFigure {
+    /// Stable identifier (used to pair the figure with ours).
+    pub key: &'static str,
     /// Experiment label, e.g. `"II"`.
     pub experiment: &'static str,
     /// What is measured.
@@ -42,78 +44,91 @@ pub const EXP5_MAX_RMSE_GAP_MM: f64 = 1.75;
 /// All published summary figures, in report order.
 pub const PUBLISHED: &[PaperFigure] = &[
     PaperFigure {
+        key: "exp2_shift_mean",
         experiment: "II",
         quantity: "mean |S_meas − S(o)|, all setups",
         value: EXP2_MEAN_ABS_SHIFT_DIFF_PX,
         unit: "px",
     },
     PaperFigure {
+        key: "exp2_shift_var",
         experiment: "II",
         quantity: "variance of |S_meas − S(o)|, all setups",
         value: EXP2_VAR_ABS_SHIFT_DIFF,
         unit: "px",
     },
     PaperFigure {
+        key: "exp2_worst_shift_mean",
         experiment: "II",
         quantity: "worst setup (Olympus, finite): mean |S_meas − S(o)|",
         value: 0.04,
         unit: "px",
     },
     PaperFigure {
+        key: "exp2_finite_dist_mean",
         experiment: "II",
         quantity: "mean |o_meas − o(S)|/o(S), finite focus",
         value: EXP2_FINITE_MEAN_REL_DIST_DIFF_PERCENT,
         unit: "%",
     },
     PaperFigure {
+        key: "exp2_finite_dist_var",
         experiment: "II",
         quantity: "variance of it, finite focus",
         value: EXP2_FINITE_VAR_REL_DIST_DIFF_PERCENT,
         unit: "%",
     },
     PaperFigure {
+        key: "exp2_inf_dist_mean",
         experiment: "II",
         quantity: "mean |o_meas − o(S)|/o(S), infinite focus",
         value: EXP2_INFINITE_MEAN_REL_DIST_DIFF_PERCENT,
         unit: "%",
     },
     PaperFigure {
+        key: "exp2_inf_dist_var",
         experiment: "II",
         quantity: "variance of it, infinite focus",
         value: EXP2_INFINITE_VAR_REL_DIST_DIFF_PERCENT,
         unit: "%",
     },
     PaperFigure {
+        key: "exp2_worst_dist_mean",
         experiment: "II",
         quantity: "worst setup (Zeiss ∞): mean relative distance difference",
         value: 0.9,
         unit: "%",
     },
     PaperFigure {
+        key: "exp3_mean",
         experiment: "III",
         quantity: "mean |ERR_õ meas − Eq. 13|",
         value: EXP3_MEAN_ABS_ERR_DIFF,
         unit: "",
     },
     PaperFigure {
+        key: "exp3_var",
         experiment: "III",
         quantity: "variance of it",
         value: EXP3_VAR_ABS_ERR_DIFF,
         unit: "",
     },
     PaperFigure {
+        key: "exp4_mean",
         experiment: "IV",
         quantity: "mean |ERR_S̃ meas − Eq. 15|",
         value: EXP4_MEAN_ABS_ERR_DIFF,
         unit: "",
     },
     PaperFigure {
+        key: "exp4_var",
         experiment: "IV",
         quantity: "variance of it",
         value: EXP4_VAR_ABS_ERR_DIFF,
         unit: "",
     },
     PaperFigure {
+        key: "exp5_max_rmse_gap",
         experiment: "V",
         quantity: "max |RMSE(Eq. 32) − RMSE(fitted)|",
         value: EXP5_MAX_RMSE_GAP_MM,

@@ -171,3 +171,17 @@ pub fn shift_pole_distance_mm(cam: &SpcParams) -> Result<Option<f64>, ModelError
     let o = -f * x / (f - x);
     Ok((o.is_finite() && o > 0.0).then_some(o))
 }
+
+/// do/dS of Eq. 7 (mm per pixel of shift): −f_M²·Δ·(d − X)/(S(f_M − X) − Δ(f_M − d))².
+///
+/// The sensitivity of the refocusing distance to a shift error: a shift measured δS off moves
+/// the distance by ≈ |do/dS|·δS. It grows as S approaches S(∞) (the pole of Eq. 7), which is why
+/// cameras focused at infinity resolve far distances poorly (paper Sec. 5.3, II). Same domain as
+/// [`distance_mm`].
+pub fn distance_per_shift_mm_per_px(cam: &SpcParams, s_px: f64) -> Result<f64, ModelError> {
+    distance_mm(cam, s_px)?;
+    let delta = cam.delta()?;
+    let (f, x, d) = (cam.f_main_mm, cam.x_mm, cam.d_mm);
+    let den = s_px * (f - x) - delta * (f - d);
+    finite("do/dS", -f * f * delta * (d - x) / (den * den))
+}
