@@ -190,6 +190,8 @@ pub fn run_with(out_dir: &Path, cfg: &Fig5Config) -> Result<Fig5Report, Experime
             h.extend(lambda_headers.iter().map(String::as_str));
             if name.starts_with("ERR_S (") {
                 h.push("λ → ∞");
+            } else {
+                h.push("pole at λ");
             }
             Table::new(name, &h)
         })
@@ -208,8 +210,11 @@ pub fn run_with(out_dir: &Path, cfg: &Fig5Config) -> Result<Fig5Report, Experime
                     .iter()
                     .map(|s| fmt_opt([s.err_s, s.err_o_tilde, s.err_s_tilde][k], 4)),
             );
-            if k == 0 {
-                row.push(fmt_sig(lim, 4));
+            let cam = camera(cfg, xf)?;
+            match k {
+                0 => row.push(fmt_sig(lim, 4)),
+                1 => row.push(fmt_opt(errors::err_o_tilde_pole_lambda(&cam)?, 4)),
+                _ => row.push(fmt_opt(errors::err_s_tilde_pole_lambda(&cam)?, 4)),
             }
             t.push(row)?;
         }
@@ -241,7 +246,11 @@ pub fn run_with(out_dir: &Path, cfg: &Fig5Config) -> Result<Fig5Report, Experime
          rate set by X; ERR_S tends to a finite limit for λ → ∞ while the distance errors grow.\n\n",
         report::rel_link(&png_path, out_dir)
     ));
-    md.push_str("## Sample values\n\nERR_S's last column is lim λ→∞ ERR_S = X/(o_f(X/d − 1)).\n");
+    md.push_str(
+        "## Sample values\n\nERR_S's last column is lim λ→∞ ERR_S = X/(o_f(X/d − 1)); the other \
+         tables end with the λ of the model's pole (empty: none at λ > 0), beyond which the X = 0 \
+         model gives no real distance.\n",
+    );
     for t in &tables {
         md.push_str(&format!("\n### {}\n\n", t.name));
         md.push_str(&t.to_markdown());
