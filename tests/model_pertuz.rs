@@ -218,3 +218,44 @@ fn fit_and_model_errors() {
         Err(ModelError::Fit { .. })
     ));
 }
+
+#[test]
+fn fit_recovers_parameters_at_infinite_focus_scale() {
+    // o_f = 10⁶ m stand-in: a1 is ~10⁵, a0 ~10⁻²; the fit must handle both scales.
+    let truth = PertuzModel {
+        o_f_mm: pertuz::INFINITE_FOCUS_APPROX_MM,
+        a0: -0.026,
+        a1: 3.0e5,
+    };
+    let mut seed = 0xD1B5_4A32_D192_ED03u64;
+    let data: Vec<ShiftDistance> = (0..30)
+        .map(|k| {
+            let s = 0.3 + 3.5 * f64::from(k) / 29.0;
+            let o = truth.distance_from_shift_mm(s).unwrap();
+            ShiftDistance {
+                s_px: s,
+                o_mm: o * (1.0 + 2e-4 * noise(&mut seed)),
+            }
+        })
+        .collect();
+    let anchors = [
+        PertuzModel {
+            a0: 0.06,
+            a1: 3.3e5,
+            ..truth
+        },
+        PertuzModel {
+            a0: -0.05,
+            a1: 2.8e5,
+            ..truth
+        },
+    ];
+    let fit = pertuz::fit(&data, truth.o_f_mm, &anchors, &FitOptions::default()).unwrap();
+    assert!(
+        (fit.model.a0 - truth.a0).abs() < 2e-3,
+        "a0 = {}",
+        fit.model.a0
+    );
+    assert!(rel(fit.model.a1, truth.a1) < 5e-3, "a1 = {}", fit.model.a1);
+    assert!(fit.rmse_mm <= pertuz::rmse_mm(&truth, &data).unwrap() + 1e-9);
+}

@@ -110,7 +110,8 @@ pub fn corrected_params(cam: &SpcParams) -> Result<PertuzModel, ModelError> {
     let delta = c.delta()?;
     checked(PertuzModel {
         o_f_mm: o_f,
-        a0: -c.x_mm / (delta * c.d_mm),
+        // `+ 0.0` turns −0 (X = 0) into +0 for display.
+        a0: -c.x_mm / (delta * c.d_mm) + 0.0,
         a1: (c.f_main_mm - c.x_mm) / (delta * (c.d_mm - c.f_main_mm)),
     })
 }
