@@ -39,7 +39,7 @@ pub fn alpha(cam: &SpcParams, o_mm: f64) -> Result<f64, ModelError> {
     let o = object_distance("o_mm", o_mm, true)?;
     let (f, x, d) = (cam.f_main_mm, cam.x_mm, cam.d_mm);
     if o == f64::INFINITY {
-        return Ok((f - x) / (d - x));
+        return finite("alpha", (f - x) / (d - x));
     }
     let den = (o - f) * (d - x);
     if is_pole(o - f, f) {
@@ -65,7 +65,7 @@ pub fn shift_from_alpha_px(cam: &SpcParams, alpha: f64) -> Result<f64, ModelErro
             reason: "α = 0: the virtual sensor lies in the exit pupil",
         });
     }
-    Ok(delta * (1.0 - 1.0 / alpha))
+    finite("S", delta * (1.0 - 1.0 / alpha))
 }
 
 /// S(o) = Δ·(o(f_M − d) + f_M·d)/(o(f_M − X) + f_M·X) (Eq. 6), pixels.
@@ -93,7 +93,7 @@ fn shift_with_delta(
     let o = object_distance("o_mm", o_mm, true)?;
     let (f, d) = (cam.f_main_mm, cam.d_mm);
     if o == f64::INFINITY {
-        return Ok(delta * (f - d) / (f - x));
+        return finite("S", delta * (f - d) / (f - x));
     }
     let den = o * (f - x) + f * x;
     if is_pole(den, o * f) {
@@ -151,4 +151,37 @@ fn distance_with_delta(
         });
     }
     Ok(o)
+}
+
+/// S(∞) = Δ(f_M − d)/(f_M − X), pixels: the shift that refocuses to infinity, i.e. the pole of
+/// Eq. 7. Shifts on the far side of it (S < S(∞) for X < f_M) have no real object distance.
+pub fn shift_at_infinity_px(cam: &SpcParams) -> Result<f64, ModelError> {
+    shift_px(cam, f64::INFINITY)
+}
+
+/// The object distance o = −f_M·X/(f_M − X) (mm) at the pole of Eq. 6, where the image lies in
+/// the exit pupil (α = 0); `None` when that distance is not a real object (≤ 0 or X = f_M), which
+/// is the case for 0 ≤ X < f_M.
+pub fn shift_pole_distance_mm(cam: &SpcParams) -> Result<Option<f64>, ModelError> {
+    cam.validate()?;
+    let (f, x) = (cam.f_main_mm, cam.x_mm);
+    if is_pole(f - x, f) {
+        return Ok(None);
+    }
+    let o = -f * x / (f - x);
+    Ok((o.is_finite() && o > 0.0).then_some(o))
+}
+
+/// do/dS of Eq. 7 (mm per pixel of shift): −f_M²·Δ·(d − X)/(S(f_M − X) − Δ(f_M − d))².
+///
+/// The sensitivity of the refocusing distance to a shift error: a shift measured δS off moves
+/// the distance by ≈ |do/dS|·δS. It grows as S approaches S(∞) (the pole of Eq. 7), which is why
+/// cameras focused at infinity resolve far distances poorly (paper Sec. 5.3, II). Same domain as
+/// [`distance_mm`].
+pub fn distance_per_shift_mm_per_px(cam: &SpcParams, s_px: f64) -> Result<f64, ModelError> {
+    distance_mm(cam, s_px)?;
+    let delta = cam.delta()?;
+    let (f, x, d) = (cam.f_main_mm, cam.x_mm, cam.d_mm);
+    let den = s_px * (f - x) - delta * (f - d);
+    finite("do/dS", -f * f * delta * (d - x) / (den * den))
 }
