@@ -171,7 +171,8 @@ fn mic_deviation(camera: &Camera, mics: &[((u32, u32), (f64, f64))], x_mm: f64, 
 fn spc_mics_follow_the_exit_pupil_projection() {
     for (stem, f_number) in [("rodenstock-sironar-n-100mm-f5.6", 5.6), ("zeiss-batis-85mm-f1.8", 5.87)] {
         let camera = spc(stem, FocusSetting::INFINITY, Some(f_number), Sensor::preset("paper").unwrap(), 129);
-        let white = run(&camera, &UniformEmitter([1.0; 3]), &settings(4));
+        let spp: u32 = std::env::var("MIC_SPP").ok().and_then(|v| v.parse().ok()).unwrap_or(8);
+        let white = run(&camera, &UniformEmitter([1.0; 3]), &settings(spp));
         let mics = measured_mics(&camera, &white);
         let x = camera.first_order.x_mm;
         let with_x = mic_deviation(&camera, &mics, x, 0.25);

@@ -34,7 +34,10 @@ use serde::{Deserialize, Serialize};
 use super::mla::Mla;
 use super::sensor::Sensor;
 use super::CameraError;
-use crate::optics::aperture::{size_apertures, ApertureSpec};
+use glam::DVec3;
+
+use crate::optics::aperture::{set_f_number, size_apertures, ApertureSpec};
+use crate::optics::trace::{trace, Direction, Ray};
 use crate::optics::focus::{focus, object_z, FocusTarget};
 use crate::optics::paraxial::Conjugate;
 use crate::optics::{FirstOrder, Lens, LensState};
@@ -165,6 +168,33 @@ fn invalid(field: &str, reason: impl Into<String>) -> CameraError {
     CameraError::Invalid { field: field.into(), reason: reason.into() }
 }
 
+/// Vignetting allowed at full field when clear apertures are re-sized for a faster f-number (the
+/// fraction of the full-field beam width that a surface may clip; see `optics::aperture`).
+pub const RESIZE_VIGNETTING: f64 = 0.25;
+
+/// Checks that exact marginal rays of the axial beam at infinity (99.9 % of the entrance pupil, four
+/// azimuths) pass every clear aperture.
+fn check_axial_beam(lens: &Lens, f_number: f64, zoom_mm: Option<f64>) -> Result<(), CameraError> {
+    let design = lens.state(0.0, zoom_mm)?;
+    let ep = FirstOrder::compute(&design, Conjugate::Infinity)?;
+    let h = 0.999 * ep.entrance_pupil_radius_mm;
+    for (dx, dy) in [(1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0)] {
+        let ray = Ray::new(DVec3::new(dx * h, dy * h, -1.0), DVec3::Z);
+        // The stop itself may clip a ray at 99.9 % of the paraxial pupil (pupil aberration): that
+        // only shifts the exact f-number slightly. Any other surface clipping it vignettes the axis.
+        if let Some(k) = trace(&design, ray, Direction::Forward).surface().filter(|&k| k != design.stop_index) {
+            return Err(invalid(
+                "lens.f_number",
+                format!(
+                    "f/{f_number} cannot be set on {}: the axial beam is clipped at surface {:?} (clear semi-diameter {:.3} mm)",
+                    lens.name, design.surfaces[k].label, design.surfaces[k].semi_diameter_mm
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Loads the lens, sizes its apertures for `f_number` and the sensor's half-diagonal, and focuses it.
 /// Returns the lens, the state, and the first-order data at the focus conjugate.
 pub fn prepare_lens(
@@ -182,16 +212,23 @@ pub fn prepare_lens(
             return Err(invalid("lens.focus", format!("must be a positive distance or \"infinity\", got {o}")));
         }
     }
-    let spec = ApertureSpec {
-        f_number,
-        field_image_height_mm: field_half_diagonal_mm,
-        ..ApertureSpec::nominal(&lens)
-    };
-    // The stop is sized for the f-number and every other clear aperture for the marginal and chief
-    // rays; an f-number the lens cannot reach shows up as a clear aperture beyond its sag limit.
-    size_apertures(&mut lens, spec, &[]).map_err(|e| {
-        invalid("lens.f_number", format!("f/{f_number} cannot be set on {}: {e}", lens.name))
-    })?;
+    // The lens file sizes the clear apertures at its nominal f-number (lenses/README.md); here only
+    // the stop changes. For an f-number faster than nominal, the clear apertures are re-sized for it
+    // (as a lens sold faster than its patent figure is built). An f-number the lens cannot reach
+    // shows up as an axial marginal ray clipped by another surface, or as a sizing failure.
+    if f_number < lens.f_number {
+        let spec = ApertureSpec {
+            f_number,
+            field_image_height_mm: field_half_diagonal_mm,
+            margin: 0.05,
+            vignetting: RESIZE_VIGNETTING,
+        };
+        size_apertures(&mut lens, spec, &[]).map_err(|e| {
+            invalid("lens.f_number", format!("f/{f_number} cannot be set on {}: {e}", lens.name))
+        })?;
+    }
+    set_f_number(&mut lens, f_number, 0.0, zoom_mm)?;
+    check_axial_beam(&lens, f_number, zoom_mm)?;
     let target = match focus_setting.distance_mm() {
         Some(o) => FocusTarget::FromHScene(o),
         None => FocusTarget::Infinity,
