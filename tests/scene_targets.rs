@@ -131,7 +131,7 @@ fn chart_features_where_designed() {
         }
         // A box footprint spanning exactly four periods averages to half, wherever it sits.
         for shift in [0.0, 0.3, 0.71] {
-            let uv = DVec2::new(u0 + 0.1 + shift * p, 0.36);
+            let uv = DVec2::new(u0 + 0.1 + (shift - 0.5) * 0.5 * p, 0.36);
             assert!((c.radiance(uv, 4.0 * p) - 0.5).abs() < 1e-6, "k={k} shift={shift}");
         }
     }
