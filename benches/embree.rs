@@ -43,7 +43,11 @@ fn random_rays() -> Vec<Ray> {
     (0..N_RAYS)
         .map(|_| {
             let o = DVec3::new(20.0 * r.next_f64() - 10.0, 20.0 * r.next_f64() - 10.0, 0.0);
-            let p = DVec3::new((2.0 * r.next_f64() - 1.0) * HALF_MM, (2.0 * r.next_f64() - 1.0) * HALF_MM, Z_MM);
+            let p = DVec3::new(
+                (2.0 * r.next_f64() - 1.0) * HALF_MM,
+                (2.0 * r.next_f64() - 1.0) * HALF_MM,
+                Z_MM,
+            );
             Ray::new(o, (p - o).normalize())
         })
         .collect()
@@ -72,12 +76,21 @@ fn bench(c: &mut Criterion) {
     let quad = TriangleMesh::quad(2.0 * HALF_MM, 2.0 * HALF_MM)
         .transformed(&Transform::translation(DVec3::new(0.0, 0.0, Z_MM)));
     // 2 · 224 · (225 − 1) = 100 352 triangles; radius 50 mm fills the same square.
-    let sphere = uv_sphere(HALF_MM, 225, 224).transformed(&Transform::translation(DVec3::new(0.0, 0.0, Z_MM)));
+    let sphere = uv_sphere(HALF_MM, 225, 224)
+        .transformed(&Transform::translation(DVec3::new(0.0, 0.0, Z_MM)));
     let scenes = [("quad", commit(&quad)), ("mesh100k", commit(&sphere))];
     let rays = [("coherent", coherent_rays()), ("random", random_rays())];
     let pools: Vec<(usize, rayon::ThreadPool)> = [1usize, 2]
         .into_iter()
-        .map(|n| (n, rayon::ThreadPoolBuilder::new().num_threads(n).build().expect("pool")))
+        .map(|n| {
+            (
+                n,
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(n)
+                    .build()
+                    .expect("pool"),
+            )
+        })
         .collect();
 
     let mut g = c.benchmark_group("embree");
@@ -91,7 +104,9 @@ fn bench(c: &mut Criterion) {
                     b.iter(|| {
                         pool.install(|| {
                             rs.par_chunks(CHUNK)
-                                .map(|ch| ch.iter().filter(|r| scene.intersect(r).is_some()).count())
+                                .map(|ch| {
+                                    ch.iter().filter(|r| scene.intersect(r).is_some()).count()
+                                })
                                 .sum::<usize>()
                         })
                     })
@@ -111,9 +126,16 @@ fn bench(c: &mut Criterion) {
         }
     }
     for (ray_name, rs) in &rays {
-        g.bench_function(BenchmarkId::new("analytic_quad", format!("{ray_name}/1t")), |b| {
-            b.iter(|| rs.iter().filter(|r| analytic_quad(black_box(r)).is_some()).count())
-        });
+        g.bench_function(
+            BenchmarkId::new("analytic_quad", format!("{ray_name}/1t")),
+            |b| {
+                b.iter(|| {
+                    rs.iter()
+                        .filter(|r| analytic_quad(black_box(r)).is_some())
+                        .count()
+                })
+            },
+        );
     }
     g.finish();
 }

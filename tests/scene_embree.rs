@@ -2,7 +2,7 @@
 //! serial.
 use glam::{DVec2, DVec3};
 use plenosim::scene::housing::uv_sphere;
-use plenosim::scene::{Hit, ObjectId, Ray, Scene, SceneBuilder, TriangleMesh, Transform};
+use plenosim::scene::{Hit, ObjectId, Ray, Scene, SceneBuilder, Transform, TriangleMesh};
 use rayon::prelude::*;
 
 /// Small deterministic generator (SplitMix64) so the tests need no RNG crate.
@@ -26,7 +26,8 @@ const SPHERE_C: DVec3 = DVec3::new(250.0, 0.0, 800.0);
 const SPHERE_R: f64 = 50.0;
 
 fn plane_mesh() -> TriangleMesh {
-    TriangleMesh::quad(2.0 * HALF, 2.0 * HALF).transformed(&Transform::translation(DVec3::new(0.0, 0.0, PLANE_Z)))
+    TriangleMesh::quad(2.0 * HALF, 2.0 * HALF)
+        .transformed(&Transform::translation(DVec3::new(0.0, 0.0, PLANE_Z)))
 }
 
 fn sphere_mesh() -> TriangleMesh {
@@ -49,7 +50,11 @@ fn plane_hits_match_closed_form() {
     let mut checked = 0;
     let (mut max_dt_rel, mut max_duv) = (0.0f64, 0.0f64);
     while checked < 2000 {
-        let o = DVec3::new(rng.range(-20.0, 20.0), rng.range(-20.0, 20.0), rng.range(-50.0, 50.0));
+        let o = DVec3::new(
+            rng.range(-20.0, 20.0),
+            rng.range(-20.0, 20.0),
+            rng.range(-50.0, 50.0),
+        );
         let target = DVec2::new(rng.range(-0.98, 0.98) * HALF, rng.range(-0.98, 0.98) * HALF);
         // Keep away from the diagonal shared by the two triangles.
         if (target.y - target.x).abs() < 1e-3 {
@@ -62,20 +67,36 @@ fn plane_hits_match_closed_form() {
         let p = ray.at(t);
         // Triangles of TriangleMesh::quad: 0 = (v0, v2, v1), 1 = (v0, v3, v2) with
         // v0 = (−h, −h), v1 = (h, −h), v2 = (h, h), v3 = (−h, h).
-        let v = [DVec2::new(-HALF, -HALF), DVec2::new(HALF, -HALF), DVec2::new(HALF, HALF), DVec2::new(-HALF, HALF)];
-        let (prim, a, b, c) = if p.y < p.x { (0, v[0], v[2], v[1]) } else { (1, v[0], v[3], v[2]) };
+        let v = [
+            DVec2::new(-HALF, -HALF),
+            DVec2::new(HALF, -HALF),
+            DVec2::new(HALF, HALF),
+            DVec2::new(-HALF, HALF),
+        ];
+        let (prim, a, b, c) = if p.y < p.x {
+            (0, v[0], v[2], v[1])
+        } else {
+            (1, v[0], v[3], v[2])
+        };
         // Solve p − a = u (b − a) + w (c − a) by Cramer's rule.
         let (e1, e2, q) = (b - a, c - a, DVec2::new(p.x, p.y) - a);
         let det = e1.perp_dot(e2);
         let (u, w) = (q.perp_dot(e2) / det, e1.perp_dot(q) / det);
-        let hit = scene.intersect(&ray).unwrap_or_else(|| panic!("missed {ray:?}"));
+        let hit = scene
+            .intersect(&ray)
+            .unwrap_or_else(|| panic!("missed {ray:?}"));
         assert_eq!(hit.object, ObjectId(0));
         assert_eq!(hit.primitive, prim);
         // f32 geometry: a few ulps of the 600 mm path.
         max_dt_rel = max_dt_rel.max((hit.t - t).abs() / t);
         max_duv = max_duv.max((hit.u - u).abs()).max((hit.v - w).abs());
         assert!((hit.t - t).abs() <= 2e-6 * t, "t {} vs {t}", hit.t);
-        assert!((hit.u - u).abs() < 2e-5 && (hit.v - w).abs() < 2e-5, "uv ({}, {}) vs ({u}, {w})", hit.u, hit.v);
+        assert!(
+            (hit.u - u).abs() < 2e-5 && (hit.v - w).abs() < 2e-5,
+            "uv ({}, {}) vs ({u}, {w})",
+            hit.u,
+            hit.v
+        );
         // The quad faces −z; Embree's Ng of a z = const triangle has exactly zero x and y.
         assert_eq!(hit.normal, DVec3::NEG_Z);
         checked += 1;
@@ -120,21 +141,39 @@ fn sphere_hits_within_tessellation_bound() {
     let scene = b.commit().unwrap();
     let mut rng = Rng(7);
     for _ in 0..2000 {
-        let o = DVec3::new(rng.range(-30.0, 30.0), rng.range(-30.0, 30.0), rng.range(-30.0, 30.0));
+        let o = DVec3::new(
+            rng.range(-30.0, 30.0),
+            rng.range(-30.0, 30.0),
+            rng.range(-30.0, 30.0),
+        );
         // Aim inside the inner ball so both closed-form hits exist.
         let aim = SPHERE_C
-            + 0.97 * h_min * DVec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)).normalize_or_zero()
+            + 0.97
+                * h_min
+                * DVec3::new(
+                    rng.range(-1.0, 1.0),
+                    rng.range(-1.0, 1.0),
+                    rng.range(-1.0, 1.0),
+                )
+                .normalize_or_zero()
                 * rng.next_f64();
         let ray = Ray::new(o, (aim - o).normalize());
         let t_outer = ray_sphere(&ray, SPHERE_C, SPHERE_R).unwrap();
         let t_inner = ray_sphere(&ray, SPHERE_C, h_min).unwrap();
         let hit = scene.intersect(&ray).expect("hit");
         let eps = 1e-6 * t_outer; // f32 rounding
-        assert!(hit.t >= t_outer - eps && hit.t <= t_inner + eps, "t {} not in [{t_outer}, {t_inner}]", hit.t);
+        assert!(
+            hit.t >= t_outer - eps && hit.t <= t_inner + eps,
+            "t {} not in [{t_outer}, {t_inner}]",
+            hit.t
+        );
         let p = ray.at(hit.t);
         let radial = (p - SPHERE_C).normalize();
         let angle = hit.normal.dot(radial).clamp(-1.0, 1.0).acos();
-        assert!(angle <= normal_bound + 1e-5, "normal off by {angle} > {normal_bound}");
+        assert!(
+            angle <= normal_bound + 1e-5,
+            "normal off by {angle} > {normal_bound}"
+        );
         // Barycentrics reproduce the hit point on the hit triangle.
         let tri = mesh.triangles[hit.primitive as usize].map(|i| mesh.positions[i as usize]);
         let q = (1.0 - hit.u - hit.v) * tri[0] + hit.u * tri[1] + hit.v * tri[2];
@@ -183,7 +222,10 @@ fn batch_equals_single_and_ranges_are_respected() {
             assert!(h.is_none(), "t_far = 300 stops before everything");
         }
     }
-    assert!(hits > 300 && sphere_hits > 10, "{hits} hits, {sphere_hits} on the sphere");
+    assert!(
+        hits > 300 && sphere_hits > 10,
+        "{hits} hits, {sphere_hits} on the sphere"
+    );
     let mut short = vec![None; 2];
     assert!(scene.intersect_batch(&rays[..3], &mut short).is_err());
 }

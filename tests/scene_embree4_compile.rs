@@ -32,7 +32,8 @@ fn embree4_include_dir() -> Result<PathBuf, String> {
     let mut errors = Vec::new();
     for offline in [true, false] {
         let mut cmd = Command::new(cargo());
-        cmd.args(["metadata", "--format-version", "1", "--manifest-path"]).arg(&manifest);
+        cmd.args(["metadata", "--format-version", "1", "--manifest-path"])
+            .arg(&manifest);
         if offline {
             cmd.arg("--offline");
         }
@@ -45,13 +46,19 @@ fn embree4_include_dir() -> Result<PathBuf, String> {
             ));
             continue;
         }
-        let meta: serde_json::Value = serde_json::from_slice(&out.stdout).map_err(|e| e.to_string())?;
+        let meta: serde_json::Value =
+            serde_json::from_slice(&out.stdout).map_err(|e| e.to_string())?;
         let pkg = meta["packages"]
             .as_array()
             .and_then(|ps| ps.iter().find(|p| p["name"] == "embree4-sys"))
             .ok_or("cargo metadata lists no embree4-sys package")?;
-        let manifest_path = pkg["manifest_path"].as_str().ok_or("embree4-sys has no manifest_path")?;
-        let lib = Path::new(manifest_path).parent().ok_or("bad manifest path")?.join("lib");
+        let manifest_path = pkg["manifest_path"]
+            .as_str()
+            .ok_or("embree4-sys has no manifest_path")?;
+        let lib = Path::new(manifest_path)
+            .parent()
+            .ok_or("bad manifest path")?
+            .join("lib");
         if lib.join("embree4/rtcore.h").is_file() {
             return Ok(lib);
         }
@@ -73,13 +80,21 @@ fn shim_compiles_against_embree4_headers() {
     let args = |extra: &[&str]| {
         let mut c = Command::new(&cc);
         c.args(extra)
-            .args(["-std=c11", "-Wall", "-Wextra", "-Werror", "-DPLENOSIM_EMBREE4"])
+            .args([
+                "-std=c11",
+                "-Wall",
+                "-Wextra",
+                "-Werror",
+                "-DPLENOSIM_EMBREE4",
+            ])
             .arg(format!("-I{}", include.display()))
             .arg(format!("-I{}", root.join("ffi").display()))
             .arg(root.join("ffi/plenosim_embree.c"));
         c
     };
-    let out = args(&["-fsyntax-only"]).output().expect("running the C compiler");
+    let out = args(&["-fsyntax-only"])
+        .output()
+        .expect("running the C compiler");
     assert!(
         out.status.success(),
         "Embree 4 branch failed to compile against {}:\n{}",
@@ -93,5 +108,8 @@ fn shim_compiles_against_embree4_headers() {
     let text = String::from_utf8_lossy(&pre.stdout);
     assert!(text.contains("rtcInitIntersectArguments") && text.contains("RTCOccludedArguments"));
     assert!(text.contains(&format!("{}", include.join("embree4").display())));
-    assert!(!text.contains("rtcInitIntersectContext"), "Embree 3 API leaked into the v4 build");
+    assert!(
+        !text.contains("rtcInitIntersectContext"),
+        "Embree 3 API leaked into the v4 build"
+    );
 }

@@ -3,7 +3,9 @@
 //! Regenerate after changing `src/scene/housing.rs`:
 //! `PLENOSIM_REGENERATE_MESHES=1 cargo test --test scene_meshes`.
 use glam::DVec3;
-use plenosim::scene::housing::{camera_body, lens_barrel, shipped_meshes, uv_sphere, write_obj, write_shipped_meshes};
+use plenosim::scene::housing::{
+    camera_body, lens_barrel, shipped_meshes, uv_sphere, write_obj, write_shipped_meshes,
+};
 use plenosim::scene::obj::load_obj;
 use plenosim::scene::{Ray, SceneBuilder, TriangleMesh};
 use std::collections::HashMap;
@@ -30,13 +32,24 @@ fn shipped_meshes_match_the_generator() {
     let fresh = write_shipped_meshes(dir.path()).unwrap();
     for p in fresh {
         let name = p.file_name().unwrap();
-        let committed = std::fs::read(root().join("meshes").join(name))
-            .unwrap_or_else(|e| panic!("meshes/{}: {e} (regenerate, see module docs)", name.to_string_lossy()));
-        assert!(committed == std::fs::read(&p).unwrap(), "meshes/{} is stale", name.to_string_lossy());
+        let committed = std::fs::read(root().join("meshes").join(name)).unwrap_or_else(|e| {
+            panic!(
+                "meshes/{}: {e} (regenerate, see module docs)",
+                name.to_string_lossy()
+            )
+        });
+        assert!(
+            committed == std::fs::read(&p).unwrap(),
+            "meshes/{} is stale",
+            name.to_string_lossy()
+        );
     }
     let mut buf = Vec::new();
     write_obj(&sphere_for_tests(), "sphere", &mut buf).unwrap();
-    assert!(std::fs::read(&sphere_path).unwrap() == buf, "tests/data/scene/sphere.obj is stale");
+    assert!(
+        std::fs::read(&sphere_path).unwrap() == buf,
+        "tests/data/scene/sphere.obj is stale"
+    );
 }
 
 /// Every undirected edge is used exactly twice, once in each direction: a closed, consistently
@@ -85,17 +98,30 @@ fn camera_body_opening_lets_rays_in() {
     b.add_mesh(&m.positions, &m.triangles).unwrap();
     let s = b.commit().unwrap();
     // Through the opening (r = 20 < 32): reaches the back wall from inside; its normal is +z.
-    let h = s.intersect(&Ray::new(DVec3::new(20.0 * 0.6, 20.0 * 0.8, -100.0), DVec3::Z)).unwrap();
+    let h = s
+        .intersect(&Ray::new(
+            DVec3::new(20.0 * 0.6, 20.0 * 0.8, -100.0),
+            DVec3::Z,
+        ))
+        .unwrap();
     assert!((h.t - 170.0).abs() < 1e-4, "{h:?}");
     assert!((h.normal - DVec3::Z).length() < 1e-6);
     // Outside the opening (r = 40 > 32, inside the 120 × 90 box front): the front face, normal −z.
-    for p in [DVec3::new(40.0, 0.0, -100.0), DVec3::new(55.0, 40.0, -100.0), DVec3::new(-59.0, -44.0, -100.0)] {
-        let h = s.intersect(&Ray::new(p, DVec3::Z)).unwrap_or_else(|| panic!("missed at {p}"));
+    for p in [
+        DVec3::new(40.0, 0.0, -100.0),
+        DVec3::new(55.0, 40.0, -100.0),
+        DVec3::new(-59.0, -44.0, -100.0),
+    ] {
+        let h = s
+            .intersect(&Ray::new(p, DVec3::Z))
+            .unwrap_or_else(|| panic!("missed at {p}"));
         assert!((h.t - 100.0).abs() < 1e-4, "{p}: {h:?}");
         assert!((h.normal + DVec3::Z).length() < 1e-6, "{p}: {h:?}");
     }
     // Outside the box: nothing.
-    assert!(s.intersect(&Ray::new(DVec3::new(61.0, 0.0, -100.0), DVec3::Z)).is_none());
+    assert!(s
+        .intersect(&Ray::new(DVec3::new(61.0, 0.0, -100.0), DVec3::Z))
+        .is_none());
 }
 
 #[test]
@@ -112,6 +138,9 @@ fn shipped_meshes_reload_with_expected_bounds() {
             other => panic!("unexpected {other}"),
         };
         // 64 segments put vertices at multiples of 2π/64, including ±x and ±y (barrel).
-        assert!((b.min - expect.0).length() < 1e-5 && (b.max - expect.1).length() < 1e-5, "{name}: {b:?}");
+        assert!(
+            (b.min - expect.0).length() < 1e-5 && (b.max - expect.1).length() < 1e-5,
+            "{name}: {b:?}"
+        );
     }
 }

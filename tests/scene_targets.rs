@@ -25,7 +25,10 @@ fn supersampled_bright(n: u32, uv: DVec2, w: f64) -> f64 {
     let mut bright = 0;
     for i in 0..m {
         for j in 0..m {
-            let o = DVec2::new((i as f64 + 0.5) / m as f64 - 0.5, (j as f64 + 0.5) / m as f64 - 0.5);
+            let o = DVec2::new(
+                (i as f64 + 0.5) / m as f64 - 0.5,
+                (j as f64 + 0.5) / m as f64 - 0.5,
+            );
             bright += !star_is_dark(n, uv + w * o) as usize;
         }
     }
@@ -35,7 +38,11 @@ fn supersampled_bright(n: u32, uv: DVec2, w: f64) -> f64 {
 #[test]
 fn star_sectors_match_analytic_geometry() {
     for n in [4u32, 7, 16] {
-        let star = SiemensStar { spokes: n, dark: 0.1, bright: 0.8 };
+        let star = SiemensStar {
+            spokes: n,
+            dark: 0.1,
+            bright: 0.8,
+        };
         // Sector centres at radius 0.3: fully inside a sector for a small footprint.
         for k in 0..2 * n {
             let theta = (k as f64 + 0.5) * PI / n as f64;
@@ -79,21 +86,29 @@ fn star_through_embree_and_barycentrics() {
     // The default scene: 100 mm stars centred at (−60, 0, 500) and (60, 0, 700).
     let w: World = default_world().unwrap();
     assert_eq!(w.objects.len(), 2);
-    assert!(matches!(&w.objects[0].surface, Surface::Texture(t) if matches!(**t, Texture::SiemensStar(_))));
+    assert!(
+        matches!(&w.objects[0].surface, Surface::Texture(t) if matches!(**t, Texture::SiemensStar(_)))
+    );
     let centre = DVec3::new(-60.0, 0.0, 500.0);
     let mut checked = 0;
     for i in 0..400 {
         let theta = i as f64 * 0.0157 * 2.0 * PI;
         let r_mm = 5.0 + 40.0 * ((i * 53) % 97) as f64 / 97.0;
         let p = centre + r_mm * DVec3::new(theta.cos(), theta.sin(), 0.0);
-        let uv = DVec2::new((p.x - centre.x) / 100.0 + 0.5, (p.y - centre.y) / 100.0 + 0.5);
+        let uv = DVec2::new(
+            (p.x - centre.x) / 100.0 + 0.5,
+            (p.y - centre.y) / 100.0 + 0.5,
+        );
         // Skip points within 3 footprints (of 1/1024) of a sector edge.
         let phase = (theta.rem_euclid(2.0 * PI) * 4.0 / PI).fract();
         let d_uv = r_mm / 100.0 * (phase.min(1.0 - phase) * PI / 4.0).sin();
         if d_uv < 3.0 / 1024.0 {
             continue;
         }
-        let h = w.scene.intersect(&Ray::new(DVec3::ZERO, p)).expect("hit the star");
+        let h = w
+            .scene
+            .intersect(&Ray::new(DVec3::ZERO, p))
+            .expect("hit the star");
         let want = if star_is_dark(4, uv) { 0.0 } else { 1.0 };
         assert_eq!(w.hit_radiance(Some(&h))[0], want, "θ={theta} r={r_mm}");
         checked += 1;
@@ -103,13 +118,20 @@ fn star_through_embree_and_barycentrics() {
 
 #[test]
 fn chart_features_where_designed() {
-    let c = ResolutionChart { dark: 0.0, bright: 1.0 };
+    let c = ResolutionChart {
+        dark: 0.0,
+        bright: 1.0,
+    };
     let f = 1e-4;
     // Centre of the slanted square is dark; the square's corners are rotated by 5°.
     assert_eq!(c.radiance(DVec2::new(0.25, 0.75), f), 0.0);
     let (s, co) = 5f64.to_radians().sin_cos();
     let corner_local = DVec2::new(0.14, 0.14);
-    let inside = DVec2::new(0.25, 0.75) + DVec2::new(co * corner_local.x - s * corner_local.y, s * corner_local.x + co * corner_local.y);
+    let inside = DVec2::new(0.25, 0.75)
+        + DVec2::new(
+            co * corner_local.x - s * corner_local.y,
+            s * corner_local.x + co * corner_local.y,
+        );
     assert_eq!(c.radiance(inside, f), 0.0);
     // The unrotated corner (0.25 + 0.145, 0.75 − 0.145) lies outside the rotated square:
     // local coords rotate it by −5°, giving |y| ≈ 0.157 > 0.15.
@@ -126,13 +148,22 @@ fn chart_features_where_designed() {
             assert_eq!(c.radiance(DVec2::new(dark_u, 0.36), f), 0.0, "k={k} j={j}");
             assert_eq!(c.radiance(DVec2::new(light_u, 0.36), f), 1.0, "k={k} j={j}");
             // Horizontal bars: same along v from v = 0.05.
-            assert_eq!(c.radiance(DVec2::new(u0 + 0.1, 0.05 + (j as f64 + 0.25) * p), f), 0.0);
-            assert_eq!(c.radiance(DVec2::new(u0 + 0.1, 0.05 + (j as f64 + 0.75) * p), f), 1.0);
+            assert_eq!(
+                c.radiance(DVec2::new(u0 + 0.1, 0.05 + (j as f64 + 0.25) * p), f),
+                0.0
+            );
+            assert_eq!(
+                c.radiance(DVec2::new(u0 + 0.1, 0.05 + (j as f64 + 0.75) * p), f),
+                1.0
+            );
         }
         // A box footprint spanning exactly four periods averages to half, wherever it sits.
         for shift in [0.0, 0.3, 0.71] {
             let uv = DVec2::new(u0 + 0.1 + (shift - 0.5) * 0.5 * p, 0.36);
-            assert!((c.radiance(uv, 4.0 * p) - 0.5).abs() < 1e-6, "k={k} shift={shift}");
+            assert!(
+                (c.radiance(uv, 4.0 * p) - 0.5).abs() < 1e-6,
+                "k={k} shift={shift}"
+            );
         }
     }
 }

@@ -51,6 +51,8 @@ pub struct ObjModel {
 /// Reads all models of an OBJ file. Models without faces are skipped; a file with no faces at all
 /// is an error.
 pub fn load_obj(path: &Path) -> Result<Vec<ObjModel>, ObjError> {
+    // `..Default::default()` covers fields that exist only with some tobj features.
+    #[allow(clippy::needless_update)]
     let opts = tobj::LoadOptions {
         single_index: true,
         triangulate: true,

@@ -45,7 +45,11 @@ fn print_summary(title: &str, s: &SceneSummary, json: bool) -> anyhow::Result<()
             o.bounds.max.z
         );
     }
-    println!("  objects: {}, triangles: {}", s.objects.len(), s.triangle_count);
+    println!(
+        "  objects: {}, triangles: {}",
+        s.objects.len(),
+        s.triangle_count
+    );
     if let Some(b) = s.bounds {
         println!(
             "  bounds: [{:.1}, {:.1}, {:.1}] .. [{:.1}, {:.1}, {:.1}] mm",
