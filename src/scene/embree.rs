@@ -364,11 +364,14 @@ pub struct Scene {
     triangle_count: usize,
 }
 
-// SAFETY: Embree's API reference (rtcIntersect1 / rtcOccluded1, "Thread safety" of rtcCommitScene)
-// allows a committed scene to be traced by any number of threads concurrently, and devices and
-// scenes are reference counted with atomic operations, so handles may move between threads.
-// `Scene` exposes no way to modify the scene after commit. The only shared mutable state, the shim's
-// error record, is guarded by a mutex inside the shim.
+// SAFETY: Embree's rules (API reference, rtcCommitScene(3)): "Ray queries can be performed only
+// after committing all scene changes" and "the modification of a geometry, committing the scene,
+// and tracing of rays must always happen sequentially, and never at the same time"; the Embree
+// maintainers confirm that rtcIntersect*/rtcOccluded* may be called from many threads at once on a
+// committed scene (RenderKit/embree#207). `Scene` exists only after commit and offers no way to
+// modify the scene, so all concurrent use is tracing. Devices and scenes are reference counted
+// atomically by Embree (and by the shim for `pse_device`), so the handles may move between threads;
+// the shim's error record is guarded by a mutex.
 unsafe impl Send for Scene {}
 // SAFETY: see the `Send` impl: all `&self` methods are read-only traversals of a committed scene.
 unsafe impl Sync for Scene {}
@@ -531,6 +534,40 @@ mod tests {
             ),
             "{e:?}"
         );
+    }
+
+    #[test]
+    fn valid_config_works() {
+        let b = SceneBuilder::with_device_config(Some("threads=1")).unwrap();
+        assert_eq!(b.object_count(), 0);
+    }
+
+    #[test]
+    fn shim_errors_reach_rust_with_their_message() {
+        // Bypass the wrapper's index check: the shim records the error in the device's state,
+        // and `take_error` turns it into an EmbreeError once (then the state is clear).
+        let b = SceneBuilder::new().unwrap();
+        let v = [[0.0f32; 3]; 3];
+        let t = [[0u32, 1, 7]];
+        let mut id = 0u32;
+        // SAFETY: valid pointers and lengths (1 triangle, 3 vertices); the scene is uncommitted.
+        let code = unsafe {
+            sys::pse_scene_add_triangle_mesh(
+                b.scene.as_ptr(),
+                v.as_ptr().cast(),
+                3,
+                t.as_ptr().cast(),
+                1,
+                &mut id,
+            )
+        };
+        assert_eq!(code, sys::pse_error_code_PSE_ERROR_INVALID_ARGUMENT as i32);
+        let e = b.device.take_error("test").unwrap_err().to_string();
+        assert!(
+            e.contains("vertex index out of range") && e.contains("code 2"),
+            "{e}"
+        );
+        assert!(b.device.take_error("test").is_ok());
     }
 
     #[test]
