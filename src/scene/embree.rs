@@ -8,6 +8,23 @@
 //! Triangle convention (Embree's): a hit at barycentrics (u, v) on triangle (v0, v1, v2) is the point
 //! `(1 − u − v)·v0 + u·v1 + v·v2`; [`Hit::normal`] is the unit geometric normal along
 //! `(v1 − v0) × (v2 − v0)` (counter-clockwise winding faces the viewer), regardless of the ray side.
+//!
+//! ```
+//! use glam::DVec3;
+//! use plenosim::scene::{ObjectId, Ray, SceneBuilder};
+//!
+//! // One triangle in the plane z = 10, facing −z.
+//! let mut builder = SceneBuilder::new()?;
+//! let tri = [DVec3::new(-1.0, -1.0, 10.0), DVec3::new(0.0, 1.0, 10.0), DVec3::new(1.0, -1.0, 10.0)];
+//! let id = builder.add_mesh(&tri, &[[0, 1, 2]])?;
+//! let scene = builder.commit()?; // immutable, Send + Sync
+//! let hit = scene.intersect(&Ray::new(DVec3::ZERO, DVec3::Z)).expect("hit");
+//! assert_eq!(hit.object, id);
+//! assert!((hit.t - 10.0).abs() < 1e-5);
+//! assert!((hit.normal - DVec3::NEG_Z).length() < 1e-6);
+//! assert!(!scene.occluded(&Ray::with_range(DVec3::ZERO, DVec3::Z, 0.0, 9.0)));
+//! # Ok::<(), plenosim::scene::EmbreeError>(())
+//! ```
 #![allow(unsafe_code)]
 
 use super::sys;
