@@ -154,15 +154,20 @@ fn main() {
     println!("cargo:rustc-link-lib=dylib=embree{}", embree.major);
     println!("cargo:rustc-link-lib=dylib=pthread");
 
-    let bindings = bindgen::Builder::default()
+    let builder = bindgen::Builder::default()
         .header("ffi/plenosim_embree.h")
         .allowlist_function("pse_.*")
         .allowlist_type("pse_.*")
         .allowlist_var("PSE_.*")
         .default_enum_style(bindgen::EnumVariation::Consts)
-        .layout_tests(true)
-        .generate()
-        .unwrap_or_else(|e| panic!("bindgen failed on ffi/plenosim_embree.h: {e}. {INSTALL_HINT}"));
+        .layout_tests(true);
+    // bindgen panics ("Unable to find libclang") when libclang is missing; turn that into our hint.
+    let bindings =
+        match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| builder.generate())) {
+            Ok(Ok(b)) => b,
+            Ok(Err(e)) => panic!("bindgen failed on ffi/plenosim_embree.h: {e}. {INSTALL_HINT}"),
+            Err(_) => panic!("bindgen could not load libclang. {INSTALL_HINT}"),
+        };
     let out = PathBuf::from(env::var("OUT_DIR").expect("OUT_DIR is set by cargo"));
     bindings
         .write_to_file(out.join("plenosim_embree_sys.rs"))
