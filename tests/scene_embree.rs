@@ -178,6 +178,13 @@ fn sphere_hits_within_tessellation_bound() {
         let tri = mesh.triangles[hit.primitive as usize].map(|i| mesh.positions[i as usize]);
         let q = (1.0 - hit.u - hit.v) * tri[0] + hit.u * tri[1] + hit.v * tri[2];
         assert!((q - p).length() < 1e-3, "barycentric point {q} vs {p}");
+        // Vertex normals are the unit radial directions n_i, and p − c = R·Σ w_i n_i with the same
+        // barycentric weights, so the interpolated normal is parallel to p − c (to f32 rounding).
+        let ns = mesh.normal_at(hit.primitive, hit.u, hit.v).unwrap();
+        assert!(
+            ns.dot(radial).clamp(-1.0, 1.0).acos() < 1e-4,
+            "{ns} vs {radial}"
+        );
     }
 }
 

@@ -108,6 +108,14 @@ impl TriangleMesh {
         Some((1.0 - u - v) * t(0)? + u * t(1)? + v * t(2)?)
     }
 
+    /// Interpolated unit shading normal at barycentrics (u, v) of triangle `primitive`, `None`
+    /// without per-vertex normals or for a bad primitive index.
+    pub fn normal_at(&self, primitive: u32, u: f64, v: f64) -> Option<DVec3> {
+        let tri = self.triangles.get(primitive as usize)?;
+        let n = |k: usize| self.normals.get(tri[k] as usize).copied();
+        Some(((1.0 - u - v) * n(0)? + u * n(1)? + v * n(2)?).normalize_or_zero())
+    }
+
     /// The mesh with `transform` applied to positions and (by the inverse transpose) normals.
     pub fn transformed(&self, transform: &Transform) -> Self {
         let m = transform.to_affine();
