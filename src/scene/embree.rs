@@ -8,6 +8,23 @@
 //! Triangle convention (Embree's): a hit at barycentrics (u, v) on triangle (v0, v1, v2) is the point
 //! `(1 − u − v)·v0 + u·v1 + v·v2`; [`Hit::normal`] is the unit geometric normal along
 //! `(v1 − v0) × (v2 − v0)` (counter-clockwise winding faces the viewer), regardless of the ray side.
+//!
+//! ```
+//! use glam::DVec3;
+//! use plenosim::scene::{ObjectId, Ray, SceneBuilder};
+//!
+//! // One triangle in the plane z = 10, facing −z.
+//! let mut builder = SceneBuilder::new()?;
+//! let tri = [DVec3::new(-1.0, -1.0, 10.0), DVec3::new(0.0, 1.0, 10.0), DVec3::new(1.0, -1.0, 10.0)];
+//! let id = builder.add_mesh(&tri, &[[0, 1, 2]])?;
+//! let scene = builder.commit()?; // immutable, Send + Sync
+//! let hit = scene.intersect(&Ray::new(DVec3::ZERO, DVec3::Z)).expect("hit");
+//! assert_eq!(hit.object, id);
+//! assert!((hit.t - 10.0).abs() < 1e-5);
+//! assert!((hit.normal - DVec3::NEG_Z).length() < 1e-6);
+//! assert!(!scene.occluded(&Ray::with_range(DVec3::ZERO, DVec3::Z, 0.0, 9.0)));
+//! # Ok::<(), plenosim::scene::EmbreeError>(())
+//! ```
 #![allow(unsafe_code)]
 
 use super::sys;
@@ -364,11 +381,14 @@ pub struct Scene {
     triangle_count: usize,
 }
 
-// SAFETY: Embree's API reference (rtcIntersect1 / rtcOccluded1, "Thread safety" of rtcCommitScene)
-// allows a committed scene to be traced by any number of threads concurrently, and devices and
-// scenes are reference counted with atomic operations, so handles may move between threads.
-// `Scene` exposes no way to modify the scene after commit. The only shared mutable state, the shim's
-// error record, is guarded by a mutex inside the shim.
+// SAFETY: Embree's rules (API reference, rtcCommitScene(3)): "Ray queries can be performed only
+// after committing all scene changes" and "the modification of a geometry, committing the scene,
+// and tracing of rays must always happen sequentially, and never at the same time"; the Embree
+// maintainers confirm that rtcIntersect*/rtcOccluded* may be called from many threads at once on a
+// committed scene (RenderKit/embree#207). `Scene` exists only after commit and offers no way to
+// modify the scene, so all concurrent use is tracing. Devices and scenes are reference counted
+// atomically by Embree (and by the shim for `pse_device`), so the handles may move between threads;
+// the shim's error record is guarded by a mutex.
 unsafe impl Send for Scene {}
 // SAFETY: see the `Send` impl: all `&self` methods are read-only traversals of a committed scene.
 unsafe impl Sync for Scene {}
@@ -531,6 +551,40 @@ mod tests {
             ),
             "{e:?}"
         );
+    }
+
+    #[test]
+    fn valid_config_works() {
+        let b = SceneBuilder::with_device_config(Some("threads=1")).unwrap();
+        assert_eq!(b.object_count(), 0);
+    }
+
+    #[test]
+    fn shim_errors_reach_rust_with_their_message() {
+        // Bypass the wrapper's index check: the shim records the error in the device's state,
+        // and `take_error` turns it into an EmbreeError once (then the state is clear).
+        let b = SceneBuilder::new().unwrap();
+        let v = [[0.0f32; 3]; 3];
+        let t = [[0u32, 1, 7]];
+        let mut id = 0u32;
+        // SAFETY: valid pointers and lengths (1 triangle, 3 vertices); the scene is uncommitted.
+        let code = unsafe {
+            sys::pse_scene_add_triangle_mesh(
+                b.scene.as_ptr(),
+                v.as_ptr().cast(),
+                3,
+                t.as_ptr().cast(),
+                1,
+                &mut id,
+            )
+        };
+        assert_eq!(code, sys::pse_error_code_PSE_ERROR_INVALID_ARGUMENT as i32);
+        let e = b.device.take_error("test").unwrap_err().to_string();
+        assert!(
+            e.contains("vertex index out of range") && e.contains("code 2"),
+            "{e}"
+        );
+        assert!(b.device.take_error("test").is_ok());
     }
 
     #[test]
