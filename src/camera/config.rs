@@ -37,9 +37,9 @@ use super::CameraError;
 use glam::DVec3;
 
 use crate::optics::aperture::{set_f_number, size_apertures, ApertureSpec};
-use crate::optics::trace::{trace, Direction, Ray};
 use crate::optics::focus::{focus, object_z, FocusTarget};
 use crate::optics::paraxial::Conjugate;
+use crate::optics::trace::{trace, Direction, Ray};
 use crate::optics::{FirstOrder, Lens, LensState};
 
 /// Focus distance in a camera file: a number (mm from H_scene) or the string `"infinity"`.
@@ -165,7 +165,10 @@ pub struct Camera {
 }
 
 fn invalid(field: &str, reason: impl Into<String>) -> CameraError {
-    CameraError::Invalid { field: field.into(), reason: reason.into() }
+    CameraError::Invalid {
+        field: field.into(),
+        reason: reason.into(),
+    }
 }
 
 /// Vignetting allowed at full field when clear apertures are re-sized for a faster f-number (the
@@ -182,7 +185,10 @@ fn check_axial_beam(lens: &Lens, f_number: f64, zoom_mm: Option<f64>) -> Result<
         let ray = Ray::new(DVec3::new(dx * h, dy * h, -1.0), DVec3::Z);
         // The stop itself may clip a ray at 99.9 % of the paraxial pupil (pupil aberration): that
         // only shifts the exact f-number slightly. Any other surface clipping it vignettes the axis.
-        if let Some(k) = trace(&design, ray, Direction::Forward).surface().filter(|&k| k != design.stop_index) {
+        if let Some(k) = trace(&design, ray, Direction::Forward)
+            .surface()
+            .filter(|&k| k != design.stop_index)
+        {
             return Err(invalid(
                 "lens.f_number",
                 format!(
@@ -205,11 +211,17 @@ pub fn prepare_lens(
     field_half_diagonal_mm: f64,
 ) -> Result<(Lens, LensState, FirstOrder), CameraError> {
     if !(f_number.is_finite() && f_number > 0.0) {
-        return Err(invalid("lens.f_number", format!("must be positive, got {f_number}")));
+        return Err(invalid(
+            "lens.f_number",
+            format!("must be positive, got {f_number}"),
+        ));
     }
     if let Some(o) = focus_setting.distance_mm() {
         if !(o.is_finite() && o > 0.0) {
-            return Err(invalid("lens.focus", format!("must be a positive distance or \"infinity\", got {o}")));
+            return Err(invalid(
+                "lens.focus",
+                format!("must be a positive distance or \"infinity\", got {o}"),
+            ));
         }
     }
     // The lens file sizes the clear apertures at its nominal f-number (lenses/README.md); here only
@@ -224,7 +236,10 @@ pub fn prepare_lens(
             vignetting: RESIZE_VIGNETTING,
         };
         size_apertures(&mut lens, spec, &[]).map_err(|e| {
-            invalid("lens.f_number", format!("f/{f_number} cannot be set on {}: {e}", lens.name))
+            invalid(
+                "lens.f_number",
+                format!("f/{f_number} cannot be set on {}: {e}", lens.name),
+            )
         })?;
     }
     set_f_number(&mut lens, f_number, 0.0, zoom_mm)?;
@@ -246,17 +261,25 @@ pub fn prepare_lens(
 impl Camera {
     /// Reads and resolves a camera file; relative paths resolve against its directory.
     pub fn load(path: &Path) -> Result<Camera, CameraError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| CameraError::Io { path: path.to_path_buf(), source: e })?;
-        let file: CameraFile = toml::from_str(&text)
-            .map_err(|e| CameraError::Parse { path: path.to_path_buf(), reason: e.to_string() })?;
+        let text = std::fs::read_to_string(path).map_err(|e| CameraError::Io {
+            path: path.to_path_buf(),
+            source: e,
+        })?;
+        let file: CameraFile = toml::from_str(&text).map_err(|e| CameraError::Parse {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        })?;
         let base = path.parent().unwrap_or(Path::new("."));
         Camera::from_file(file, base).map_err(|e| e.in_file(path))
     }
 
     /// Resolves a parsed camera file; `base` is the directory relative lens paths start from.
     pub fn from_file(file: CameraFile, base: &Path) -> Result<Camera, CameraError> {
-        let sensor = Sensor::new(file.sensor.width_px, file.sensor.height_px, file.sensor.s_px_mm)?;
+        let sensor = Sensor::new(
+            file.sensor.width_px,
+            file.sensor.height_px,
+            file.sensor.s_px_mm,
+        )?;
         let lens_path = base.join(&file.lens.file);
         let lens = crate::optics::file::load_lens(&lens_path)?;
         let (lens, state, first_order) = prepare_lens(
@@ -285,15 +308,25 @@ impl Camera {
                 if !(m.mla_to_sensor_mm.is_finite() && m.mla_to_sensor_mm > 0.0) {
                     return Err(invalid(
                         "mla.mla_to_sensor_mm",
-                        format!("the MLA must lie in front of the sensor (gap {} mm)", m.mla_to_sensor_mm),
+                        format!(
+                            "the MLA must lie in front of the sensor (gap {} mm)",
+                            m.mla_to_sensor_mm
+                        ),
                     ));
                 }
                 let back_z_mm = sensor_z_mm - m.mla_to_sensor_mm;
                 let front_z_mm = back_z_mm - m.mla.thickness_mm;
                 if front_z_mm <= last_z {
-                    return Err(invalid("mla.mla_to_sensor_mm", "the MLA would lie inside the main lens"));
+                    return Err(invalid(
+                        "mla.mla_to_sensor_mm",
+                        "the MLA would lie inside the main lens",
+                    ));
                 }
-                Some(PlacedMla { mla: m.mla, front_z_mm, back_z_mm })
+                Some(PlacedMla {
+                    mla: m.mla,
+                    front_z_mm,
+                    back_z_mm,
+                })
             }
         };
         Ok(Camera {
@@ -324,6 +357,9 @@ impl Camera {
         let tmp = path.with_extension("toml.tmp");
         std::fs::write(&tmp, text)
             .and_then(|_| std::fs::rename(&tmp, path))
-            .map_err(|e| CameraError::Io { path: path.to_path_buf(), source: e })
+            .map_err(|e| CameraError::Io {
+                path: path.to_path_buf(),
+                source: e,
+            })
     }
 }

@@ -3,7 +3,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use clap::Subcommand;
-use plenosim::camera::{design_spc, Camera, DesignRequest, FocusSetting, Sensor};
+use plenosim::camera::{
+    conventional_camera, design_spc, Camera, DesignRequest, FocusSetting, Sensor,
+};
 
 /// Camera subcommands.
 #[derive(Subcommand)]
@@ -31,6 +33,9 @@ pub enum CameraCommand {
         /// MLA thickness, mm.
         #[arg(long, default_value_t = 0.1)]
         mla_thickness_mm: f64,
+        /// A conventional camera instead: no MLA, the sensor at the image plane.
+        #[arg(long)]
+        conventional: bool,
         /// Output camera file.
         #[arg(short, long)]
         output: PathBuf,
@@ -56,13 +61,29 @@ pub fn run(cmd: CameraCommand) -> anyhow::Result<()> {
             sensor,
             microlenses,
             mla_thickness_mm,
+            conventional,
             output,
             json,
         } => {
             let lens_data = plenosim::optics::file::load_lens(&lens)?;
             let focus = focus_mm.map_or(FocusSetting::INFINITY, FocusSetting::Distance);
-            let out_dir = output.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-            let mut req = DesignRequest::new(relative_to(&lens, out_dir)?, lens_data, focus, Sensor::preset(&sensor)?);
+            let out_dir = output
+                .parent()
+                .filter(|p| !p.as_os_str().is_empty())
+                .unwrap_or(Path::new("."));
+            let lens_file = relative_to(&lens, out_dir)?;
+            let sensor = Sensor::preset(&sensor)?;
+            if conventional {
+                let file =
+                    conventional_camera(lens_file, &lens_data, focus, zoom_mm, f_number, sensor)?;
+                Camera::write_file(&file, &output)?;
+                let cam = Camera::load(&output)
+                    .with_context(|| format!("re-reading {}", output.display()))?;
+                print!("{}", cam.first_order);
+                println!("\nwrote {}", output.display());
+                return Ok(());
+            }
+            let mut req = DesignRequest::new(lens_file, lens_data, focus, sensor);
             req.zoom_mm = zoom_mm;
             req.f_number = f_number;
             req.microlenses = microlenses;
@@ -84,7 +105,13 @@ pub fn run(cmd: CameraCommand) -> anyhow::Result<()> {
             println!("{}", cam.name);
             println!("lens: {} ({})", cam.lens.name, cam.lens_path.display());
             print!("{}", cam.first_order);
-            println!("sensor: {} × {} px of {} mm, at {:.4} mm from the stop", cam.sensor.width_px, cam.sensor.height_px, cam.sensor.s_px_mm, cam.sensor_z_mm - cam.state.stop_z_mm());
+            println!(
+                "sensor: {} × {} px of {} mm, at {:.4} mm from the stop",
+                cam.sensor.width_px,
+                cam.sensor.height_px,
+                cam.sensor.s_px_mm,
+                cam.sensor_z_mm - cam.state.stop_z_mm()
+            );
             if let (Some(m), Some(d)) = (cam.mla, cam.d_mm()) {
                 let k = plenosim::camera::raygen::mic_magnification(&cam).expect("MLA present");
                 println!(
