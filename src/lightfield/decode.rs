@@ -120,8 +120,9 @@ fn check_finite(img: &PlanarImage, what: &str) -> Result<(), LightFieldError> {
 fn centroid(m: &[f32], w: usize, h: usize, start: [f64; 2], radius: f64) -> Option<[f64; 2]> {
     let mut c = start;
     for _ in 0..6 {
-        let (x0, x1) = ((c[0] - radius).floor(), (c[0] + radius).ceil());
-        let (y0, y1) = ((c[1] - radius).floor(), (c[1] + radius).ceil());
+        // Pixels at distance ≥ radius have zero weight, so the window is [c − r, c + r] rounded inward.
+        let (x0, x1) = ((c[0] - radius).ceil(), (c[0] + radius).floor());
+        let (y0, y1) = ((c[1] - radius).ceil(), (c[1] + radius).floor());
         if x0 < 0.0 || y0 < 0.0 || x1 > (w - 1) as f64 || y1 > (h - 1) as f64 {
             return None;
         }
@@ -440,7 +441,7 @@ impl Decoder {
         }
         let grid = detect_mics(white, opts)?;
         let n_views = match opts.views {
-            Some(v) if v % 2 == 1 && v as f64 <= grid.pitch_px + 1e-6 => v,
+            Some(v) if v % 2 == 1 && v as f64 <= grid.pitch_px + 0.01 => v,
             Some(v) => {
                 return Err(LightFieldError::param(
                     "views",
@@ -448,7 +449,7 @@ impl Decoder {
                 ))
             }
             None => {
-                let f = (grid.pitch_px + 1e-6).floor() as usize;
+                let f = (grid.pitch_px + 0.01).floor() as usize;
                 if f % 2 == 1 { f } else { f - 1 }
             }
         };
@@ -570,12 +571,12 @@ impl Decoder {
             match &self.mode {
                 Mode::Exact(table) => {
                     for j in 0..nj {
-                        for i in 0..ni {
-                            let (mx, my) = table[j * ni + i];
-                            let y = my + l - half;
-                            let row = y * w + mx - half;
-                            for k in 0..nv {
-                                block[(k * nj + j) * ni + i] = rawp[row + k] * invw[row + k];
+                        let tj = &table[j * ni..(j + 1) * ni];
+                        for k in 0..nv {
+                            let dst = &mut block[(k * nj + j) * ni..(k * nj + j + 1) * ni];
+                            for (d, &(mx, my)) in dst.iter_mut().zip(tj) {
+                                let idx = (my + l - half) * w + mx + k - half;
+                                *d = rawp[idx] * invw[idx];
                             }
                         }
                     }

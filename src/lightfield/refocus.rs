@@ -166,7 +166,7 @@ fn bilinear(lf: &LightField, s: f64) -> PlanarImage {
     };
     let cx = count(&rx, ni);
     let cy = count(&ry, nj);
-    const ROWS: usize = 8;
+    const ROWS: usize = 16;
     let mut out = vec![0.0f32; nc * nj * ni];
     out.par_chunks_mut(ni * nj).enumerate().for_each(|(c, plane_out)| {
         plane_out.par_chunks_mut(ni * ROWS).enumerate().for_each(|(blk, acc)| {
@@ -217,8 +217,8 @@ fn bilinear(lf: &LightField, s: f64) -> PlanarImage {
                                 let w01 = fx * (1.0 - fy);
                                 let w10 = (1.0 - fx) * fy;
                                 let w11 = fx * fy;
-                                for i in 0..len {
-                                    dst[i] += w00 * r0[i] + w01 * r0b[i] + w10 * r1[i] + w11 * r1b[i];
+                                for (((d, p), q), (u, v)) in dst.iter_mut().zip(r0).zip(r0b).zip(r1.iter().zip(r1b)) {
+                                    *d += w00 * *p + w01 * *q + w10 * *u + w11 * *v;
                                 }
                             }
                         }
@@ -384,24 +384,39 @@ impl Spectrum {
                 .for_each(|(blk, (ar, ai))| {
                     let fx0 = blk * FX_ROWS;
                     let rows = ar.len() / h;
+                    // Σ_l ey_l[fy] · (Σ_k ex_k[fx] · S_kl[fx][fy]): the inner sum needs one complex
+                    // scalar per row, the outer one ramp multiply per l instead of per view.
+                    let mut tr = vec![0.0f32; rows * h];
+                    let mut ti = vec![0.0f32; rows * h];
                     for l in 0..nl {
-                        let (eyr, eyi) = (&ey[l].0, &ey[l].1);
+                        tr.iter_mut().for_each(|v| *v = 0.0);
+                        ti.iter_mut().for_each(|v| *v = 0.0);
                         for k in 0..nk {
-                            let base = ((c * nl + l) * nk + k) * block;
+                            let base = ((c * nl + l) * nk + k) * block + fx0 * h;
                             for r in 0..rows {
-                                let fx = fx0 + r;
-                                let (wr, wi) = ex[k][fx];
-                                let sr = &self.re[base + fx * h..base + (fx + 1) * h];
-                                let si = &self.im[base + fx * h..base + (fx + 1) * h];
-                                let dr = &mut ar[r * h..(r + 1) * h];
-                                let di = &mut ai[r * h..(r + 1) * h];
-                                for fy in 0..h {
-                                    let er = eyr[fy] * wr - eyi[fy] * wi;
-                                    let ei = eyr[fy] * wi + eyi[fy] * wr;
-                                    let (a, b) = (sr[fy], si[fy]);
-                                    dr[fy] += a * er - b * ei;
-                                    di[fy] += a * ei + b * er;
+                                let (wr, wi) = ex[k][fx0 + r];
+                                let sr = &self.re[base + r * h..base + (r + 1) * h];
+                                let si = &self.im[base + r * h..base + (r + 1) * h];
+                                let (ta, tb) = (&mut tr[r * h..(r + 1) * h], &mut ti[r * h..(r + 1) * h]);
+                                for (((a, b), x), y) in ta.iter_mut().zip(tb.iter_mut()).zip(sr).zip(si) {
+                                    *a += *x * wr - *y * wi;
+                                    *b += *x * wi + *y * wr;
                                 }
+                            }
+                        }
+                        let (eyr, eyi) = (&ey[l].0[..h], &ey[l].1[..h]);
+                        for r in 0..rows {
+                            let dr = &mut ar[r * h..(r + 1) * h];
+                            let di = &mut ai[r * h..(r + 1) * h];
+                            for ((((a, b), x), y), (er, ei)) in dr
+                                .iter_mut()
+                                .zip(di.iter_mut())
+                                .zip(&tr[r * h..(r + 1) * h])
+                                .zip(&ti[r * h..(r + 1) * h])
+                                .zip(eyr.iter().zip(eyi))
+                            {
+                                *a += *x * *er - *y * *ei;
+                                *b += *x * *ei + *y * *er;
                             }
                         }
                     }

@@ -1,21 +1,164 @@
-//! Light-field subcommands: `decode`, `refocus`, `focus-search`.
+//! Light-field subcommands: `decode`, `refocus`, `focus-search`, `focus-stack`.
+use anyhow::Context;
 use clap::Subcommand;
+use plenosim::lightfield::decode::decode_raw;
+use plenosim::lightfield::{
+    search_shift, sharpest_of_stack, DecodeOptions, FocusMeasure, Interpolation, LightField, PlanarImage,
+    RefocusMethod, Refocuser, SearchOptions, ShiftRange,
+};
+use std::path::PathBuf;
 
 /// Light-field subcommands (top level).
 #[derive(Subcommand)]
 pub enum LightFieldCommand {
-    /// Decode a raw SPC image into a 4D light field.
+    /// Decode a raw SPC image into a 4D light field (white normalisation, MIC grid fit, extraction).
     Decode {
-        /// Raw image (EXR).
-        raw: std::path::PathBuf,
+        /// Raw image (EXR f32, or PNG/TIFF).
+        raw: PathBuf,
+        /// White image rendered/captured with the same camera (same size).
+        #[arg(long)]
+        white: PathBuf,
+        /// Output light field: `.lf` (binary), `.exr` (sub-aperture mosaic) or `.png` (mosaic, export only).
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Angular samples per axis (odd; default: largest odd ≤ pitch).
+        #[arg(long)]
+        views: Option<usize>,
+        /// Resampling: auto (exact when MICs are on pixel centres), bilinear, bicubic.
+        #[arg(long, default_value = "auto")]
+        interpolation: Interpolation,
+        /// White floor relative to the white maximum.
+        #[arg(long, default_value_t = 0.05)]
+        white_floor: f32,
+        /// Approximate microlens pitch in pixels (guides the lattice estimate).
+        #[arg(long)]
+        pitch_hint: Option<f64>,
+        /// Print the result as JSON.
+        #[arg(long)]
+        json: bool,
     },
+    /// Refocus a light field at sub-aperture shift S (px between neighbouring views).
+    Refocus {
+        /// Light field (`.lf` or `.exr` mosaic).
+        lf: PathBuf,
+        /// Shift S in px (view (k,l) sampled at +S·(k−kc, l−lc)).
+        #[arg(long, allow_hyphen_values = true)]
+        shift: f64,
+        /// Output image (`.png` 8-bit, or `.exr` f32).
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Refocusing method: phase-shift (default) or bilinear.
+        #[arg(long, default_value = "phase-shift")]
+        method: RefocusMethod,
+        /// PNG exposure: values are multiplied by this before clamping to 0..1.
+        #[arg(long, default_value_t = 1.0)]
+        scale: f32,
+    },
+    /// Search the sharpest shift over a range (coarse grid + golden-section refinement).
+    FocusSearch {
+        /// Light field (`.lf` or `.exr` mosaic).
+        lf: PathBuf,
+        /// Shift range `A:B` in px.
+        #[arg(long, allow_hyphen_values = true)]
+        range: ShiftRange,
+        /// Focus measure: laplacian (default), tenengrad, normalized-variance.
+        #[arg(long, default_value = "laplacian")]
+        measure: FocusMeasure,
+        /// Refocusing method: phase-shift (default) or bilinear.
+        #[arg(long, default_value = "phase-shift")]
+        method: RefocusMethod,
+        /// Coarse grid step in px.
+        #[arg(long, default_value_t = 0.05)]
+        step: f64,
+        /// Print the result as JSON (includes the coarse curve).
+        #[arg(long)]
+        json: bool,
+    },
+    /// Inverse search (Experiment II, o(S)): which of several light fields is sharpest at one shift.
+    FocusStack {
+        /// Light fields (same shape), e.g. a target at increasing distances.
+        #[arg(required = true)]
+        lfs: Vec<PathBuf>,
+        /// Shift S in px.
+        #[arg(long, allow_hyphen_values = true)]
+        shift: f64,
+        /// Focus measure.
+        #[arg(long, default_value = "laplacian")]
+        measure: FocusMeasure,
+        /// Refocusing method.
+        #[arg(long, default_value = "phase-shift")]
+        method: RefocusMethod,
+        /// Print the result as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn load_lf(p: &PathBuf) -> anyhow::Result<LightField> {
+    LightField::load(p).with_context(|| format!("loading light field {}", p.display()))
 }
 
 /// Runs one light-field subcommand.
 pub fn run(cmd: LightFieldCommand) -> anyhow::Result<()> {
     match cmd {
-        LightFieldCommand::Decode { raw } => {
-            anyhow::bail!("decode {}: not implemented yet", raw.display())
+        LightFieldCommand::Decode { raw, white, output, views, interpolation, white_floor, pitch_hint, json } => {
+            let raw_img = PlanarImage::load(&raw)?;
+            let white_img = PlanarImage::load(&white)?;
+            let opts = DecodeOptions { white_floor, views, interpolation, pitch_hint_px: pitch_hint, ..Default::default() };
+            let (lf, dec) = decode_raw(&raw_img, &white_img, &opts)
+                .with_context(|| format!("decoding {} with white {}", raw.display(), white.display()))?;
+            lf.save(&output)?;
+            let g = dec.grid();
+            if json {
+                let v = serde_json::json!({
+                    "output": output, "n_i": lf.n_i(), "n_j": lf.n_j(), "n_k": lf.n_k(), "n_l": lf.n_l(),
+                    "channels": lf.channels(), "mode": dec.mode(), "grid": g,
+                });
+                println!("{}", serde_json::to_string_pretty(&v)?);
+            } else {
+                println!("light field  {} × {} × {} × {} × {} ch → {}", lf.n_i(), lf.n_j(), lf.n_k(), lf.n_l(), lf.channels(), output.display());
+                println!("MIC grid     pitch {:.5} px, rotation {:.5}°, origin ({:.4}, {:.4}) px", g.pitch_px, g.rotation_rad.to_degrees(), g.origin_px[0], g.origin_px[1]);
+                println!("fit          {} centroids, rms residual {:.2e} px", g.lenses_used, g.rms_residual_px);
+                println!("extraction   {:?}", dec.mode());
+            }
+        }
+        LightFieldCommand::Refocus { lf, shift, output, method, scale } => {
+            let field = load_lf(&lf)?;
+            let img = Refocuser::new(&field, method).refocus(shift)?;
+            let is_exr = output.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("exr"));
+            if is_exr {
+                img.save_exr(&output)?;
+            } else {
+                img.save_png(&output, scale)?;
+            }
+            println!("refocused {} at S = {shift} px ({method}) → {}", lf.display(), output.display());
+        }
+        LightFieldCommand::FocusSearch { lf, range, measure, method, step, json } => {
+            let field = load_lf(&lf)?;
+            let opts = SearchOptions { method, measure, coarse_step_px: step, ..SearchOptions::new(range) };
+            let est = search_shift(&field, &opts)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&est)?);
+            } else {
+                println!("S = {:.5} ± {:.5} px   ({method}, {measure}, {} evaluations, score {:.6e})", est.shift_px, est.uncertainty_px, est.evaluations, est.score);
+                if est.at_range_edge {
+                    println!("warning: the best coarse point is at an end of the range; the optimum may lie outside {}:{}", range.min_px, range.max_px);
+                }
+            }
+        }
+        LightFieldCommand::FocusStack { lfs, shift, measure, method, json } => {
+            let stack = lfs.iter().map(load_lf).collect::<anyhow::Result<Vec<_>>>()?;
+            let pick = sharpest_of_stack(&stack, shift, method, measure)?;
+            if json {
+                let v = serde_json::json!({ "files": lfs, "shift_px": shift, "pick": pick });
+                println!("{}", serde_json::to_string_pretty(&v)?);
+            } else {
+                for (n, (p, s)) in lfs.iter().zip(&pick.scores).enumerate() {
+                    println!("{}{n:>3}  {s:.6e}  {}", if n == pick.index { "*" } else { " " }, p.display());
+                }
+                println!("sharpest at S = {shift} px: #{} ({}), refined index {:.3}", pick.index, lfs[pick.index].display(), pick.refined_index);
+            }
         }
     }
+    Ok(())
 }
