@@ -10,7 +10,7 @@ use plenosim::lightfield::{search_shift, PlanarImage, RefocusMethod, Refocuser, 
 use rayon::prelude::*;
 
 fn star_lf(channels: usize) -> plenosim::lightfield::LightField {
-    light_field_with_disparity(129, 9, channels, 0.37, Texture::Star { spokes: 16, r0_px: 6.0 }, 0.0, 1).unwrap()
+    light_field_with_disparity(129, 9, channels, 0.37, Texture::Star { spokes: 16, r0_px: 12.0 }, 0.0, 1).unwrap()
 }
 
 fn copy_baseline(c: &mut Criterion) {

@@ -12,7 +12,7 @@ fn bias_per_method_and_measure() {
     ds.sort_by(f64::total_cmp);
     let cases: Vec<(f64, _)> = ds
         .iter()
-        .map(|&d| (d, light_field_with_disparity(129, 9, 1, d, Texture::Star { spokes: 16, r0_px: 6.0 }, 0.0, 7).unwrap()))
+        .map(|&d| (d, light_field_with_disparity(129, 9, 1, d, Texture::Star { spokes: 16, r0_px: 12.0 }, 0.0, 7).unwrap()))
         .collect();
     let rows = bias_study(&cases, &RefocusMethod::ALL, &FocusMeasure::ALL, ShiftRange::new(-1.2, 1.2).unwrap()).unwrap();
     let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("lightfield-bias");

@@ -9,8 +9,9 @@ use super::LightFieldError;
 /// Analytic texture.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Texture {
-    /// Siemens-like star `0.5 + 0.4·sin(spokes·φ)·(1 − exp(−(r/r0)²))`: smooth (the envelope removes
-    /// the unresolvable centre).
+    /// Siemens-like star `0.5 + 0.4·sin(spokes·φ)·(1 − exp(−(r/r0)⁴))`: smooth; the envelope removes
+    /// the centre, where the spoke frequency `spokes/(2πr)` would exceed the sampling limit (choose
+    /// `r0 ≳ spokes/(2π·0.35)` px for band-limited samples).
     Star {
         /// Number of spoke periods.
         spokes: u32,
@@ -84,7 +85,7 @@ impl Texture {
             Texture::Star { spokes, r0_px } => {
                 let r2 = x * x + y * y;
                 let phi = y.atan2(x);
-                0.5 + 0.4 * (spokes as f64 * phi).sin() * (1.0 - (-r2 / (r0_px * r0_px)).exp())
+                0.5 + 0.4 * (spokes as f64 * phi).sin() * (1.0 - (-(r2 * r2) / r0_px.powi(4)).exp())
             }
             Texture::Sinusoids { .. } => {
                 0.5 + waves.0.iter().map(|(kx, ky, ph, a)| a * (kx * x + ky * y + ph).sin()).sum::<f64>()
