@@ -9,6 +9,7 @@
 //! - [`report`]: shared CSV/Markdown table, plot and file helpers.
 //! - [`summary`]: `REPORT.md` with the paper's published figures beside ours.
 
+pub mod demo;
 pub mod error;
 pub mod exp2;
 pub mod exp3;

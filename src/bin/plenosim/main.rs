@@ -3,6 +3,7 @@
 #![deny(unsafe_code)]
 
 mod camera;
+mod demo;
 mod lens;
 mod lightfield;
 mod render;
@@ -40,7 +41,7 @@ enum Command {
 fn main() -> anyhow::Result<()> {
     let cli = Cli::parse();
     match cli.command {
-        None => scene::run_default(),
+        None => demo::run(),
         Some(Command::Lens(cmd)) => lens::run(cmd),
         Some(Command::Scene(cmd)) => scene::run(cmd),
         Some(Command::Camera(cmd)) => camera::run(cmd),

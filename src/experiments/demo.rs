@@ -1,0 +1,152 @@
+//! The built-in demo (`plenosim` with no arguments): a small standard plenoptic camera end to end.
+//!
+//! The Rodenstock Sironar-N 100 mm at f/5.6, focused at 500 mm (from H_scene), on a 387 × 387 px
+//! sensor of 20 µm with 43 × 43 microlenses (9 px each) from the design assistant. The scene holds two
+//! Siemens stars, at 500 mm and at 700 mm from H_scene. The demo renders the raw image and a white
+//! image, decodes the 4D light field, and refocuses onto each star with the shift S(o) of the paper's
+//! Eq. 6, writing PNGs (and the EXRs) into the output directory.
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+
+use crate::camera::{design_spc, Camera, DesignRequest, FocusSetting, Sensor};
+use crate::lightfield::decode::decode_raw;
+use crate::lightfield::{DecodeOptions, PlanarImage, RefocusMethod, Refocuser};
+use crate::model::refocus::shift_px;
+use crate::model::SpcParams;
+use crate::render::{output, render, Image, RenderSettings, UniformEmitter};
+use crate::scene::file::{ObjectSpec, SceneFile};
+
+
+/// What the demo wrote and measured.
+#[derive(Debug, Clone)]
+pub struct DemoReport {
+    /// Files written, in order.
+    pub files: Vec<PathBuf>,
+    /// The camera's design table (paper's Tables A10/A11 layout).
+    pub design_table: String,
+    /// (object distance from H_scene in mm, shift S(o) from Eq. 6 in px) per star.
+    pub shifts: Vec<(f64, f64)>,
+    /// Light-field shape (n_i, n_j, n_k, n_l).
+    pub light_field_shape: (usize, usize, usize, usize),
+    /// Camera samples rendered (raw + white).
+    pub samples: u64,
+}
+
+/// The paper's model parameters of a resolved SPC (f_M, X and d from the first-order data of the
+/// focused lens; f_m, d_ML, s_px from the MLA and sensor). `None` for a conventional camera.
+pub fn spc_params(camera: &Camera) -> Option<SpcParams> {
+    let m = camera.mla?;
+    Some(SpcParams {
+        f_main_mm: camera.first_order.efl_mm,
+        x_mm: camera.first_order.x_mm,
+        d_mm: camera.d_mm()?,
+        f_m_mm: m.mla.f_m_mm,
+        d_ml_mm: m.mla.d_ml_mm,
+        s_px_mm: camera.sensor.s_px_mm,
+    })
+}
+
+fn to_planar(img: &Image) -> PlanarImage {
+    let n = img.width * img.height;
+    let mut data = vec![0.0f32; 3 * n];
+    for (p, px) in img.pixels.iter().enumerate() {
+        for c in 0..3 {
+            data[c * n + p] = px[c];
+        }
+    }
+    PlanarImage::new(img.width, img.height, 3, data).expect("shape matches")
+}
+
+/// A demo stage failed.
+#[derive(Debug, thiserror::Error)]
+#[error("demo, {stage}: {reason}")]
+pub struct DemoError {
+    /// The stage (lens, design, render, decode, …).
+    pub stage: String,
+    /// The underlying error's message.
+    pub reason: String,
+}
+
+fn err(stage: &str, e: impl std::fmt::Display) -> DemoError {
+    DemoError { stage: stage.into(), reason: e.to_string() }
+}
+
+/// Runs the demo into `out_dir` (created if needed). `spp` samples per pixel for the raw image
+/// (the white image uses the same). `lens_dir` holds the project's lens files.
+pub fn run(out_dir: &Path, lens_dir: &Path, spp: u32, progress: &(dyn Fn(&str) + Sync)) -> Result<DemoReport, DemoError> {
+    std::fs::create_dir_all(out_dir).map_err(|e| err(&out_dir.display().to_string(), e))?;
+    let stem = "rodenstock-sironar-n-100mm-f5.6.toml";
+    let lens_path = lens_dir.join(stem);
+    let lens = crate::optics::file::load_lens(&lens_path).map_err(|e| err("lens", e))?;
+    let o_f = 500.0;
+    let sensor = Sensor::preset("paper-small").map_err(|e| err("sensor", e))?;
+    let mut req = DesignRequest::new(lens_path.clone(), lens, FocusSetting::Distance(o_f), sensor);
+    req.f_number = Some(5.6);
+    req.microlenses = 43;
+    let design = design_spc(&req).map_err(|e| err("design", e))?;
+    let design_table = design.to_string();
+    let camera_path = out_dir.join("camera.toml");
+    Camera::write_file(&design.file, &camera_path).map_err(|e| err("camera file", e))?;
+    let camera = Camera::from_file(design.file, Path::new(".")).map_err(|e| err("camera", e))?;
+    let mut files = vec![camera_path];
+
+    // Two stars, each filling about a third of the field at its distance, side by side.
+    let scene_z = |o: f64| camera.sensor_z_mm - (camera.first_order.h_scene_z_mm - o);
+    let field_mm = |o: f64| sensor.width_mm() * (o - camera.first_order.efl_mm) / camera.first_order.efl_mm;
+    let star = |o: f64, side: f64, name: &str| ObjectSpec {
+        name: Some(name.into()),
+        target: Some("siemens-star".into()),
+        size_mm: Some(0.4 * field_mm(o)),
+        spokes: Some(4),
+        translate: Some([side * 0.25 * field_mm(o), 0.0, scene_z(o)]),
+        ..Default::default()
+    };
+    let distances = [500.0, 700.0];
+    let scene = SceneFile {
+        background: [0.05; 3],
+        objects: vec![star(distances[0], -1.0, "star-500mm"), star(distances[1], 1.0, "star-700mm")],
+    };
+    let world = scene.build(Path::new("."), Path::new("<demo scene>")).map_err(|e| err("scene", e))?;
+
+    let settings = RenderSettings { spp, seed: 1, ..RenderSettings::default() };
+    let never = AtomicBool::new(false);
+    let meta = |what: &str| serde_json::json!({ "demo": what, "camera": &camera.file, "spp": spp, "seed": 1 });
+    progress("rendering the raw image");
+    let raw = render(&camera, &world, &settings, &|_| {}, &never).map_err(|e| err("render", e))?;
+    let raw_path = out_dir.join("raw.exr");
+    output::write_outputs(&raw, &raw_path, &meta("raw")).map_err(|e| err("write", e))?;
+    progress("rendering the white image");
+    let white = render(&camera, &UniformEmitter([1.0; 3]), &settings, &|_| {}, &never).map_err(|e| err("render", e))?;
+    let white_path = out_dir.join("white.exr");
+    output::write_outputs(&white, &white_path, &meta("white")).map_err(|e| err("write", e))?;
+    files.extend([raw_path.with_extension("png"), raw_path, white_path.with_extension("png"), white_path]);
+
+    progress("decoding the light field");
+    let (lf, _decoder) =
+        decode_raw(&to_planar(&raw), &to_planar(&white), &DecodeOptions::default()).map_err(|e| err("decode", e))?;
+    let mosaic_path = out_dir.join("subapertures.png");
+    lf.mosaic().save_png(&mosaic_path, 1.0).map_err(|e| err("mosaic", e))?;
+    files.push(mosaic_path);
+
+    progress("refocusing");
+    let params = spc_params(&camera).expect("an SPC");
+    let refocuser = Refocuser::new(&lf, RefocusMethod::default());
+    let mut shifts = Vec::new();
+    for o in distances {
+        let s = shift_px(&params, o).map_err(|e| err("Eq. 6", e))?;
+        // Each microlens inverts: the pixel at +k under a microlens sees the exit pupil at −u, so on
+        // raw pixel indices the paper's shift S corresponds to a light-field shift of −S.
+        let img = refocuser.refocus(-s).map_err(|e| err("refocus", e))?;
+        let path = out_dir.join(format!("refocus-{o:.0}mm.png"));
+        img.save_png(&path, 1.0).map_err(|e| err("refocus png", e))?;
+        files.push(path);
+        shifts.push((o, s));
+    }
+    Ok(DemoReport {
+        files,
+        design_table,
+        shifts,
+        light_field_shape: (lf.n_i(), lf.n_j(), lf.n_k(), lf.n_l()),
+        samples: 2 * u64::from(spp) * u64::from(sensor.width_px) * u64::from(sensor.height_px),
+    })
+}
