@@ -133,6 +133,13 @@ macro_rules! soa_tracer {
                 if c { a } else { b }
             }
 
+            #[inline(always)]
+            fn selu(c: bool, a: u32, b: u32) -> u32 {
+                // branch-free select on integers (mask arithmetic)
+                let m = (c as u32).wrapping_neg();
+                (a & m) | (b & !m)
+            }
+
             /// Even-asphere sag and dsag/dρ (ρ = r²); NaN outside the domain.
             #[inline(always)]
             fn asph(c: $t, kk: $t, a: &[$t; 9], rho: $t) -> ($t, $t) {
@@ -148,7 +155,12 @@ macro_rules! soa_tracer {
                 (c * rho / (1.0 + q) + p * rho * rho, 0.5 * c / q + dp * rho)
             }
 
-            /// Traces every live lane of `b` through all surfaces in `direction`.
+            /// Traces every live lane of `b` through all surfaces in `direction`. Compiled for the
+            /// baseline CPU plus AVX2+FMA and AVX-512 clones, chosen at run time (`multiversion`).
+            #[multiversion::multiversion(targets(
+                "x86_64+avx2+fma",
+                "x86_64+avx512f+avx512vl+avx512dq+avx2+fma"
+            ))]
             pub fn trace_block(lens: &FlatLens, b: &mut Block, direction: Direction) {
                 let n = lens.surfaces.len();
                 for step in 0..n {
@@ -163,6 +175,46 @@ macro_rules! soa_tracer {
                     };
                     let code = |kind: u32| (kind << 16) | i as u32;
                     let (c, z0, sd2) = (s.c, s.z, s.sd2);
+                    if s.asphere.is_none() {
+                        // Fused plane/sphere step: intersect, clip, refract in one pass. The
+                        // sphere normal (−c x, −c y, 1 − c z) has unit length on the surface.
+                        let (cm, cv, ct) = (code(MISSED), code(VIGNETTED), code(TIR));
+                        let refract = s.refract;
+                        // 1/c (±∞ for a plane: then t_a = ±∞ and the plane root t_b is chosen)
+                        let inv_c = 1.0 / c;
+                        for l in 0..BLOCK {
+                            let (px, py, pz) = (b.ox[l], b.oy[l], b.oz[l] - z0);
+                            let (dx, dy, dz) = (b.dx[l], b.dy[l], b.dz[l]);
+                            let bb = c * (px * dx + py * dy + pz * dz) - dz;
+                            let e = c * (px * px + py * py + pz * pz) - 2.0 * pz;
+                            let disc = bb * bb - c * e;
+                            let q = -(bb + disc.max(0.0).sqrt().copysign(bb));
+                            let (ta, tb) = (q * inv_c, e / q);
+                            let closer = (dz > 0.0) ^ (c < 0.0);
+                            let t = if closer { ta.min(tb) } else { ta.max(tb) };
+                            let hit = disc >= 0.0 && t.is_finite();
+                            let t = sel(hit, t, 0.0);
+                            let (hx, hy, hz) = (px + t * dx, py + t * dy, pz + t * dz);
+                            let inside = hx * hx + hy * hy <= sd2;
+                            let (nx, ny, nz) = (-c * hx, -c * hy, 1.0 - c * hz);
+                            let cos = nx * dx + ny * dy + nz * dz;
+                            let k = 1.0 - eta * eta * (1.0 - cos * cos);
+                            let g = k.max(0.0).sqrt().copysign(cos) - eta * cos;
+                            let tir = refract && k < 0.0;
+                            b.ox[l] = hx;
+                            b.oy[l] = hy;
+                            b.oz[l] = hz + z0;
+                            b.dx[l] = sel(refract, eta * dx + g * nx, dx);
+                            b.dy[l] = sel(refract, eta * dy + g * ny, dy);
+                            b.dz[l] = sel(refract, eta * dz + g * nz, dz);
+                            let st = b.status[l];
+                            let f = selu(tir, ct, ALIVE);
+                            let f = selu(inside, f, cv);
+                            let f = selu(hit, f, cm);
+                            b.status[l] = selu(st == ALIVE, f, st);
+                        }
+                        continue;
+                    }
                     let mut t = [0.0 as $t; BLOCK];
                     // base sphere / plane
                     for l in 0..BLOCK {
