@@ -45,9 +45,13 @@ fn blocks32(rays: &[Ray]) -> Vec<f32x::Block> {
         .map(|ch| {
             let mut b = f32x::Block::default();
             for (l, r) in ch.iter().enumerate() {
-                (b.ox[l], b.oy[l], b.oz[l]) = (r.origin.x as f32, r.origin.y as f32, r.origin.z as f32);
-                (b.dx[l], b.dy[l], b.dz[l]) =
-                    (r.direction.x as f32, r.direction.y as f32, r.direction.z as f32);
+                (b.ox[l], b.oy[l], b.oz[l]) =
+                    (r.origin.x as f32, r.origin.y as f32, r.origin.z as f32);
+                (b.dx[l], b.dy[l], b.dz[l]) = (
+                    r.direction.x as f32,
+                    r.direction.y as f32,
+                    r.direction.z as f32,
+                );
             }
             b
         })
@@ -74,7 +78,8 @@ fn bench(c: &mut Criterion) {
                     passed += 1;
                 }
                 if x.status[l] == ALIVE && y.status[l] == ALIVE {
-                    let d = ((x.ox[l] - y.ox[l] as f64).powi(2) + (x.oy[l] - y.oy[l] as f64).powi(2)
+                    let d = ((x.ox[l] - y.ox[l] as f64).powi(2)
+                        + (x.oy[l] - y.oy[l] as f64).powi(2)
                         + (x.oz[l] - y.oz[l] as f64).powi(2))
                     .sqrt();
                     errs.push(d);
