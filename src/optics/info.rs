@@ -12,8 +12,10 @@ use super::paraxial::{Conjugate, FirstOrder};
 pub struct InfoRequest {
     /// Focus target (`None`: the tabulated infinity state, focus parameter 0).
     pub focus: Option<FocusTarget>,
-    /// Zoom to this EFL (mm) first (zoom lenses only).
+    /// Zoom to this EFL (mm) first (zoom lenses only; solved on the zoom coordinate).
     pub zoom_efl_mm: Option<f64>,
+    /// Or: use this zoom coordinate directly (mm on the tabulated axis, e.g. a tabulated position).
+    pub zoom_coordinate_mm: Option<f64>,
     /// Set the stop for this f-number at infinity (at the requested zoom) before reporting.
     pub f_number: Option<f64>,
 }
@@ -45,7 +47,10 @@ pub fn lens_info(lens: &Lens, req: InfoRequest) -> Result<LensInfo, OpticsError>
         Some(f) => Some(zoom_to_efl(&lens, f, 0.0)?),
         None => None,
     };
-    let zoom_mm = zoom.map(|z| z.zoom_mm).or(lens.design_zoom_mm());
+    let zoom_mm = zoom
+        .map(|z| z.zoom_mm)
+        .or(req.zoom_coordinate_mm)
+        .or(lens.design_zoom_mm());
     if let Some(n) = req.f_number {
         set_f_number(&mut lens, n, 0.0, zoom_mm)?;
     }

@@ -27,15 +27,19 @@ pub enum LensCommand {
     Info {
         /// Lens file (TOML, or neutral JSON).
         lens: PathBuf,
-        /// Focus at this object distance (mm).
+        /// Focus at this object distance (mm; `inf` solves infinity focus exactly). Without it the
+        /// tabulated infinity state is reported.
         #[arg(long)]
         focus_mm: Option<f64>,
         /// Origin of --focus-mm.
         #[arg(long, value_enum, default_value = "h-scene")]
         focus_from: FocusFrom,
         /// Zoom to this focal length (mm), zoom lenses only.
-        #[arg(long)]
+        #[arg(long, conflicts_with = "zoom_position")]
         zoom_mm: Option<f64>,
+        /// Use tabulated zoom position K (0-based) instead.
+        #[arg(long)]
+        zoom_position: Option<usize>,
         /// Stop down/open to this f-number at infinity.
         #[arg(long)]
         f_number: Option<f64>,
@@ -125,19 +129,28 @@ pub fn run(cmd: LensCommand) -> anyhow::Result<()> {
             focus_mm,
             focus_from,
             zoom_mm,
+            zoom_position,
             f_number,
             json,
         } => {
             let l = load_lens_any(&lens)?;
             let focus = focus_mm.map(|o| match focus_from {
+                _ if o == f64::INFINITY => FocusTarget::Infinity,
                 FocusFrom::HScene => FocusTarget::FromHScene(o),
                 FocusFrom::ImagePlane => FocusTarget::FromImagePlane(o),
             });
+            let zoom_coordinate_mm = match zoom_position {
+                None => None,
+                Some(k) => Some(*l.zoom_positions_mm.get(k).with_context(|| {
+                    format!("--zoom-position {k}: the lens has {} tabulated zoom positions", l.zoom_positions_mm.len())
+                })?),
+            };
             let info = lens_info(
                 &l,
                 InfoRequest {
                     focus,
                     zoom_efl_mm: zoom_mm,
+                    zoom_coordinate_mm,
                     f_number,
                 },
             )?;
