@@ -51,8 +51,9 @@ macro_rules! soa_tracer {
                 pub eta_reverse: $t,
                 /// Refracts (false for the stop and index-matched dummies).
                 pub refract: bool,
-                /// Even-asphere data (conic k+1, A4..A20), `None` for plane/sphere.
-                pub asphere: Option<($t, [$t; 9])>,
+                /// Even-asphere data (conic k+1, A4..A20, number of terms up to the last non-zero
+                /// one), `None` for plane/sphere.
+                pub asphere: Option<($t, [$t; 9], usize)>,
             }
 
             /// A lens state flattened for block tracing.
@@ -89,7 +90,8 @@ macro_rules! soa_tracer {
                                     for (d, s) in a.iter_mut().zip(coefficients) {
                                         *d = *s as $t;
                                     }
-                                    Some(((1.0 + conic) as $t, a))
+                                    let n = coefficients.iter().rposition(|&x| x != 0.0).map_or(0, |k| k + 1);
+                                    Some(((1.0 + conic) as $t, a, n))
                                 }
                                 _ => None,
                             },
@@ -153,11 +155,11 @@ macro_rules! soa_tracer {
 
             /// Even-asphere sag and dsag/dρ (ρ = r²); NaN outside the domain.
             #[inline(always)]
-            fn asph(c: $t, kk: $t, a: &[$t; 9], rho: $t) -> ($t, $t) {
+            fn asph(c: $t, kk: $t, a: &[$t; 9], n: usize, rho: $t) -> ($t, $t) {
                 let q = (1.0 - kk * c * c * rho).sqrt();
                 let mut p: $t = 0.0;
                 let mut dp: $t = 0.0;
-                let mut j = 9;
+                let mut j = n.min(9);
                 while j > 0 {
                     j -= 1;
                     p = p * rho + a[j];
@@ -247,7 +249,7 @@ macro_rules! soa_tracer {
                             b.status[l]
                         };
                     }
-                    if let Some((kk, ref a)) = s.asphere {
+                    if let Some((kk, ref a, na)) = s.asphere {
                         let mut converged = [false; BLOCK];
                         for _ in 0..lens.max_iterations {
                             let mut all = true;
@@ -256,7 +258,7 @@ macro_rules! soa_tracer {
                                 let qy = b.oy[l] + t[l] * b.dy[l];
                                 let qz = b.oz[l] - z0 + t[l] * b.dz[l];
                                 let rho = qx * qx + qy * qy;
-                                let (sg, ds) = asph(c, kk, a, rho);
+                                let (sg, ds) = asph(c, kk, a, na, rho);
                                 let f = qz - sg;
                                 let df = b.dz[l] - 2.0 * ds * (qx * b.dx[l] + qy * b.dy[l]);
                                 let stp = f / df;
@@ -270,59 +272,38 @@ macro_rules! soa_tracer {
                                 break;
                             }
                         }
+                        // fused: convergence status, hit point, clip, asphere normal, refraction
+                        let (cn, cv, ct) = (code(NO_CONVERGENCE), code(VIGNETTED), code(TIR));
+                        let refract = s.refract;
                         for l in 0..BLOCK {
-                            let alive = b.status[l] == ALIVE;
                             let ok = converged[l] && t[l].is_finite();
-                            b.status[l] = if alive && !ok {
-                                code(NO_CONVERGENCE)
-                            } else {
-                                b.status[l]
-                            };
+                            let tl = sel(ok, t[l], 0.0);
+                            let (dx, dy, dz) = (b.dx[l], b.dy[l], b.dz[l]);
+                            let hx = b.ox[l] + tl * dx;
+                            let hy = b.oy[l] + tl * dy;
+                            let hz = b.oz[l] - z0 + tl * dz;
+                            let r2 = hx * hx + hy * hy;
+                            let inside = r2 <= sd2;
+                            let (_, ds) = asph(c, kk, a, na, r2);
+                            let (nx, ny) = (-2.0 * hx * ds, -2.0 * hy * ds);
+                            let inv = 1.0 / (nx * nx + ny * ny + 1.0).sqrt();
+                            let (nx, ny, nz) = (nx * inv, ny * inv, inv);
+                            let cos = nx * dx + ny * dy + nz * dz;
+                            let k = 1.0 - eta * eta * (1.0 - cos * cos);
+                            let g = k.max(0.0).sqrt().copysign(cos) - eta * cos;
+                            let tir = refract && k < 0.0;
+                            b.ox[l] = hx;
+                            b.oy[l] = hy;
+                            b.oz[l] = hz + z0;
+                            b.dx[l] = sel(refract, eta * dx + g * nx, dx);
+                            b.dy[l] = sel(refract, eta * dy + g * ny, dy);
+                            b.dz[l] = sel(refract, eta * dz + g * nz, dz);
+                            let st = b.status[l];
+                            let f = selu(tir, ct, ALIVE);
+                            let f = selu(inside, f, cv);
+                            let f = selu(ok, f, cn);
+                            b.status[l] = selu(st == ALIVE, f, st);
                         }
-                    }
-                    for l in 0..BLOCK {
-                        let hx = b.ox[l] + t[l] * b.dx[l];
-                        let hy = b.oy[l] + t[l] * b.dy[l];
-                        let hz = b.oz[l] - z0 + t[l] * b.dz[l];
-                        let r2 = hx * hx + hy * hy;
-                        let alive = b.status[l] == ALIVE;
-                        let vign = r2.is_nan() || r2 > sd2;
-                        b.status[l] = if alive && vign {
-                            code(VIGNETTED)
-                        } else {
-                            b.status[l]
-                        };
-                        b.ox[l] = hx;
-                        b.oy[l] = hy;
-                        b.oz[l] = hz + z0;
-                    }
-                    if !s.refract {
-                        continue;
-                    }
-                    for l in 0..BLOCK {
-                        let (hx, hy, hz) = (b.ox[l], b.oy[l], b.oz[l] - z0);
-                        let (mut nx, mut ny, mut nz) = (-c * hx, -c * hy, 1.0 - c * hz);
-                        if let Some((kk, ref a)) = s.asphere {
-                            let (_, ds) = asph(c, kk, a, hx * hx + hy * hy);
-                            nx = -2.0 * hx * ds;
-                            ny = -2.0 * hy * ds;
-                            nz = 1.0;
-                        }
-                        let inv = 1.0 / (nx * nx + ny * ny + nz * nz).sqrt();
-                        let (nx, ny, nz) = (nx * inv, ny * inv, nz * inv);
-                        let (dx, dy, dz) = (b.dx[l], b.dy[l], b.dz[l]);
-                        let cos = nx * dx + ny * dy + nz * dz;
-                        let k = 1.0 - eta * eta * (1.0 - cos * cos);
-                        let g = k.max(0.0).sqrt().copysign(cos) - eta * cos;
-                        b.dx[l] = eta * dx + g * nx;
-                        b.dy[l] = eta * dy + g * ny;
-                        b.dz[l] = eta * dz + g * nz;
-                        let alive = b.status[l] == ALIVE;
-                        b.status[l] = if alive && k < 0.0 {
-                            code(TIR)
-                        } else {
-                            b.status[l]
-                        };
                     }
                 }
             }
