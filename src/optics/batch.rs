@@ -90,7 +90,10 @@ macro_rules! soa_tracer {
                                     for (d, s) in a.iter_mut().zip(coefficients) {
                                         *d = *s as $t;
                                     }
-                                    let n = coefficients.iter().rposition(|&x| x != 0.0).map_or(0, |k| k + 1);
+                                    let n = coefficients
+                                        .iter()
+                                        .rposition(|&x| x != 0.0)
+                                        .map_or(0, |k| k + 1);
                                     Some(((1.0 + conic) as $t, a, n))
                                 }
                                 _ => None,

@@ -142,7 +142,10 @@ pub fn run(cmd: LensCommand) -> anyhow::Result<()> {
             let zoom_coordinate_mm = match zoom_position {
                 None => None,
                 Some(k) => Some(*l.zoom_positions_mm.get(k).with_context(|| {
-                    format!("--zoom-position {k}: the lens has {} tabulated zoom positions", l.zoom_positions_mm.len())
+                    format!(
+                        "--zoom-position {k}: the lens has {} tabulated zoom positions",
+                        l.zoom_positions_mm.len()
+                    )
                 })?),
             };
             let info = lens_info(
