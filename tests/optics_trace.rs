@@ -326,3 +326,24 @@ fn cli_trace_json_reports_passed_ray_on_the_last_surface() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["status"], "vignetted");
 }
+
+#[test]
+fn tracer_reports_no_convergence_at_the_asphere() {
+    // z = r⁴ asphere first, then the stop; the ray never meets the asphere (see optics_profile).
+    let mut lens = plate(1.5);
+    lens.surfaces.swap(0, 1);
+    lens.surfaces[0].profile = Profile::EvenAsphere {
+        radius_mm: 1e12,
+        conic: 0.0,
+        coefficients: [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+    };
+    lens.surfaces[1].medium.n = 1.5; // the stop sits in the glass, same index on both sides
+    let st = lens.design_state().unwrap();
+    let r = Ray::new(DVec3::new(0.0, 0.0, -1.0), DVec3::new(1.0, 0.0, 1e-3));
+    assert_eq!(
+        trace(&st, r, Direction::Forward),
+        TraceOutcome::NoConvergence { surface: 0 }
+    );
+    let ok = Ray::new(DVec3::new(0.0, 0.0, -1.0), DVec3::new(0.0, 0.0, 1.0));
+    assert!(trace(&st, ok, Direction::Forward).passed().is_some());
+}
