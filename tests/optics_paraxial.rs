@@ -141,6 +141,8 @@ fn exact_first_order(st: &LensState, fo: &FirstOrder) -> Exact {
 
 #[test]
 fn paraxial_matches_exact_near_axis_rays_for_every_lens() {
+    let mut worst_efl: f64 = 0.0;
+    let mut worst_pos: f64 = 0.0;
     for path in lens_files() {
         let lens = load_lens(&path).unwrap();
         for st in states(&lens) {
@@ -150,6 +152,7 @@ fn paraxial_matches_exact_near_axis_rays_for_every_lens() {
             let ctx = format!("{} focus {} zoom {:?}", lens.name, st.focus, st.zoom_mm);
             // note: EFL from the exact rays is H' − F' with the sign convention f = z_F' − z_H'
             let efl_exact = -ex.efl;
+            worst_efl = worst_efl.max(((efl_exact - fo.efl_mm) / f).abs());
             assert!(
                 ((efl_exact - fo.efl_mm) / f).abs() < 1e-6,
                 "{ctx}: EFL {} vs exact {}",
@@ -165,6 +168,7 @@ fn paraxial_matches_exact_near_axis_rays_for_every_lens() {
                 ("exit pupil", fo.exit_pupil_z_mm, ex.xp_z),
                 ("entrance pupil", fo.entrance_pupil_z_mm, ex.ep_z),
             ] {
+                worst_pos = worst_pos.max((p - e).abs() / f);
                 assert!(
                     (p - e).abs() < tol,
                     "{ctx}: {name} paraxial {p} vs exact {e}"
@@ -195,6 +199,7 @@ fn paraxial_matches_exact_near_axis_rays_for_every_lens() {
             );
         }
     }
+    eprintln!("worst relative EFL deviation {worst_efl:.2e}, worst position deviation / f {worst_pos:.2e}");
 }
 
 #[test]
