@@ -212,9 +212,12 @@ impl FirstOrder {
             return Err(fo_err(state, "exit pupil at infinity"));
         }
         let n_img = state.surfaces[n - 1].n_after;
-        let xp_z = z_stop + (state.surfaces[k].z_mm - z_stop) // = z_stop
-            + if k + 1 < n { z_last - z_stop } else { 0.0 }
-            - n_img * rear.b / rear.d;
+        // image of the stop: s' = −B/D (reduced) behind the last vertex; the stop itself if last
+        let xp_z = if k + 1 < n {
+            z_last - n_img * rear.b / rear.d
+        } else {
+            z_stop
+        };
         let r_stop = state.surfaces[k].semi_diameter_mm;
         let xp_r = r_stop / rear.d.abs();
 
