@@ -51,8 +51,9 @@ macro_rules! soa_tracer {
                 pub eta_reverse: $t,
                 /// Refracts (false for the stop and index-matched dummies).
                 pub refract: bool,
-                /// Even-asphere data (conic k+1, A4..A20), `None` for plane/sphere.
-                pub asphere: Option<($t, [$t; 9])>,
+                /// Even-asphere data (conic k+1, A4..A20, number of terms up to the last non-zero
+                /// one), `None` for plane/sphere.
+                pub asphere: Option<($t, [$t; 9], usize)>,
             }
 
             /// A lens state flattened for block tracing.
@@ -89,7 +90,11 @@ macro_rules! soa_tracer {
                                     for (d, s) in a.iter_mut().zip(coefficients) {
                                         *d = *s as $t;
                                     }
-                                    Some(((1.0 + conic) as $t, a))
+                                    let n = coefficients
+                                        .iter()
+                                        .rposition(|&x| x != 0.0)
+                                        .map_or(0, |k| k + 1);
+                                    Some(((1.0 + conic) as $t, a, n))
                                 }
                                 _ => None,
                             },
@@ -144,13 +149,20 @@ macro_rules! soa_tracer {
                 }
             }
 
+            #[inline(always)]
+            fn selu(c: bool, a: u32, b: u32) -> u32 {
+                // branch-free select on integers (mask arithmetic)
+                let m = (c as u32).wrapping_neg();
+                (a & m) | (b & !m)
+            }
+
             /// Even-asphere sag and dsag/dρ (ρ = r²); NaN outside the domain.
             #[inline(always)]
-            fn asph(c: $t, kk: $t, a: &[$t; 9], rho: $t) -> ($t, $t) {
+            fn asph(c: $t, kk: $t, a: &[$t; 9], n: usize, rho: $t) -> ($t, $t) {
                 let q = (1.0 - kk * c * c * rho).sqrt();
                 let mut p: $t = 0.0;
                 let mut dp: $t = 0.0;
-                let mut j = 9;
+                let mut j = n.min(9);
                 while j > 0 {
                     j -= 1;
                     p = p * rho + a[j];
@@ -159,7 +171,12 @@ macro_rules! soa_tracer {
                 (c * rho / (1.0 + q) + p * rho * rho, 0.5 * c / q + dp * rho)
             }
 
-            /// Traces every live lane of `b` through all surfaces in `direction`.
+            /// Traces every live lane of `b` through all surfaces in `direction`. Compiled for the
+            /// baseline CPU plus AVX2+FMA and AVX-512 clones, chosen at run time (`multiversion`).
+            #[multiversion::multiversion(targets(
+                "x86_64+avx2+fma",
+                "x86_64+avx512f+avx512vl+avx512dq+avx2+fma"
+            ))]
             pub fn trace_block(lens: &FlatLens, b: &mut Block, direction: Direction) {
                 let n = lens.surfaces.len();
                 for step in 0..n {
@@ -174,6 +191,46 @@ macro_rules! soa_tracer {
                     };
                     let code = |kind: u32| (kind << 16) | i as u32;
                     let (c, z0, sd2) = (s.c, s.z, s.sd2);
+                    if s.asphere.is_none() {
+                        // Fused plane/sphere step: intersect, clip, refract in one pass. The
+                        // sphere normal (−c x, −c y, 1 − c z) has unit length on the surface.
+                        let (cm, cv, ct) = (code(MISSED), code(VIGNETTED), code(TIR));
+                        let refract = s.refract;
+                        // 1/c (±∞ for a plane: then t_a = ±∞ and the plane root t_b is chosen)
+                        let inv_c = 1.0 / c;
+                        for l in 0..BLOCK {
+                            let (px, py, pz) = (b.ox[l], b.oy[l], b.oz[l] - z0);
+                            let (dx, dy, dz) = (b.dx[l], b.dy[l], b.dz[l]);
+                            let bb = c * (px * dx + py * dy + pz * dz) - dz;
+                            let e = c * (px * px + py * py + pz * pz) - 2.0 * pz;
+                            let disc = bb * bb - c * e;
+                            let q = -(bb + disc.max(0.0).sqrt().copysign(bb));
+                            let (ta, tb) = (q * inv_c, e / q);
+                            let closer = (dz > 0.0) ^ (c < 0.0);
+                            let t = if closer { ta.min(tb) } else { ta.max(tb) };
+                            let hit = disc >= 0.0 && t.is_finite();
+                            let t = sel(hit, t, 0.0);
+                            let (hx, hy, hz) = (px + t * dx, py + t * dy, pz + t * dz);
+                            let inside = hx * hx + hy * hy <= sd2;
+                            let (nx, ny, nz) = (-c * hx, -c * hy, 1.0 - c * hz);
+                            let cos = nx * dx + ny * dy + nz * dz;
+                            let k = 1.0 - eta * eta * (1.0 - cos * cos);
+                            let g = k.max(0.0).sqrt().copysign(cos) - eta * cos;
+                            let tir = refract && k < 0.0;
+                            b.ox[l] = hx;
+                            b.oy[l] = hy;
+                            b.oz[l] = hz + z0;
+                            b.dx[l] = sel(refract, eta * dx + g * nx, dx);
+                            b.dy[l] = sel(refract, eta * dy + g * ny, dy);
+                            b.dz[l] = sel(refract, eta * dz + g * nz, dz);
+                            let st = b.status[l];
+                            let f = selu(tir, ct, ALIVE);
+                            let f = selu(inside, f, cv);
+                            let f = selu(hit, f, cm);
+                            b.status[l] = selu(st == ALIVE, f, st);
+                        }
+                        continue;
+                    }
                     let mut t = [0.0 as $t; BLOCK];
                     // base sphere / plane
                     for l in 0..BLOCK {
@@ -195,7 +252,7 @@ macro_rules! soa_tracer {
                             b.status[l]
                         };
                     }
-                    if let Some((kk, ref a)) = s.asphere {
+                    if let Some((kk, ref a, na)) = s.asphere {
                         let mut converged = [false; BLOCK];
                         for _ in 0..lens.max_iterations {
                             let mut all = true;
@@ -204,7 +261,7 @@ macro_rules! soa_tracer {
                                 let qy = b.oy[l] + t[l] * b.dy[l];
                                 let qz = b.oz[l] - z0 + t[l] * b.dz[l];
                                 let rho = qx * qx + qy * qy;
-                                let (sg, ds) = asph(c, kk, a, rho);
+                                let (sg, ds) = asph(c, kk, a, na, rho);
                                 let f = qz - sg;
                                 let df = b.dz[l] - 2.0 * ds * (qx * b.dx[l] + qy * b.dy[l]);
                                 let stp = f / df;
@@ -218,59 +275,38 @@ macro_rules! soa_tracer {
                                 break;
                             }
                         }
+                        // fused: convergence status, hit point, clip, asphere normal, refraction
+                        let (cn, cv, ct) = (code(NO_CONVERGENCE), code(VIGNETTED), code(TIR));
+                        let refract = s.refract;
                         for l in 0..BLOCK {
-                            let alive = b.status[l] == ALIVE;
                             let ok = converged[l] && t[l].is_finite();
-                            b.status[l] = if alive && !ok {
-                                code(NO_CONVERGENCE)
-                            } else {
-                                b.status[l]
-                            };
+                            let tl = sel(ok, t[l], 0.0);
+                            let (dx, dy, dz) = (b.dx[l], b.dy[l], b.dz[l]);
+                            let hx = b.ox[l] + tl * dx;
+                            let hy = b.oy[l] + tl * dy;
+                            let hz = b.oz[l] - z0 + tl * dz;
+                            let r2 = hx * hx + hy * hy;
+                            let inside = r2 <= sd2;
+                            let (_, ds) = asph(c, kk, a, na, r2);
+                            let (nx, ny) = (-2.0 * hx * ds, -2.0 * hy * ds);
+                            let inv = 1.0 / (nx * nx + ny * ny + 1.0).sqrt();
+                            let (nx, ny, nz) = (nx * inv, ny * inv, inv);
+                            let cos = nx * dx + ny * dy + nz * dz;
+                            let k = 1.0 - eta * eta * (1.0 - cos * cos);
+                            let g = k.max(0.0).sqrt().copysign(cos) - eta * cos;
+                            let tir = refract && k < 0.0;
+                            b.ox[l] = hx;
+                            b.oy[l] = hy;
+                            b.oz[l] = hz + z0;
+                            b.dx[l] = sel(refract, eta * dx + g * nx, dx);
+                            b.dy[l] = sel(refract, eta * dy + g * ny, dy);
+                            b.dz[l] = sel(refract, eta * dz + g * nz, dz);
+                            let st = b.status[l];
+                            let f = selu(tir, ct, ALIVE);
+                            let f = selu(inside, f, cv);
+                            let f = selu(ok, f, cn);
+                            b.status[l] = selu(st == ALIVE, f, st);
                         }
-                    }
-                    for l in 0..BLOCK {
-                        let hx = b.ox[l] + t[l] * b.dx[l];
-                        let hy = b.oy[l] + t[l] * b.dy[l];
-                        let hz = b.oz[l] - z0 + t[l] * b.dz[l];
-                        let r2 = hx * hx + hy * hy;
-                        let alive = b.status[l] == ALIVE;
-                        let vign = !(r2 <= sd2);
-                        b.status[l] = if alive && vign {
-                            code(VIGNETTED)
-                        } else {
-                            b.status[l]
-                        };
-                        b.ox[l] = hx;
-                        b.oy[l] = hy;
-                        b.oz[l] = hz + z0;
-                    }
-                    if !s.refract {
-                        continue;
-                    }
-                    for l in 0..BLOCK {
-                        let (hx, hy, hz) = (b.ox[l], b.oy[l], b.oz[l] - z0);
-                        let (mut nx, mut ny, mut nz) = (-c * hx, -c * hy, 1.0 - c * hz);
-                        if let Some((kk, ref a)) = s.asphere {
-                            let (_, ds) = asph(c, kk, a, hx * hx + hy * hy);
-                            nx = -2.0 * hx * ds;
-                            ny = -2.0 * hy * ds;
-                            nz = 1.0;
-                        }
-                        let inv = 1.0 / (nx * nx + ny * ny + nz * nz).sqrt();
-                        let (nx, ny, nz) = (nx * inv, ny * inv, nz * inv);
-                        let (dx, dy, dz) = (b.dx[l], b.dy[l], b.dz[l]);
-                        let cos = nx * dx + ny * dy + nz * dz;
-                        let k = 1.0 - eta * eta * (1.0 - cos * cos);
-                        let g = k.max(0.0).sqrt().copysign(cos) - eta * cos;
-                        b.dx[l] = eta * dx + g * nx;
-                        b.dy[l] = eta * dy + g * ny;
-                        b.dz[l] = eta * dz + g * nz;
-                        let alive = b.status[l] == ALIVE;
-                        b.status[l] = if alive && k < 0.0 {
-                            code(TIR)
-                        } else {
-                            b.status[l]
-                        };
                     }
                 }
             }

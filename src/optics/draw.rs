@@ -17,13 +17,13 @@ fn draw_err(e: impl std::fmt::Display) -> OpticsError {
     }
 }
 
+/// One drawn ray: fan index (0 = on axis, 1 = field) and its (z, y) polyline, lens frame (mm).
+pub type FanRay = (usize, Vec<(f64, f64)>);
+
 /// Polylines (z, y) of the fans: on axis and at the default field, `rays` rays each across the
 /// entrance pupil, from 10 mm before the first vertex to the image plane (vignetted rays stop at the
 /// surface that blocked them).
-pub fn ray_fans(
-    state: &LensState,
-    rays: usize,
-) -> Result<Vec<(usize, Vec<(f64, f64)>)>, OpticsError> {
+pub fn ray_fans(state: &LensState, rays: usize) -> Result<Vec<FanRay>, OpticsError> {
     let fo = FirstOrder::compute(state, Conjugate::Infinity)?;
     let mut out = Vec::new();
     let z0 = -10.0;

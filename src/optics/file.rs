@@ -258,7 +258,11 @@ pub fn parse_lens_toml(text: &str, file: &Path) -> Result<Lens, LensFileError> {
     }
     // variable gaps
     let zoom_rows = raw.zoom_positions_mm.len().max(1);
-    if raw.zoom_positions_mm.windows(2).any(|w| !(w[1] > w[0])) {
+    if raw
+        .zoom_positions_mm
+        .windows(2)
+        .any(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
+    {
         return Err(field(
             file,
             "lens",
@@ -267,7 +271,10 @@ pub fn parse_lens_toml(text: &str, file: &Path) -> Result<Lens, LensFileError> {
         ));
     }
     let mut focus_positions = raw.focus_positions;
-    if focus_positions.windows(2).any(|w| !(w[1] > w[0])) {
+    if focus_positions
+        .windows(2)
+        .any(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
+    {
         return Err(field(
             file,
             "lens",
