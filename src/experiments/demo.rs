@@ -1,7 +1,8 @@
 //! The built-in demo (`plenosim` with no arguments): a small standard plenoptic camera end to end.
 //!
-//! The Rodenstock Sironar-N 100 mm at f/5.6, focused at 500 mm (from H_scene), on a 387 × 387 px
-//! sensor of 20 µm with 43 × 43 microlenses (9 px each) from the design assistant. The scene holds two
+//! The Rodenstock Sironar-N 100 mm at f/5.6, focused at 500 mm (from H_scene), on the paper's
+//! 23.22 mm sensor (1161 × 1161 px of 20 µm) with 129 × 129 microlenses (9 px each) from the design
+//! assistant. The scene holds two
 //! Siemens stars, at 500 mm and at 700 mm from H_scene. The demo renders the raw image and a white
 //! image, decodes the 4D light field, and refocuses onto each star with the shift S(o) of the paper's
 //! Eq. 6, writing PNGs (and the EXRs) into the output directory.
@@ -15,7 +16,6 @@ use crate::model::refocus::shift_px;
 use crate::model::SpcParams;
 use crate::render::{output, render, Image, RenderSettings, UniformEmitter};
 use crate::scene::file::{ObjectSpec, SceneFile};
-
 
 /// What the demo wrote and measured.
 #[derive(Debug, Clone)]
@@ -46,6 +46,20 @@ pub fn spc_params(camera: &Camera) -> Option<SpcParams> {
     })
 }
 
+/// Nearest-neighbour enlargement by `factor` (refocused images have one pixel per microlens).
+fn upscaled(img: &PlanarImage, factor: usize) -> PlanarImage {
+    let (w, h) = (img.width * factor, img.height * factor);
+    let mut data = Vec::with_capacity(w * h * img.channels);
+    for c in 0..img.channels {
+        for y in 0..h {
+            for x in 0..w {
+                data.push(img.at(c, x / factor, y / factor));
+            }
+        }
+    }
+    PlanarImage::new(w, h, img.channels, data).expect("shape matches")
+}
+
 fn to_planar(img: &Image) -> PlanarImage {
     let n = img.width * img.height;
     let mut data = vec![0.0f32; 3 * n];
@@ -68,21 +82,29 @@ pub struct DemoError {
 }
 
 fn err(stage: &str, e: impl std::fmt::Display) -> DemoError {
-    DemoError { stage: stage.into(), reason: e.to_string() }
+    DemoError {
+        stage: stage.into(),
+        reason: e.to_string(),
+    }
 }
 
 /// Runs the demo into `out_dir` (created if needed). `spp` samples per pixel for the raw image
 /// (the white image uses the same). `lens_dir` holds the project's lens files.
-pub fn run(out_dir: &Path, lens_dir: &Path, spp: u32, progress: &(dyn Fn(&str) + Sync)) -> Result<DemoReport, DemoError> {
+pub fn run(
+    out_dir: &Path,
+    lens_dir: &Path,
+    spp: u32,
+    progress: &(dyn Fn(&str) + Sync),
+) -> Result<DemoReport, DemoError> {
     std::fs::create_dir_all(out_dir).map_err(|e| err(&out_dir.display().to_string(), e))?;
     let stem = "rodenstock-sironar-n-100mm-f5.6.toml";
     let lens_path = lens_dir.join(stem);
     let lens = crate::optics::file::load_lens(&lens_path).map_err(|e| err("lens", e))?;
     let o_f = 500.0;
-    let sensor = Sensor::preset("paper-small").map_err(|e| err("sensor", e))?;
+    let sensor = Sensor::preset("paper").map_err(|e| err("sensor", e))?;
     let mut req = DesignRequest::new(lens_path.clone(), lens, FocusSetting::Distance(o_f), sensor);
     req.f_number = Some(5.6);
-    req.microlenses = 43;
+    req.microlenses = 129;
     let design = design_spc(&req).map_err(|e| err("design", e))?;
     let design_table = design.to_string();
     let camera_path = out_dir.join("camera.toml");
@@ -92,7 +114,8 @@ pub fn run(out_dir: &Path, lens_dir: &Path, spp: u32, progress: &(dyn Fn(&str) +
 
     // Two stars, each filling about a third of the field at its distance, side by side.
     let scene_z = |o: f64| camera.sensor_z_mm - (camera.first_order.h_scene_z_mm - o);
-    let field_mm = |o: f64| sensor.width_mm() * (o - camera.first_order.efl_mm) / camera.first_order.efl_mm;
+    let field_mm =
+        |o: f64| sensor.width_mm() * (o - camera.first_order.efl_mm) / camera.first_order.efl_mm;
     let star = |o: f64, side: f64, name: &str| ObjectSpec {
         name: Some(name.into()),
         target: Some("siemens-star".into()),
@@ -104,11 +127,20 @@ pub fn run(out_dir: &Path, lens_dir: &Path, spp: u32, progress: &(dyn Fn(&str) +
     let distances = [500.0, 700.0];
     let scene = SceneFile {
         background: [0.05; 3],
-        objects: vec![star(distances[0], -1.0, "star-500mm"), star(distances[1], 1.0, "star-700mm")],
+        objects: vec![
+            star(distances[0], -1.0, "star-500mm"),
+            star(distances[1], 1.0, "star-700mm"),
+        ],
     };
-    let world = scene.build(Path::new("."), Path::new("<demo scene>")).map_err(|e| err("scene", e))?;
+    let world = scene
+        .build(Path::new("."), Path::new("<demo scene>"))
+        .map_err(|e| err("scene", e))?;
 
-    let settings = RenderSettings { spp, seed: 1, ..RenderSettings::default() };
+    let settings = RenderSettings {
+        spp,
+        seed: 1,
+        ..RenderSettings::default()
+    };
     let never = AtomicBool::new(false);
     let meta = |what: &str| serde_json::json!({ "demo": what, "camera": &camera.file, "spp": spp, "seed": 1 });
     progress("rendering the raw image");
@@ -116,16 +148,34 @@ pub fn run(out_dir: &Path, lens_dir: &Path, spp: u32, progress: &(dyn Fn(&str) +
     let raw_path = out_dir.join("raw.exr");
     output::write_outputs(&raw, &raw_path, &meta("raw")).map_err(|e| err("write", e))?;
     progress("rendering the white image");
-    let white = render(&camera, &UniformEmitter([1.0; 3]), &settings, &|_| {}, &never).map_err(|e| err("render", e))?;
+    let white = render(
+        &camera,
+        &UniformEmitter([1.0; 3]),
+        &settings,
+        &|_| {},
+        &never,
+    )
+    .map_err(|e| err("render", e))?;
     let white_path = out_dir.join("white.exr");
     output::write_outputs(&white, &white_path, &meta("white")).map_err(|e| err("write", e))?;
-    files.extend([raw_path.with_extension("png"), raw_path, white_path.with_extension("png"), white_path]);
+    files.extend([
+        raw_path.with_extension("png"),
+        raw_path,
+        white_path.with_extension("png"),
+        white_path,
+    ]);
 
     progress("decoding the light field");
-    let (lf, _decoder) =
-        decode_raw(&to_planar(&raw), &to_planar(&white), &DecodeOptions::default()).map_err(|e| err("decode", e))?;
+    let (lf, _decoder) = decode_raw(
+        &to_planar(&raw),
+        &to_planar(&white),
+        &DecodeOptions::default(),
+    )
+    .map_err(|e| err("decode", e))?;
     let mosaic_path = out_dir.join("subapertures.png");
-    lf.mosaic().save_png(&mosaic_path, 1.0).map_err(|e| err("mosaic", e))?;
+    lf.mosaic()
+        .save_png(&mosaic_path, 1.0)
+        .map_err(|e| err("mosaic", e))?;
     files.push(mosaic_path);
 
     progress("refocusing");
@@ -138,7 +188,9 @@ pub fn run(out_dir: &Path, lens_dir: &Path, spp: u32, progress: &(dyn Fn(&str) +
         // raw pixel indices the paper's shift S corresponds to a light-field shift of −S.
         let img = refocuser.refocus(-s).map_err(|e| err("refocus", e))?;
         let path = out_dir.join(format!("refocus-{o:.0}mm.png"));
-        img.save_png(&path, 1.0).map_err(|e| err("refocus png", e))?;
+        upscaled(&img, 4)
+            .save_png(&path, 1.0)
+            .map_err(|e| err("refocus png", e))?;
         files.push(path);
         shifts.push((o, s));
     }

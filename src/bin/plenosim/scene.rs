@@ -1,7 +1,6 @@
 //! `plenosim scene ...` subcommands and the default main job.
-use anyhow::Context;
 use clap::Subcommand;
-use plenosim::scene::{check_scene_file, default_world, SceneSummary};
+use plenosim::scene::{check_scene_file, SceneSummary};
 
 /// Scene subcommands.
 #[derive(Subcommand)]
@@ -67,15 +66,4 @@ pub fn run(cmd: SceneCommand) -> anyhow::Result<()> {
             print_summary(&format!("scene {}: OK", file.display()), &summary, json)
         }
     }
-}
-
-/// The main job on its built-in default (no arguments): for now, build the default scene (two
-/// Siemens stars at 500 mm and 700 mm) and print its summary.
-pub fn run_default() -> anyhow::Result<()> {
-    let world = default_world().context("building the built-in default scene")?;
-    print_summary(
-        "built-in default scene (Siemens stars at 500 mm and 700 mm)",
-        &world.summary(),
-        false,
-    )
 }
