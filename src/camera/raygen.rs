@@ -31,24 +31,62 @@ pub enum SampleLoss {
     MainLens,
 }
 
-/// Generates the backward ray for pixel-plane point `pixel_xy_mm` (sensor frame = lens-frame x, y at
-/// the sensor plane) with `aperture_uv` ∈ [0, 1)² choosing the point on the aperture in front of it.
-pub fn generate(
-    camera: &Camera,
-    pixel_xy_mm: DVec2,
-    aperture_uv: DVec2,
-) -> Result<CameraRay, SampleLoss> {
-    let p = DVec3::new(pixel_xy_mm.x, pixel_xy_mm.y, camera.sensor_z_mm);
-    let (ray, weight) = match &camera.mla {
-        None => through_rear_element(camera, p, aperture_uv),
-        Some(_) => through_microlens(camera, p, aperture_uv)?,
-    };
-    match trace(&camera.state, ray, Direction::Reverse) {
-        TraceOutcome::Passed(out) => Ok(CameraRay { ray: out, weight }),
-        _ => Err(SampleLoss::MainLens),
-    }
+/// Precomputed per-camera quantities for ray generation (MIC magnification, lattice rotation,
+/// microlens sphere). Build once per render with [`RayGenerator::new`].
+#[derive(Debug, Clone, Copy)]
+pub struct RayGenerator<'a> {
+    camera: &'a Camera,
+    /// MIC magnification 1 + f_m / (d − X) ([`mic_magnification`]); 1 without an MLA.
+    mic_k: f64,
+    /// sin, cos of the lattice rotation.
+    rot: (f64, f64),
 }
 
+impl<'a> RayGenerator<'a> {
+    /// Precomputes what every sample of `camera` shares.
+    pub fn new(camera: &'a Camera) -> Self {
+        let rot = camera
+            .mla
+            .map_or((0.0, 1.0), |m| m.mla.rotation_rad.sin_cos());
+        Self {
+            camera,
+            mic_k: mic_magnification(camera).unwrap_or(1.0),
+            rot,
+        }
+    }
+
+    /// The first half of [`generate`]: the ray that leaves the MLA (or, without an MLA, the sensor)
+    /// toward the main lens's rear surface, with its weight. The renderer traces these in blocks.
+    #[inline]
+    pub fn to_main_lens(
+        &self,
+        pixel_xy_mm: DVec2,
+        aperture_uv: DVec2,
+    ) -> Result<CameraRay, SampleLoss> {
+        let camera = self.camera;
+        let p = DVec3::new(pixel_xy_mm.x, pixel_xy_mm.y, camera.sensor_z_mm);
+        let (ray, weight) = match &camera.mla {
+            None => through_rear_element(camera, p, aperture_uv),
+            Some(_) => self.through_microlens(p, aperture_uv)?,
+        };
+        Ok(CameraRay { ray, weight })
+    }
+
+    /// Generates the backward ray for pixel-plane point `pixel_xy_mm` (sensor frame = lens-frame
+    /// x, y at the sensor plane) with `aperture_uv` ∈ [0, 1)² choosing the point on the aperture in
+    /// front of it, traced through the main lens (scalar exact trace).
+    pub fn generate(
+        &self,
+        pixel_xy_mm: DVec2,
+        aperture_uv: DVec2,
+    ) -> Result<CameraRay, SampleLoss> {
+        let CameraRay { ray, weight } = self.to_main_lens(pixel_xy_mm, aperture_uv)?;
+        match trace(&self.camera.state, ray, Direction::Reverse) {
+            TraceOutcome::Passed(out) => Ok(CameraRay { ray: out, weight }),
+            _ => Err(SampleLoss::MainLens),
+        }
+    }
+}
 /// Conventional camera: sample the rear element's clear disc.
 fn through_rear_element(camera: &Camera, p: DVec3, uv: DVec2) -> (Ray, f64) {
     let last = camera.state.surfaces.last().expect("lens has surfaces");
@@ -99,80 +137,82 @@ pub fn mic_magnification(camera: &Camera) -> Option<f64> {
     Some(1.0 + (camera.sensor_z_mm - rear_principal_z) / gap)
 }
 
-/// SPC: choose the microlens whose image cell contains the pixel point, sample its back face,
-/// refract through the flat back and the spherical front (or the thin-lens model).
-fn through_microlens(camera: &Camera, p: DVec3, uv: DVec2) -> Result<(Ray, f64), SampleLoss> {
-    let placed = camera.mla.expect("checked by caller");
-    let mla = placed.mla;
-    let k = mic_magnification(camera).unwrap_or(1.0);
-    let (i, j) = mla.nearest(p.x / k, p.y / k).ok_or(SampleLoss::MissedMla)?;
-    let (cx, cy) = mla.centre_mm(i, j);
-    // Aperture: square cell for a rectangular lattice, disc for a hexagonal one.
-    let (local, area) = match mla.lattice {
-        Lattice::Rectangular => {
-            let (s, c) = mla.rotation_rad.sin_cos();
-            let a = (uv - DVec2::splat(0.5)) * mla.diameter_mm;
-            (
-                DVec2::new(c * a.x - s * a.y, s * a.x + c * a.y),
-                mla.diameter_mm * mla.diameter_mm,
-            )
-        }
-        Lattice::Hexagonal => {
-            let r = 0.5 * mla.diameter_mm;
-            (sample_disc(uv) * r, std::f64::consts::PI * r * r)
-        }
-    };
-    let centre = DVec2::new(cx, cy);
-    match mla.model {
-        MicrolensModel::Thick => {
-            let b = DVec3::new(centre.x + local.x, centre.y + local.y, placed.back_z_mm);
-            let v = b - p;
-            let r2 = v.length_squared();
-            let w = v / r2.sqrt();
-            let weight = area * w.z * w.z / r2;
-            // Flat back face: air → glass.
-            let w_in = refract(w, DVec3::Z, 1.0 / mla.n).ok_or(SampleLoss::MlaTir)?;
-            // Spherical front: centre at +z of the front vertex by R.
-            let radius = mla.front_radius_mm();
-            let c3 = DVec3::new(centre.x, centre.y, placed.front_z_mm + radius);
-            let oc = b - c3;
-            let bq = oc.dot(w_in);
-            let disc = bq * bq - (oc.length_squared() - radius * radius);
-            if disc < 0.0 {
-                return Err(SampleLoss::MissedMla);
+impl RayGenerator<'_> {
+    /// SPC: choose the microlens whose image cell contains the pixel point, sample its back face,
+    /// refract through the flat back and the spherical front (or the thin-lens model).
+    fn through_microlens(&self, p: DVec3, uv: DVec2) -> Result<(Ray, f64), SampleLoss> {
+        let placed = self.camera.mla.expect("checked by caller");
+        let mla = placed.mla;
+        let k = self.mic_k;
+        let (i, j) = mla.nearest(p.x / k, p.y / k).ok_or(SampleLoss::MissedMla)?;
+        let (cx, cy) = mla.centre_mm(i, j);
+        // Aperture: square cell for a rectangular lattice, disc for a hexagonal one.
+        let (local, area) = match mla.lattice {
+            Lattice::Rectangular => {
+                let (s, c) = self.rot;
+                let a = (uv - DVec2::splat(0.5)) * mla.diameter_mm;
+                (
+                    DVec2::new(c * a.x - s * a.y, s * a.x + c * a.y),
+                    mla.diameter_mm * mla.diameter_mm,
+                )
             }
-            // The ray runs toward −z from inside the sphere: the exit point is the far root.
-            let t = -bq + disc.sqrt();
-            let hit = b + t * w_in;
-            let normal = (hit - c3) / radius;
-            let w_out = refract(w_in, normal, mla.n).ok_or(SampleLoss::MlaTir)?;
-            Ok((
-                Ray {
-                    origin: hit,
-                    direction: w_out,
-                },
-                weight,
-            ))
-        }
-        MicrolensModel::Thin => {
-            // Ideal lens at the rear principal plane of the thick lens, so the sensor stays in focus.
-            let z_lens = placed.front_z_mm + mla.thickness_mm * (1.0 - 1.0 / mla.n);
-            let q = DVec3::new(centre.x + local.x, centre.y + local.y, z_lens);
-            let v = q - p;
-            let r2 = v.length_squared();
-            let w = v / r2.sqrt();
-            let weight = area * w.z * w.z / r2;
-            // Slopes per unit of travel toward −z.
-            let s_in = DVec2::new(w.x, w.y) / -w.z;
-            let s_out = s_in - local / mla.f_m_mm;
-            let dir = DVec3::new(s_out.x, s_out.y, -1.0).normalize();
-            Ok((
-                Ray {
-                    origin: q,
-                    direction: dir,
-                },
-                weight,
-            ))
+            Lattice::Hexagonal => {
+                let r = 0.5 * mla.diameter_mm;
+                (sample_disc(uv) * r, std::f64::consts::PI * r * r)
+            }
+        };
+        let centre = DVec2::new(cx, cy);
+        match mla.model {
+            MicrolensModel::Thick => {
+                let b = DVec3::new(centre.x + local.x, centre.y + local.y, placed.back_z_mm);
+                let v = b - p;
+                let r2 = v.length_squared();
+                let w = v / r2.sqrt();
+                let weight = area * w.z * w.z / r2;
+                // Flat back face: air → glass.
+                let w_in = refract(w, DVec3::Z, 1.0 / mla.n).ok_or(SampleLoss::MlaTir)?;
+                // Spherical front: centre at +z of the front vertex by R.
+                let radius = mla.front_radius_mm();
+                let c3 = DVec3::new(centre.x, centre.y, placed.front_z_mm + radius);
+                let oc = b - c3;
+                let bq = oc.dot(w_in);
+                let disc = bq * bq - (oc.length_squared() - radius * radius);
+                if disc < 0.0 {
+                    return Err(SampleLoss::MissedMla);
+                }
+                // The ray runs toward −z from inside the sphere: the exit point is the far root.
+                let t = -bq + disc.sqrt();
+                let hit = b + t * w_in;
+                let normal = (hit - c3) / radius;
+                let w_out = refract(w_in, normal, mla.n).ok_or(SampleLoss::MlaTir)?;
+                Ok((
+                    Ray {
+                        origin: hit,
+                        direction: w_out,
+                    },
+                    weight,
+                ))
+            }
+            MicrolensModel::Thin => {
+                // Ideal lens at the rear principal plane of the thick lens, so the sensor stays in focus.
+                let z_lens = placed.front_z_mm + mla.thickness_mm * (1.0 - 1.0 / mla.n);
+                let q = DVec3::new(centre.x + local.x, centre.y + local.y, z_lens);
+                let v = q - p;
+                let r2 = v.length_squared();
+                let w = v / r2.sqrt();
+                let weight = area * w.z * w.z / r2;
+                // Slopes per unit of travel toward −z.
+                let s_in = DVec2::new(w.x, w.y) / -w.z;
+                let s_out = s_in - local / mla.f_m_mm;
+                let dir = DVec3::new(s_out.x, s_out.y, -1.0).normalize();
+                Ok((
+                    Ray {
+                        origin: q,
+                        direction: dir,
+                    },
+                    weight,
+                ))
+            }
         }
     }
 }

@@ -1,7 +1,7 @@
 //! Backward tracing from sensor pixels through the MLA and the main lens into the scene.
 //!
 //! For each pixel and sample n, the [`sampler::PixelSampler`] gives a point on the pixel and on the
-//! aperture in front of it; [`crate::camera::raygen::generate`] turns them into a ray leaving the main
+//! aperture in front of it; [`crate::camera::raygen::RayGenerator`] turns them into a ray leaving the main
 //! lens with a geometric weight; the ray is moved into the scene frame (`scene_from_lens`) and the scene
 //! returns the radiance along it. The pixel value is the mean of radiance × weight over its samples
 //! (irradiance, up to the constant pixel area). Tiles render in parallel with rayon; results depend
@@ -17,12 +17,16 @@ pub mod sampler;
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::time::Instant;
 
 use glam::{DVec2, DVec3};
 use rayon::prelude::*;
 
 use crate::camera::config::Camera;
-use crate::camera::raygen::generate;
+use crate::camera::raygen::RayGenerator;
+use crate::optics::batch::f64x::{trace_block, Block, FlatLens};
+use crate::optics::batch::{ALIVE, BLOCK};
+use crate::optics::Direction;
 pub use output::Image;
 use sampler::PixelSampler;
 
@@ -134,36 +138,168 @@ pub fn scene_from_lens(sensor_z_mm: f64, origin: DVec3, direction: DVec3) -> (DV
     )
 }
 
-/// Renders the value of one pixel (mean over `spp` samples).
-pub fn render_pixel(
+/// Time spent per stage, summed over worker threads (nanoseconds), and sample counts.
+#[derive(Debug, Default)]
+pub struct RenderStats {
+    /// Sensor → MLA → main-lens rear (sampling and microlens refraction).
+    pub mla_ns: AtomicU64,
+    /// Exact main-lens trace (block tracer).
+    pub lens_ns: AtomicU64,
+    /// Scene queries and shading (Embree closest hit + texture / emission).
+    pub scene_ns: AtomicU64,
+    /// Accumulation into pixels.
+    pub accumulate_ns: AtomicU64,
+    /// Camera samples generated.
+    pub samples: AtomicU64,
+    /// Samples that reached the scene.
+    pub passed: AtomicU64,
+}
+
+impl RenderStats {
+    /// A plain-text breakdown: seconds and share per stage, pass fraction.
+    pub fn report(&self) -> String {
+        let get = |a: &AtomicU64| a.load(Ordering::Relaxed);
+        let stages = [
+            ("MLA (sampling, microlens refraction)", get(&self.mla_ns)),
+            ("main lens (exact block trace)", get(&self.lens_ns)),
+            ("scene (Embree + shading)", get(&self.scene_ns)),
+            ("accumulation", get(&self.accumulate_ns)),
+        ];
+        let total: u64 = stages.iter().map(|s| s.1).sum::<u64>().max(1);
+        let mut out = String::new();
+        for (name, ns) in stages {
+            out += &format!(
+                "{name:<40} {:>9.3} s  {:>5.1} %\n",
+                ns as f64 * 1e-9,
+                100.0 * ns as f64 / total as f64
+            );
+        }
+        let (n, p) = (get(&self.samples), get(&self.passed));
+        out += &format!(
+            "samples {n}, reached the scene {p} ({:.1} %), {:.2} M samples per thread-second\n",
+            100.0 * p as f64 / n.max(1) as f64,
+            n as f64 / (total as f64 * 1e-9) / 1e6
+        );
+        out
+    }
+}
+
+struct Lanes {
+    block: Block,
+    pixel: [u32; BLOCK],
+    weight: [f64; BLOCK],
+    fill: usize,
+}
+
+/// Renders one tile: samples in pixel order, then sample order, packed into blocks of [`BLOCK`] rays
+/// for the main-lens trace. Each pixel's sum runs over its samples in ascending order, so the result
+/// depends neither on the block packing nor on the thread.
+fn render_tile(
     camera: &Camera,
+    lens: &FlatLens,
     scene: &dyn SceneRadiance,
     settings: &RenderSettings,
-    col: usize,
-    row: usize,
-) -> [f32; 3] {
+    t: Tile,
+    stats: &RenderStats,
+) -> Vec<[f32; 3]> {
     let width = camera.sensor.width_px as usize;
-    let sampler = PixelSampler::new(settings.seed, (row * width + col) as u64);
-    let mut acc = [0.0f64; 3];
-    for n in 0..u64::from(settings.spp) {
-        let (p, a) = sampler.sample(n);
-        let (x, y) = camera
-            .sensor
-            .position_mm(col as f64 + p.x, row as f64 + p.y);
-        if let Ok(cr) = generate(camera, DVec2::new(x, y), a) {
-            let (o, d) = scene_from_lens(camera.sensor_z_mm, cr.ray.origin, cr.ray.direction);
-            let l = scene.radiance(o, d);
-            for c in 0..3 {
-                acc[c] += f64::from(l[c]) * cr.weight;
+    let generator = RayGenerator::new(camera);
+    let mut acc = vec![[0.0f64; 3]; t.w * t.h];
+    let mut lanes = Lanes {
+        block: Block::default(),
+        pixel: [0; BLOCK],
+        weight: [0.0; BLOCK],
+        fill: 0,
+    };
+    let flush = |lanes: &mut Lanes, acc: &mut [[f64; 3]]| {
+        let t0 = Instant::now();
+        trace_block(lens, &mut lanes.block, Direction::Reverse);
+        let t1 = Instant::now();
+        let b = &lanes.block;
+        let mut radiance = [[0.0f32; 3]; BLOCK];
+        let mut passed = 0;
+        for l in 0..lanes.fill {
+            if b.status[l] == ALIVE {
+                let (o, d) = scene_from_lens(
+                    camera.sensor_z_mm,
+                    DVec3::new(b.ox[l], b.oy[l], b.oz[l]),
+                    DVec3::new(b.dx[l], b.dy[l], b.dz[l]),
+                );
+                radiance[l] = scene.radiance(o, d);
+                passed += 1;
             }
         }
+        let t2 = Instant::now();
+        for l in 0..lanes.fill {
+            if b.status[l] == ALIVE {
+                let a = &mut acc[lanes.pixel[l] as usize];
+                for c in 0..3 {
+                    a[c] += f64::from(radiance[l][c]) * lanes.weight[l];
+                }
+            }
+        }
+        stats
+            .lens_ns
+            .fetch_add((t1 - t0).as_nanos() as u64, Ordering::Relaxed);
+        stats
+            .scene_ns
+            .fetch_add((t2 - t1).as_nanos() as u64, Ordering::Relaxed);
+        stats
+            .accumulate_ns
+            .fetch_add(t2.elapsed().as_nanos() as u64, Ordering::Relaxed);
+        stats.passed.fetch_add(passed, Ordering::Relaxed);
+        lanes.fill = 0;
+        lanes.block.status = [ALIVE; BLOCK];
+    };
+    let mut mla_ns = 0u64;
+    for r in 0..t.h {
+        for c in 0..t.w {
+            let (row, col) = (t.row0 + r, t.col0 + c);
+            let t0 = Instant::now();
+            let sampler = PixelSampler::new(settings.seed, (row * width + col) as u64);
+            let local = (r * t.w + c) as u32;
+            for n in 0..u64::from(settings.spp) {
+                let (p, a) = sampler.sample(n);
+                let (x, y) = camera
+                    .sensor
+                    .position_mm(col as f64 + p.x, row as f64 + p.y);
+                if let Ok(cr) = generator.to_main_lens(DVec2::new(x, y), a) {
+                    let l = lanes.fill;
+                    let b = &mut lanes.block;
+                    (b.ox[l], b.oy[l], b.oz[l]) =
+                        (cr.ray.origin.x, cr.ray.origin.y, cr.ray.origin.z);
+                    (b.dx[l], b.dy[l], b.dz[l]) =
+                        (cr.ray.direction.x, cr.ray.direction.y, cr.ray.direction.z);
+                    lanes.pixel[l] = local;
+                    lanes.weight[l] = cr.weight;
+                    lanes.fill += 1;
+                    if lanes.fill == BLOCK {
+                        mla_ns += t0.elapsed().as_nanos() as u64;
+                        flush(&mut lanes, &mut acc);
+                    }
+                }
+            }
+            mla_ns += t0.elapsed().as_nanos() as u64;
+        }
     }
+    if lanes.fill > 0 {
+        flush(&mut lanes, &mut acc);
+    }
+    stats.mla_ns.fetch_add(mla_ns, Ordering::Relaxed);
+    stats.samples.fetch_add(
+        (t.w * t.h) as u64 * u64::from(settings.spp),
+        Ordering::Relaxed,
+    );
     let inv = 1.0 / f64::from(settings.spp.max(1));
-    [
-        (acc[0] * inv) as f32,
-        (acc[1] * inv) as f32,
-        (acc[2] * inv) as f32,
-    ]
+    acc.iter()
+        .map(|a| {
+            [
+                (a[0] * inv) as f32,
+                (a[1] * inv) as f32,
+                (a[2] * inv) as f32,
+            ]
+        })
+        .collect()
 }
 
 /// A rectangular block of pixels.
@@ -214,6 +350,25 @@ pub fn render(
     progress: &(dyn Fn(Progress) + Sync),
     cancel: &AtomicBool,
 ) -> Result<Image, RenderError> {
+    render_with_stats(
+        camera,
+        scene,
+        settings,
+        progress,
+        cancel,
+        &RenderStats::default(),
+    )
+}
+
+/// [`render`], adding the time spent per stage to `stats`.
+pub fn render_with_stats(
+    camera: &Camera,
+    scene: &dyn SceneRadiance,
+    settings: &RenderSettings,
+    progress: &(dyn Fn(Progress) + Sync),
+    cancel: &AtomicBool,
+    stats: &RenderStats,
+) -> Result<Image, RenderError> {
     if settings.spp == 0 {
         return Err(RenderError::Settings("spp must be ≥ 1".into()));
     }
@@ -233,6 +388,7 @@ pub fn render(
             }
         }
     }
+    let flat_lens = FlatLens::new(&camera.state);
     let per_px = u64::from(settings.spp);
     let samples_total = (width * height) as u64 * per_px;
     let counter = AtomicU64::new(
@@ -253,12 +409,7 @@ pub fn render(
             .par_iter()
             .map(|&ti| {
                 let t = all[ti];
-                let mut px = Vec::with_capacity(t.w * t.h);
-                for row in t.row0..t.row0 + t.h {
-                    for col in t.col0..t.col0 + t.w {
-                        px.push(render_pixel(camera, scene, settings, col, row));
-                    }
-                }
+                let px = render_tile(camera, &flat_lens, scene, settings, t, stats);
                 let n = counter.fetch_add((t.w * t.h) as u64 * per_px, Ordering::Relaxed)
                     + (t.w * t.h) as u64 * per_px;
                 progress(Progress {

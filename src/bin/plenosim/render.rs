@@ -43,6 +43,9 @@ pub struct RenderArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Print where the time went (MLA, main lens, scene, accumulation).
+    #[arg(long)]
+    pub stats: bool,
 }
 
 /// The checkpoint file of an output.
@@ -138,12 +141,14 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
             .expect("valid template"),
     );
     let started = std::time::Instant::now();
-    let result = render::render(
+    let stats = render::RenderStats::default();
+    let result = render::render_with_stats(
         &camera,
         scene,
         &settings,
         &|p| bar.set_position(p.samples_done),
         &cancel,
+        &stats,
     );
     bar.finish_and_clear();
     let image = match result {
@@ -172,6 +177,9 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     });
     output::write_outputs(&image, &args.output, &metadata)?;
     let _ = std::fs::remove_file(&ckpt);
+    if args.stats {
+        eprint!("{}", stats.report());
+    }
     if !args.quiet {
         eprintln!(
             "wrote {} ({} × {} px, {} spp, {:.1} s, {:.2} M samples/s)",
