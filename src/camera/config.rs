@@ -171,8 +171,9 @@ fn invalid(field: &str, reason: impl Into<String>) -> CameraError {
     }
 }
 
-/// Vignetting allowed at full field when clear apertures are re-sized for a faster f-number (the
-/// fraction of the full-field beam width that a surface may clip; see `optics::aperture`).
+/// Vignetting allowed at full field when clear apertures are re-sized for a faster f-number and the
+/// lens file records no sizing rule of its own (the fraction of the full-field beam width that a
+/// surface may clip; see `optics::aperture`).
 pub const RESIZE_VIGNETTING: f64 = 0.25;
 
 /// Checks that exact marginal rays of the axial beam at infinity (99.9 % of the entrance pupil, four
@@ -229,17 +230,14 @@ pub fn prepare_lens(
     // (as a lens sold faster than its patent figure is built). An f-number the lens cannot reach
     // shows up as an axial marginal ray clipped by another surface, or as a sizing failure.
     if f_number < lens.f_number {
+        // The lens's own sizing rule (margin, vignetting) at the faster f-number and this sensor.
         let spec = ApertureSpec {
             f_number,
             field_image_height_mm: field_half_diagonal_mm,
-            margin: 0.05,
-            vignetting: RESIZE_VIGNETTING,
+            ..lens.aperture_sizing.unwrap_or(ApertureSpec { vignetting: RESIZE_VIGNETTING, ..ApertureSpec::nominal(&lens) })
         };
         size_apertures(&mut lens, spec, &[]).map_err(|e| {
-            invalid(
-                "lens.f_number",
-                format!("f/{f_number} cannot be set on {}: {e}", lens.name),
-            )
+            invalid("lens.f_number", format!("f/{f_number} cannot be set on {}: {e}", lens.name))
         })?;
     }
     set_f_number(&mut lens, f_number, 0.0, zoom_mm)?;
