@@ -553,7 +553,6 @@ impl Decoder {
                 format!("white image has {} channels, raw image {} (need 1 or equal)", self.white_channels, raw.channels),
             ));
         }
-        check_finite(raw, "raw image")?;
         let (ni, nj, nv, nc) = (self.n_i, self.n_j, self.n_views, raw.channels);
         let (w, h) = (self.width, self.height);
         let half = (nv - 1) / 2;
@@ -561,15 +560,32 @@ impl Decoder {
         let mut out = vec![0.0f32; nc * nv * nv * nj * ni];
         let (s, c) = self.grid.rotation_rad.sin_cos();
         let (u, v) = self.grid.basis();
-        out.par_chunks_mut(nv * nj * ni).enumerate().for_each(|(cl, block)| {
+        // Interpolated modes read a white-normalised copy (one sequential pass), the exact mode
+        // normalises on the fly.
+        let norm: Vec<f32> = if matches!(self.mode, Mode::Exact(_)) {
+            Vec::new()
+        } else {
+            let mut nrm = vec![0.0f32; raw.data.len()];
+            nrm.par_chunks_mut(w).enumerate().for_each(|(row, dst)| {
+                let ch = row / h;
+                let wc = if self.white_channels == 1 { 0 } else { ch };
+                let y = row % h;
+                let src = &raw.data[row * w..(row + 1) * w];
+                let iw = &self.inv_white[(wc * h + y) * w..(wc * h + y + 1) * w];
+                for ((d, r), q) in dst.iter_mut().zip(src).zip(iw) {
+                    *d = r * q;
+                }
+            });
+            nrm
+        };
+        let bad = out.par_chunks_mut(nv * nj * ni).enumerate().filter_map(|(cl, block)| {
             let ch = cl / nv;
             let l = cl % nv;
-            let rawp = &raw.data[ch * plane..(ch + 1) * plane];
-            let wc = if self.white_channels == 1 { 0 } else { ch };
-            let invw = &self.inv_white[wc * plane..(wc + 1) * plane];
-            let val = |x: usize, y: usize| rawp[y * w + x] * invw[y * w + x];
             match &self.mode {
                 Mode::Exact(table) => {
+                    let rawp = &raw.data[ch * plane..(ch + 1) * plane];
+                    let wc = if self.white_channels == 1 { 0 } else { ch };
+                    let invw = &self.inv_white[wc * plane..(wc + 1) * plane];
                     for j in 0..nj {
                         let tj = &table[j * ni..(j + 1) * ni];
                         for k in 0..nv {
@@ -582,46 +598,67 @@ impl Decoder {
                     }
                 }
                 mode => {
+                    let img = &norm[ch * plane..(ch + 1) * plane];
                     let dl = l as f64 - half as f64;
-                    let clampx = |x: i64| x.clamp(0, w as i64 - 1) as usize;
-                    let clampy = |y: i64| y.clamp(0, h as i64 - 1) as usize;
+                    let bicubic = matches!(mode, Mode::Bicubic);
                     for j in 0..nj {
-                        for i in 0..ni {
-                            let (a, b) = ((self.a0 + i as i64) as f64, (self.b0 + j as i64) as f64);
-                            let cx = self.grid.origin_px[0] + a * u[0] + b * v[0] - dl * s;
-                            let cy = self.grid.origin_px[1] + a * u[1] + b * v[1] + dl * c;
-                            for k in 0..nv {
-                                let dk = k as f64 - half as f64;
-                                let (px, py) = (cx + dk * c, cy + dk * s);
+                        let b = (self.b0 + j as i64) as f64;
+                        for k in 0..nv {
+                            let dk = k as f64 - half as f64;
+                            // Sample position of lens (i, j), view (k, l) = p0 + i·u.
+                            let a0 = self.a0 as f64;
+                            let px0 = self.grid.origin_px[0] + a0 * u[0] + b * v[0] + dk * c - dl * s;
+                            let py0 = self.grid.origin_px[1] + a0 * u[1] + b * v[1] + dk * s + dl * c;
+                            let dst = &mut block[(k * nj + j) * ni..(k * nj + j + 1) * ni];
+                            for (i, d) in dst.iter_mut().enumerate() {
+                                let (px, py) = (px0 + i as f64 * u[0], py0 + i as f64 * u[1]);
                                 let (fx0, fy0) = (px.floor(), py.floor());
                                 let (tx, ty) = ((px - fx0) as f32, (py - fy0) as f32);
                                 let (x0, y0) = (fx0 as i64, fy0 as i64);
-                                let value = if matches!(mode, Mode::Bicubic) {
+                                *d = if bicubic {
                                     let wx = keys(tx);
                                     let wy = keys(ty);
                                     let mut acc = 0.0f32;
                                     for (n, wyn) in wy.iter().enumerate() {
-                                        let yy = clampy(y0 - 1 + n as i64);
+                                        let row = (y0 - 1 + n as i64).clamp(0, h as i64 - 1) as usize * w;
                                         let mut r = 0.0f32;
                                         for (q, wxq) in wx.iter().enumerate() {
-                                            r += wxq * val(clampx(x0 - 1 + q as i64), yy);
+                                            r += wxq * img[row + (x0 - 1 + q as i64).clamp(0, w as i64 - 1) as usize];
                                         }
                                         acc += wyn * r;
                                     }
                                     acc
                                 } else {
-                                    let (xa, xb) = (clampx(x0), clampx(x0 + 1));
-                                    let (ya, yb) = (clampy(y0), clampy(y0 + 1));
-                                    (1.0 - ty) * ((1.0 - tx) * val(xa, ya) + tx * val(xb, ya))
-                                        + ty * ((1.0 - tx) * val(xa, yb) + tx * val(xb, yb))
+                                    let xa = x0.clamp(0, w as i64 - 1) as usize;
+                                    let xb = (xa + 1).min(w - 1);
+                                    let ra = y0.clamp(0, h as i64 - 1) as usize * w;
+                                    let rb = (y0 + 1).clamp(0, h as i64 - 1) as usize * w;
+                                    (1.0 - ty) * ((1.0 - tx) * img[ra + xa] + tx * img[ra + xb])
+                                        + ty * ((1.0 - tx) * img[rb + xa] + tx * img[rb + xb])
                                 };
-                                block[(k * nj + j) * ni + i] = value;
                             }
                         }
                     }
                 }
             }
-        });
+            // Non-finite raw samples propagate into the block; locate the first one (slow path only).
+            block.iter().position(|v| !v.is_finite()).map(|q| {
+                let (k, j, i) = (q / (nj * ni), (q / ni) % nj, q % ni);
+                (cl / nv, i, j, k, cl % nv)
+            })
+        }).min();
+        if let Some((ch, i, j, k, l)) = bad {
+            let p = self.mic_px(i, j);
+            return Err(LightFieldError::shape(
+                "raw image",
+                format!(
+                    "sample for light-field (i, j, k, l) = ({i}, {j}, {k}, {l}), channel {ch} is not finite \
+                     (NaN or infinite raw pixel near x = {:.0}, y = {:.0})",
+                    p[0] + k as f64 - half as f64,
+                    p[1] + l as f64 - half as f64
+                ),
+            ));
+        }
         LightField::new(ni, nj, nv, nv, nc, out)
     }
 }
