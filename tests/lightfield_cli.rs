@@ -6,10 +6,15 @@ use std::process::Command;
 #[test]
 fn decode_refocus_and_search_from_the_command_line() {
     let (n, nv, d) = (41usize, 9usize, 0.27f64);
-    let tex = |x: f64, y: f64| 0.5 + 0.2 * (0.8 * x + 0.3 * y).sin() + 0.15 * (0.5 * x - 0.9 * y + 0.4).cos();
+    let tex = |x: f64, y: f64| {
+        0.5 + 0.2 * (0.8 * x + 0.3 * y).sin() + 0.15 * (0.5 * x - 0.9 * y + 0.4).cos()
+    };
     let c = (n as f64 - 1.0) / 2.0;
     let truth = LightField::from_fn(n, n, nv, nv, 1, |_, i, j, k, l| {
-        tex(i as f64 - c - d * (k as f64 - 4.0), j as f64 - c - d * (l as f64 - 4.0)) as f32
+        tex(
+            i as f64 - c - d * (k as f64 - 4.0),
+            j as f64 - c - d * (l as f64 - 4.0),
+        ) as f32
     })
     .unwrap();
     let w = n * nv;
@@ -18,37 +23,90 @@ fn decode_refocus_and_search_from_the_command_line() {
         for x in 0..w {
             let (i, k, j, l) = (x / nv, x % nv, y / nv, y % nv);
             let r = (k as f64 - 4.0).hypot(l as f64 - 4.0);
-            let wv = (0.2 + 0.8 * (0.5 + 0.5 * (std::f64::consts::PI * (r / 5.6).min(1.0)).cos())) as f32;
+            let wv = (0.2 + 0.8 * (0.5 + 0.5 * (std::f64::consts::PI * (r / 5.6).min(1.0)).cos()))
+                as f32;
             white[y * w + x] = wv;
             raw[y * w + x] = wv * truth.get(0, i, j, k, l);
         }
     }
     let dir = tempfile::tempdir().unwrap();
-    let (rp, wp, lp) = (dir.path().join("raw.exr"), dir.path().join("white.exr"), dir.path().join("scene.lf"));
-    PlanarImage::new(w, w, 1, raw).unwrap().save_exr(&rp).unwrap();
-    PlanarImage::new(w, w, 1, white).unwrap().save_exr(&wp).unwrap();
+    let (rp, wp, lp) = (
+        dir.path().join("raw.exr"),
+        dir.path().join("white.exr"),
+        dir.path().join("scene.lf"),
+    );
+    PlanarImage::new(w, w, 1, raw)
+        .unwrap()
+        .save_exr(&rp)
+        .unwrap();
+    PlanarImage::new(w, w, 1, white)
+        .unwrap()
+        .save_exr(&wp)
+        .unwrap();
     let exe = env!("CARGO_BIN_EXE_plenosim");
-    let out = Command::new(exe).arg("decode").arg(&rp).arg("--white").arg(&wp).arg("-o").arg(&lp).arg("--json").output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = Command::new(exe)
+        .arg("decode")
+        .arg(&rp)
+        .arg("--white")
+        .arg(&wp)
+        .arg("-o")
+        .arg(&lp)
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["mode"], "exact");
     let lf = LightField::load(&lp).unwrap();
-    let worst = lf.data().iter().zip(truth.data()).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
+    let worst = lf
+        .data()
+        .iter()
+        .zip(truth.data())
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0f32, f32::max);
     assert!(worst < 1e-6, "decoded light field differs by {worst}");
 
-    let out = Command::new(exe).arg("focus-search").arg(&lp).args(["--range", "-0.5:0.8", "--json"]).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = Command::new(exe)
+        .arg("focus-search")
+        .arg(&lp)
+        .args(["--range", "-0.5:0.8", "--json"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let s = v["shift_px"].as_f64().unwrap();
     assert!((s - d).abs() < 0.002, "focus-search found {s}, truth {d}");
     assert!(v["uncertainty_px"].as_f64().unwrap() >= 0.0);
 
     let png = dir.path().join("r.png");
-    let out = Command::new(exe).arg("refocus").arg(&lp).args(["--shift", "0.27", "-o"]).arg(&png).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = Command::new(exe)
+        .arg("refocus")
+        .arg(&lp)
+        .args(["--shift", "0.27", "-o"])
+        .arg(&png)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert!(std::fs::metadata(&png).unwrap().len() > 100);
 
-    let out = Command::new(exe).arg("focus-search").arg(&lp).args(["--range", "0.3:0.3"]).output().unwrap();
+    let out = Command::new(exe)
+        .arg("focus-search")
+        .arg(&lp)
+        .args(["--range", "0.3:0.3"])
+        .output()
+        .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("empty"));
 }
