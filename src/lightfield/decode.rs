@@ -464,6 +464,13 @@ pub fn detect_mics(white: &PlanarImage, opts: &DecodeOptions) -> Result<MicGrid,
 enum Mode {
     /// Rounded MIC pixel per microlens `(x, y)`, `n_i · n_j` entries (row-major in j, i).
     Exact(Vec<(usize, usize)>),
+    /// Exact, with MIC `(i, j)` at `(x0 + pitch·i, y0 + pitch·j)` (integer pitch): rows are
+    /// de-interleaved sequentially.
+    ExactRegular {
+        x0: usize,
+        y0: usize,
+        pitch: usize,
+    },
     Bilinear,
     Bicubic,
 }
@@ -598,10 +605,26 @@ impl Decoder {
                         table.push((r[0] as usize, r[1] as usize));
                     }
                 }
-                if ok {
-                    Mode::Exact(table)
-                } else {
+                if !ok {
                     Mode::Bilinear
+                } else {
+                    let (x0, y0) = table[0];
+                    let pitch = if n_i > 1 {
+                        table[1].0 - x0
+                    } else if n_j > 1 {
+                        table[n_i].1 - y0
+                    } else {
+                        1
+                    };
+                    let regular = pitch >= n_views
+                        && table.iter().enumerate().all(|(q, &(x, y))| {
+                            x == x0 + pitch * (q % n_i) && y == y0 + pitch * (q / n_i)
+                        });
+                    if regular {
+                        Mode::ExactRegular { x0, y0, pitch }
+                    } else {
+                        Mode::Exact(table)
+                    }
                 }
             }
         };
@@ -630,7 +653,7 @@ impl Decoder {
     /// The extraction mode.
     pub fn mode(&self) -> ExtractionMode {
         match self.mode {
-            Mode::Exact(_) => ExtractionMode::Exact,
+            Mode::Exact(_) | Mode::ExactRegular { .. } => ExtractionMode::Exact,
             Mode::Bilinear => ExtractionMode::Bilinear,
             Mode::Bicubic => ExtractionMode::Bicubic,
         }
@@ -673,7 +696,7 @@ impl Decoder {
         let (u, v) = self.grid.basis();
         // Interpolated modes read a white-normalised copy (one sequential pass), the exact mode
         // normalises on the fly.
-        let norm: Vec<f32> = if matches!(self.mode, Mode::Exact(_)) {
+        let norm: Vec<f32> = if matches!(self.mode, Mode::Exact(_) | Mode::ExactRegular { .. }) {
             Vec::new()
         } else {
             let mut nrm = vec![0.0f32; raw.data.len()];
@@ -711,6 +734,24 @@ impl Decoder {
                             }
                         }
                     }
+                    &Mode::ExactRegular { x0, y0, pitch } => {
+                        let rawp = &raw.data[ch * plane..(ch + 1) * plane];
+                        let wc = if self.white_channels == 1 { 0 } else { ch };
+                        let invw = &self.inv_white[wc * plane..(wc + 1) * plane];
+                        let plane_len = nj * ni;
+                        let len = pitch * (ni - 1) + nv;
+                        for j in 0..nj {
+                            let start = (y0 + pitch * j + l - half) * w + x0 - half;
+                            let (r, q) = (&rawp[start..start + len], &invw[start..start + len]);
+                            for i in 0..ni {
+                                let rc = &r[i * pitch..i * pitch + nv];
+                                let qc = &q[i * pitch..i * pitch + nv];
+                                for k in 0..nv {
+                                    block[k * plane_len + j * ni + i] = rc[k] * qc[k];
+                                }
+                            }
+                        }
+                    }
                     mode => {
                         let img = &norm[ch * plane..(ch + 1) * plane];
                         let dl = l as f64 - half as f64;
@@ -728,7 +769,7 @@ impl Decoder {
                                 let dst = &mut block[(k * nj + j) * ni..(k * nj + j + 1) * ni];
                                 for (i, d) in dst.iter_mut().enumerate() {
                                     let (px, py) = (px0 + i as f64 * u[0], py0 + i as f64 * u[1]);
-                                    let (fx0, fy0) = (px.floor(), py.floor());
+                                    let (fx0, fy0) = (floor_fast(px), floor_fast(py));
                                     let (tx, ty) = ((px - fx0) as f32, (py - fy0) as f32);
                                     let (x0, y0) = (fx0 as i64, fy0 as i64);
                                     *d = if bicubic {
@@ -782,6 +823,17 @@ impl Decoder {
             ));
         }
         LightField::new(ni, nj, nv, nv, nc, out)
+    }
+}
+
+/// `floor` without a libm call (the baseline x86-64 target has no SSE4.1 `roundsd`).
+#[inline]
+fn floor_fast(x: f64) -> f64 {
+    let t = x as i64 as f64;
+    if t > x {
+        t - 1.0
+    } else {
+        t
     }
 }
 
