@@ -743,11 +743,15 @@ impl Decoder {
                         for j in 0..nj {
                             let start = (y0 + pitch * j + l - half) * w + x0 - half;
                             let (r, q) = (&rawp[start..start + len], &invw[start..start + len]);
-                            for i in 0..ni {
-                                let rc = &r[i * pitch..i * pitch + nv];
-                                let qc = &q[i * pitch..i * pitch + nv];
-                                for k in 0..nv {
-                                    block[k * plane_len + j * ni + i] = rc[k] * qc[k];
+                            for k in 0..nv {
+                                let dst = &mut block
+                                    [k * plane_len + j * ni..k * plane_len + (j + 1) * ni];
+                                let src = r[k..]
+                                    .iter()
+                                    .step_by(pitch)
+                                    .zip(q[k..].iter().step_by(pitch));
+                                for (d, (a, b)) in dst.iter_mut().zip(src) {
+                                    *d = a * b;
                                 }
                             }
                         }
@@ -804,6 +808,13 @@ impl Decoder {
                     }
                 }
                 // Non-finite raw samples propagate into the block; locate the first one (slow path only).
+                // Branch-free exponent test (vectorises); locate only if something is non-finite.
+                let any_bad = block
+                    .iter()
+                    .fold(false, |a, v| a | (v.to_bits() & 0x7f80_0000 == 0x7f80_0000));
+                if !any_bad {
+                    return None;
+                }
                 block.iter().position(|v| !v.is_finite()).map(|q| {
                     let (k, j, i) = (q / (nj * ni), (q / ni) % nj, q % ni);
                     (cl / nv, i, j, k, cl % nv)
