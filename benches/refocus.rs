@@ -136,7 +136,13 @@ fn decode(c: &mut Criterion) {
             dec.shape()
         );
         g.throughput(Throughput::Bytes(lf.bytes() as u64));
-        g.bench_function(name, |b| b.iter(|| dec.decode(black_box(&raw)).unwrap()));
+        let mut out = lf.clone();
+        g.bench_function(format!("{name} (into a reused light field)"), |b| {
+            b.iter(|| dec.decode_into(black_box(&raw), &mut out).unwrap())
+        });
+        g.bench_function(format!("{name} (fresh allocation)"), |b| {
+            b.iter(|| dec.decode(black_box(&raw)).unwrap())
+        });
         if rot == 0.0 {
             g.sample_size(10);
             g.bench_function("calibrate from white (MIC detection)", |b| {

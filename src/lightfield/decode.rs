@@ -667,8 +667,36 @@ impl Decoder {
         self.grid.centre_px(self.a0 + i as i64, self.b0 + j as i64)
     }
 
-    /// Decodes a raw image of the white image's size into a light field with the raw's channels.
+    /// Decodes a raw image of the white image's size into a new light field with the raw's channels.
     pub fn decode(&self, raw: &PlanarImage) -> Result<LightField, LightFieldError> {
+        let n = raw.channels * self.n_views * self.n_views * self.n_j * self.n_i;
+        let mut lf = LightField::new(
+            self.n_i,
+            self.n_j,
+            self.n_views,
+            self.n_views,
+            raw.channels,
+            vec![0.0; n],
+        )?;
+        self.decode_into(raw, &mut lf)?;
+        Ok(lf)
+    }
+
+    /// Decodes into an existing light field of the right shape (reuses its memory: a fresh 16 MB
+    /// buffer costs more in page faults than the extraction itself).
+    pub fn decode_into(
+        &self,
+        raw: &PlanarImage,
+        lf: &mut LightField,
+    ) -> Result<(), LightFieldError> {
+        let want = (self.n_i, self.n_j, self.n_views, self.n_views, raw.channels);
+        let got = (lf.n_i(), lf.n_j(), lf.n_k(), lf.n_l(), lf.channels());
+        if want != got {
+            return Err(LightFieldError::shape(
+                "light field",
+                format!("decode target has shape (n_i, n_j, n_k, n_l, channels) = {got:?}, decoder produces {want:?}"),
+            ));
+        }
         if raw.width != self.width || raw.height != self.height {
             return Err(LightFieldError::shape(
                 "white image",
@@ -687,11 +715,11 @@ impl Decoder {
                 ),
             ));
         }
-        let (ni, nj, nv, nc) = (self.n_i, self.n_j, self.n_views, raw.channels);
+        let (ni, nj, nv) = (self.n_i, self.n_j, self.n_views);
         let (w, h) = (self.width, self.height);
         let half = (nv - 1) / 2;
         let plane = w * h;
-        let mut out = vec![0.0f32; nc * nv * nv * nj * ni];
+        let out = lf.data_mut();
         let (s, c) = self.grid.rotation_rad.sin_cos();
         let (u, v) = self.grid.basis();
         // Interpolated modes read a white-normalised copy (one sequential pass), the exact mode
@@ -833,7 +861,7 @@ impl Decoder {
                 ),
             ));
         }
-        LightField::new(ni, nj, nv, nv, nc, out)
+        Ok(())
     }
 }
 
