@@ -72,10 +72,26 @@ const DISPARITIES: [f64; 13] = [
 fn max_error(method: RefocusMethod, measure: FocusMeasure, sigma: f64) -> f64 {
     let range = ShiftRange::new(-1.2, 1.2).unwrap();
     let mut worst: f64 = 0.0;
-    for (n, &d) in DISPARITIES.iter().enumerate() {
-        let lf = make_lf(129, 9, d, sigma, 17 + n as u64);
+    static CLEAN: std::sync::OnceLock<Vec<LightField>> = std::sync::OnceLock::new();
+    let noisy: Vec<LightField>;
+    let lfs: &[LightField] = if sigma == 0.0 {
+        CLEAN.get_or_init(|| {
+            DISPARITIES
+                .iter()
+                .map(|&d| make_lf(129, 9, d, 0.0, 0))
+                .collect()
+        })
+    } else {
+        noisy = DISPARITIES
+            .iter()
+            .enumerate()
+            .map(|(n, &d)| make_lf(129, 9, d, sigma, 17 + n as u64))
+            .collect();
+        &noisy
+    };
+    for (&d, lf) in DISPARITIES.iter().zip(lfs) {
         let est = search_shift(
-            &lf,
+            lf,
             &SearchOptions {
                 method,
                 measure,

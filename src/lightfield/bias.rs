@@ -119,7 +119,7 @@ pub fn write_chart(rows: &[BiasRow], path: &Path) -> Result<(), LightFieldError>
         .map(|r| r.disparity_px)
         .fold(f64::NEG_INFINITY, f64::max);
     let ymax = rows.iter().map(|r| r.error_px.abs()).fold(1e-3, f64::max) * 1.1;
-    if !(xmin < xmax) {
+    if xmin.is_nan() || xmax.is_nan() || xmin >= xmax {
         return Err(LightFieldError::param(
             "rows",
             "need at least two disparities to chart",

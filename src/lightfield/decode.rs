@@ -294,6 +294,7 @@ fn lattice_vector(
 
 /// Least-squares similarity lattice through `(a, b, centre)` samples; returns `(o, α, β)` with
 /// `u = (α, β)`, `v = (−β, α)`.
+#[allow(clippy::needless_range_loop)] // index-based elimination reads clearest
 fn fit_lattice(samples: &[(i64, i64, [f64; 2])]) -> Option<([f64; 2], f64, f64)> {
     // Unknowns q = (ox, oy, α, β): x = ox + α a − β b ; y = oy + β a + α b.
     let mut ata = [[0.0f64; 4]; 4];
@@ -463,6 +464,13 @@ pub fn detect_mics(white: &PlanarImage, opts: &DecodeOptions) -> Result<MicGrid,
 enum Mode {
     /// Rounded MIC pixel per microlens `(x, y)`, `n_i · n_j` entries (row-major in j, i).
     Exact(Vec<(usize, usize)>),
+    /// Exact, with MIC `(i, j)` at `(x0 + pitch·i, y0 + pitch·j)` (integer pitch): rows are
+    /// de-interleaved sequentially.
+    ExactRegular {
+        x0: usize,
+        y0: usize,
+        pitch: usize,
+    },
     Bilinear,
     Bicubic,
 }
@@ -504,7 +512,7 @@ impl Decoder {
                 format!("{} must be in (0, 1)", opts.white_floor),
             ));
         }
-        if !(opts.snap_tolerance_px >= 0.0) {
+        if opts.snap_tolerance_px.is_nan() || opts.snap_tolerance_px < 0.0 {
             return Err(LightFieldError::param("snap_tolerance_px", "must be ≥ 0"));
         }
         let grid = detect_mics(white, opts)?;
@@ -597,10 +605,26 @@ impl Decoder {
                         table.push((r[0] as usize, r[1] as usize));
                     }
                 }
-                if ok {
-                    Mode::Exact(table)
-                } else {
+                if !ok {
                     Mode::Bilinear
+                } else {
+                    let (x0, y0) = table[0];
+                    let pitch = if n_i > 1 {
+                        table[1].0 - x0
+                    } else if n_j > 1 {
+                        table[n_i].1 - y0
+                    } else {
+                        1
+                    };
+                    let regular = pitch >= n_views
+                        && table.iter().enumerate().all(|(q, &(x, y))| {
+                            x == x0 + pitch * (q % n_i) && y == y0 + pitch * (q / n_i)
+                        });
+                    if regular {
+                        Mode::ExactRegular { x0, y0, pitch }
+                    } else {
+                        Mode::Exact(table)
+                    }
                 }
             }
         };
@@ -629,7 +653,7 @@ impl Decoder {
     /// The extraction mode.
     pub fn mode(&self) -> ExtractionMode {
         match self.mode {
-            Mode::Exact(_) => ExtractionMode::Exact,
+            Mode::Exact(_) | Mode::ExactRegular { .. } => ExtractionMode::Exact,
             Mode::Bilinear => ExtractionMode::Bilinear,
             Mode::Bicubic => ExtractionMode::Bicubic,
         }
@@ -643,8 +667,36 @@ impl Decoder {
         self.grid.centre_px(self.a0 + i as i64, self.b0 + j as i64)
     }
 
-    /// Decodes a raw image of the white image's size into a light field with the raw's channels.
+    /// Decodes a raw image of the white image's size into a new light field with the raw's channels.
     pub fn decode(&self, raw: &PlanarImage) -> Result<LightField, LightFieldError> {
+        let n = raw.channels * self.n_views * self.n_views * self.n_j * self.n_i;
+        let mut lf = LightField::new(
+            self.n_i,
+            self.n_j,
+            self.n_views,
+            self.n_views,
+            raw.channels,
+            vec![0.0; n],
+        )?;
+        self.decode_into(raw, &mut lf)?;
+        Ok(lf)
+    }
+
+    /// Decodes into an existing light field of the right shape (reuses its memory: a fresh 16 MB
+    /// buffer costs more in page faults than the extraction itself).
+    pub fn decode_into(
+        &self,
+        raw: &PlanarImage,
+        lf: &mut LightField,
+    ) -> Result<(), LightFieldError> {
+        let want = (self.n_i, self.n_j, self.n_views, self.n_views, raw.channels);
+        let got = (lf.n_i(), lf.n_j(), lf.n_k(), lf.n_l(), lf.channels());
+        if want != got {
+            return Err(LightFieldError::shape(
+                "light field",
+                format!("decode target has shape (n_i, n_j, n_k, n_l, channels) = {got:?}, decoder produces {want:?}"),
+            ));
+        }
         if raw.width != self.width || raw.height != self.height {
             return Err(LightFieldError::shape(
                 "white image",
@@ -663,25 +715,42 @@ impl Decoder {
                 ),
             ));
         }
-        check_finite(raw, "raw image")?;
-        let (ni, nj, nv, nc) = (self.n_i, self.n_j, self.n_views, raw.channels);
+        let (ni, nj, nv) = (self.n_i, self.n_j, self.n_views);
         let (w, h) = (self.width, self.height);
         let half = (nv - 1) / 2;
         let plane = w * h;
-        let mut out = vec![0.0f32; nc * nv * nv * nj * ni];
+        let out = lf.data_mut();
         let (s, c) = self.grid.rotation_rad.sin_cos();
         let (u, v) = self.grid.basis();
-        out.par_chunks_mut(nv * nj * ni)
+        // Interpolated modes read a white-normalised copy (one sequential pass), the exact mode
+        // normalises on the fly.
+        let norm: Vec<f32> = if matches!(self.mode, Mode::Exact(_) | Mode::ExactRegular { .. }) {
+            Vec::new()
+        } else {
+            let mut nrm = vec![0.0f32; raw.data.len()];
+            nrm.par_chunks_mut(w).enumerate().for_each(|(row, dst)| {
+                let ch = row / h;
+                let wc = if self.white_channels == 1 { 0 } else { ch };
+                let y = row % h;
+                let src = &raw.data[row * w..(row + 1) * w];
+                let iw = &self.inv_white[(wc * h + y) * w..(wc * h + y + 1) * w];
+                for ((d, r), q) in dst.iter_mut().zip(src).zip(iw) {
+                    *d = r * q;
+                }
+            });
+            nrm
+        };
+        let bad = out
+            .par_chunks_mut(nv * nj * ni)
             .enumerate()
-            .for_each(|(cl, block)| {
+            .filter_map(|(cl, block)| {
                 let ch = cl / nv;
                 let l = cl % nv;
-                let rawp = &raw.data[ch * plane..(ch + 1) * plane];
-                let wc = if self.white_channels == 1 { 0 } else { ch };
-                let invw = &self.inv_white[wc * plane..(wc + 1) * plane];
-                let val = |x: usize, y: usize| rawp[y * w + x] * invw[y * w + x];
                 match &self.mode {
                     Mode::Exact(table) => {
+                        let rawp = &raw.data[ch * plane..(ch + 1) * plane];
+                        let wc = if self.white_channels == 1 { 0 } else { ch };
+                        let invw = &self.inv_white[wc * plane..(wc + 1) * plane];
                         for j in 0..nj {
                             let tj = &table[j * ni..(j + 1) * ni];
                             for k in 0..nv {
@@ -693,49 +762,117 @@ impl Decoder {
                             }
                         }
                     }
-                    mode => {
-                        let dl = l as f64 - half as f64;
-                        let clampx = |x: i64| x.clamp(0, w as i64 - 1) as usize;
-                        let clampy = |y: i64| y.clamp(0, h as i64 - 1) as usize;
+                    &Mode::ExactRegular { x0, y0, pitch } => {
+                        let rawp = &raw.data[ch * plane..(ch + 1) * plane];
+                        let wc = if self.white_channels == 1 { 0 } else { ch };
+                        let invw = &self.inv_white[wc * plane..(wc + 1) * plane];
+                        let plane_len = nj * ni;
+                        let len = pitch * (ni - 1) + nv;
                         for j in 0..nj {
-                            for i in 0..ni {
-                                let (a, b) =
-                                    ((self.a0 + i as i64) as f64, (self.b0 + j as i64) as f64);
-                                let cx = self.grid.origin_px[0] + a * u[0] + b * v[0] - dl * s;
-                                let cy = self.grid.origin_px[1] + a * u[1] + b * v[1] + dl * c;
-                                for k in 0..nv {
-                                    let dk = k as f64 - half as f64;
-                                    let (px, py) = (cx + dk * c, cy + dk * s);
-                                    let (fx0, fy0) = (px.floor(), py.floor());
+                            let start = (y0 + pitch * j + l - half) * w + x0 - half;
+                            let (r, q) = (&rawp[start..start + len], &invw[start..start + len]);
+                            for k in 0..nv {
+                                let dst = &mut block
+                                    [k * plane_len + j * ni..k * plane_len + (j + 1) * ni];
+                                let src = r[k..]
+                                    .iter()
+                                    .step_by(pitch)
+                                    .zip(q[k..].iter().step_by(pitch));
+                                for (d, (a, b)) in dst.iter_mut().zip(src) {
+                                    *d = a * b;
+                                }
+                            }
+                        }
+                    }
+                    mode => {
+                        let img = &norm[ch * plane..(ch + 1) * plane];
+                        let dl = l as f64 - half as f64;
+                        let bicubic = matches!(mode, Mode::Bicubic);
+                        for j in 0..nj {
+                            let b = (self.b0 + j as i64) as f64;
+                            for k in 0..nv {
+                                let dk = k as f64 - half as f64;
+                                // Sample position of lens (i, j), view (k, l) = p0 + i·u.
+                                let a0 = self.a0 as f64;
+                                let px0 =
+                                    self.grid.origin_px[0] + a0 * u[0] + b * v[0] + dk * c - dl * s;
+                                let py0 =
+                                    self.grid.origin_px[1] + a0 * u[1] + b * v[1] + dk * s + dl * c;
+                                let dst = &mut block[(k * nj + j) * ni..(k * nj + j + 1) * ni];
+                                for (i, d) in dst.iter_mut().enumerate() {
+                                    let (px, py) = (px0 + i as f64 * u[0], py0 + i as f64 * u[1]);
+                                    let (fx0, fy0) = (floor_fast(px), floor_fast(py));
                                     let (tx, ty) = ((px - fx0) as f32, (py - fy0) as f32);
                                     let (x0, y0) = (fx0 as i64, fy0 as i64);
-                                    let value = if matches!(mode, Mode::Bicubic) {
+                                    *d = if bicubic {
                                         let wx = keys(tx);
                                         let wy = keys(ty);
                                         let mut acc = 0.0f32;
                                         for (n, wyn) in wy.iter().enumerate() {
-                                            let yy = clampy(y0 - 1 + n as i64);
+                                            let row = (y0 - 1 + n as i64).clamp(0, h as i64 - 1)
+                                                as usize
+                                                * w;
                                             let mut r = 0.0f32;
                                             for (q, wxq) in wx.iter().enumerate() {
-                                                r += wxq * val(clampx(x0 - 1 + q as i64), yy);
+                                                r += wxq
+                                                    * img[row
+                                                        + (x0 - 1 + q as i64).clamp(0, w as i64 - 1)
+                                                            as usize];
                                             }
                                             acc += wyn * r;
                                         }
                                         acc
                                     } else {
-                                        let (xa, xb) = (clampx(x0), clampx(x0 + 1));
-                                        let (ya, yb) = (clampy(y0), clampy(y0 + 1));
-                                        (1.0 - ty) * ((1.0 - tx) * val(xa, ya) + tx * val(xb, ya))
-                                            + ty * ((1.0 - tx) * val(xa, yb) + tx * val(xb, yb))
+                                        let xa = x0.clamp(0, w as i64 - 1) as usize;
+                                        let xb = (xa + 1).min(w - 1);
+                                        let ra = y0.clamp(0, h as i64 - 1) as usize * w;
+                                        let rb = (y0 + 1).clamp(0, h as i64 - 1) as usize * w;
+                                        (1.0 - ty) * ((1.0 - tx) * img[ra + xa] + tx * img[ra + xb])
+                                            + ty * ((1.0 - tx) * img[rb + xa] + tx * img[rb + xb])
                                     };
-                                    block[(k * nj + j) * ni + i] = value;
                                 }
                             }
                         }
                     }
                 }
-            });
-        LightField::new(ni, nj, nv, nv, nc, out)
+                // Non-finite raw samples propagate into the block; locate the first one (slow path only).
+                // Branch-free exponent test (vectorises); locate only if something is non-finite.
+                let any_bad = block
+                    .iter()
+                    .fold(false, |a, v| a | (v.to_bits() & 0x7f80_0000 == 0x7f80_0000));
+                if !any_bad {
+                    return None;
+                }
+                block.iter().position(|v| !v.is_finite()).map(|q| {
+                    let (k, j, i) = (q / (nj * ni), (q / ni) % nj, q % ni);
+                    (cl / nv, i, j, k, cl % nv)
+                })
+            })
+            .min();
+        if let Some((ch, i, j, k, l)) = bad {
+            let p = self.mic_px(i, j);
+            return Err(LightFieldError::shape(
+                "raw image",
+                format!(
+                    "sample for light-field (i, j, k, l) = ({i}, {j}, {k}, {l}), channel {ch} is not finite \
+                     (NaN or infinite raw pixel near x = {:.0}, y = {:.0})",
+                    p[0] + k as f64 - half as f64,
+                    p[1] + l as f64 - half as f64
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// `floor` without a libm call (the baseline x86-64 target has no SSE4.1 `roundsd`).
+#[inline]
+fn floor_fast(x: f64) -> f64 {
+    let t = x as i64 as f64;
+    if t > x {
+        t - 1.0
+    } else {
+        t
     }
 }
 

@@ -383,6 +383,7 @@ impl Spectrum {
         }
     }
 
+    #[allow(clippy::needless_range_loop)] // k and l index several arrays at once
     fn refocus(&self, lf: &LightField, s: f64) -> PlanarImage {
         let (ni, nj, nk, nl, nc) = lf.dims();
         let (kc, lc) = lf.centre_view();

@@ -94,7 +94,7 @@ pub enum LightFieldCommand {
     },
 }
 
-fn load_lf(p: &PathBuf) -> anyhow::Result<LightField> {
+fn load_lf(p: &std::path::Path) -> anyhow::Result<LightField> {
     LightField::load(p).with_context(|| format!("loading light field {}", p.display()))
 }
 
@@ -216,7 +216,7 @@ pub fn run(cmd: LightFieldCommand) -> anyhow::Result<()> {
         } => {
             let stack = lfs
                 .iter()
-                .map(load_lf)
+                .map(|p| load_lf(p))
                 .collect::<anyhow::Result<Vec<_>>>()?;
             let pick = sharpest_of_stack(&stack, shift, method, measure)?;
             if json {
