@@ -35,12 +35,23 @@ fn expect_field(text: &str, label: &str, field: &str) -> String {
     let file = Path::new("bad/lens.toml");
     match parse_lens_toml(text, file) {
         Err(e @ LensFileError::Field { .. }) => {
-            let LensFileError::Field { file: f, label: l, field: fl, .. } = &e else { unreachable!() };
+            let LensFileError::Field {
+                file: f,
+                label: l,
+                field: fl,
+                ..
+            } = &e
+            else {
+                unreachable!()
+            };
             assert_eq!(f, file);
             assert_eq!(l, label, "{e}");
             assert_eq!(fl, field, "{e}");
             let msg = e.to_string();
-            assert!(msg.contains("bad/lens.toml") && msg.contains(label) && msg.contains(field), "{msg}");
+            assert!(
+                msg.contains("bad/lens.toml") && msg.contains(label) && msg.contains(field),
+                "{msg}"
+            );
             msg
         }
         other => panic!("expected a field error for {label}/{field}, got {other:?}"),
@@ -58,7 +69,11 @@ fn good_file_parses() {
 fn missing_field_names_file_label_field() {
     let t = GOOD.replacen("thickness_mm = 40.0\n", "", 1);
     expect_field(&t, "3", "thickness_mm");
-    let t = GOOD.replacen("n = 1.5\nsemi_diameter_mm = 10.0", "semi_diameter_mm = 10.0", 1);
+    let t = GOOD.replacen(
+        "n = 1.5\nsemi_diameter_mm = 10.0",
+        "semi_diameter_mm = 10.0",
+        1,
+    );
     expect_field(&t, "1", "n");
     let t = GOOD.replacen("radius_mm = -50.0\n", "", 1);
     expect_field(&t, "3", "radius_mm");
@@ -82,29 +97,63 @@ fn stop_missing_is_rejected() {
 
 #[test]
 fn asphere_on_a_flat_is_rejected() {
-    let t = GOOD.replacen("flat = true\n", "flat = true\nasphere = { conic = 0.0, A4 = 1e-6 }\n", 1);
+    let t = GOOD.replacen(
+        "flat = true\n",
+        "flat = true\nasphere = { conic = 0.0, A4 = 1e-6 }\n",
+        1,
+    );
     let msg = expect_field(&t, "STO", "asphere");
     assert!(msg.contains("flat"), "{msg}");
-    let t = GOOD.replacen("radius_mm = 50.0\n", "radius_mm = 50.0\nasphere = { A5 = 1e-6 }\n", 1);
+    let t = GOOD.replacen(
+        "radius_mm = 50.0\n",
+        "radius_mm = 50.0\nasphere = { A5 = 1e-6 }\n",
+        1,
+    );
     expect_field(&t, "1", "asphere.A5");
 }
 
 #[test]
 fn other_semantic_errors_name_their_field() {
-    expect_field(&GOOD.replacen("radius_mm = 50.0", "radius_mm = 0.0", 1), "1", "radius_mm");
-    expect_field(&GOOD.replacen("n = 1.0\nsemi", "n = 0.5\nsemi", 1), "3", "n");
-    expect_field(&GOOD.replacen("semi_diameter_mm = 5.0", "semi_diameter_mm = -5.0", 1), "STO", "semi_diameter_mm");
+    expect_field(
+        &GOOD.replacen("radius_mm = 50.0", "radius_mm = 0.0", 1),
+        "1",
+        "radius_mm",
+    );
+    expect_field(
+        &GOOD.replacen("n = 1.0\nsemi", "n = 0.5\nsemi", 1),
+        "3",
+        "n",
+    );
+    expect_field(
+        &GOOD.replacen("semi_diameter_mm = 5.0", "semi_diameter_mm = -5.0", 1),
+        "STO",
+        "semi_diameter_mm",
+    );
     let with_var = format!("{GOOD}\n[[variable]]\nafter = \"9\"\nvalues_mm = [[1.0]]\n");
     expect_field(&with_var, "9", "after");
     // syntax and unknown keys: a Syntax error that still names the file and the key
-    let e = parse_lens_toml(&GOOD.replacen("n = 1.5\n", "n = 1.5\ncolour = 3\n", 1), Path::new("bad/lens.toml")).unwrap_err();
+    let e = parse_lens_toml(
+        &GOOD.replacen("n = 1.5\n", "n = 1.5\ncolour = 3\n", 1),
+        Path::new("bad/lens.toml"),
+    )
+    .unwrap_err();
     let msg = e.to_string();
-    assert!(msg.contains("bad/lens.toml") && msg.contains("colour"), "{msg}");
+    assert!(
+        msg.contains("bad/lens.toml") && msg.contains("colour"),
+        "{msg}"
+    );
     // sag limit: a semi-diameter beyond |R| when sizing is automatic
-    let t = GOOD.replacen("radius_mm = 50.0\nthickness_mm = 5.0\nn = 1.5\nsemi_diameter_mm = 10.0", "radius_mm = 5.0\nthickness_mm = 5.0\nn = 1.5", 1);
+    let t = GOOD.replacen(
+        "radius_mm = 50.0\nthickness_mm = 5.0\nn = 1.5\nsemi_diameter_mm = 10.0",
+        "radius_mm = 5.0\nthickness_mm = 5.0\nn = 1.5",
+        1,
+    );
     let t = t.replacen("f_number = 4.0", "f_number = 0.6", 1);
     let e = parse_lens_toml(&t, Path::new("bad/lens.toml")).unwrap_err();
-    assert!(e.to_string().contains("sag limit") || e.to_string().contains("interpenetrate"), "{e}");
+    assert!(
+        e.to_string().contains("sag limit") || e.to_string().contains("interpenetrate"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -128,9 +177,18 @@ fn json_import_equals_lenses_toml_and_keeps_prescription_exactly() {
         assert_eq!(imported, toml_lens, "{stem}");
         // every radius, thickness and index as written in the JSON
         let j: serde_json::Value = serde_json::from_str(&text).unwrap();
-        for (s, js) in toml_lens.surfaces.iter().zip(j["surfaces"].as_array().unwrap()) {
+        for (s, js) in toml_lens
+            .surfaces
+            .iter()
+            .zip(j["surfaces"].as_array().unwrap())
+        {
             assert_eq!(s.label, js["label"].as_str().unwrap());
-            assert_eq!(s.thickness_mm, js["thickness_mm"].as_f64().unwrap(), "{stem} {}", s.label);
+            assert_eq!(
+                s.thickness_mm,
+                js["thickness_mm"].as_f64().unwrap(),
+                "{stem} {}",
+                s.label
+            );
             assert_eq!(s.medium.n, js["n"].as_f64().unwrap());
             match (&s.profile, js["radius_mm"].as_f64()) {
                 (Profile::Plane, None) => {}
@@ -145,7 +203,10 @@ fn json_import_equals_lenses_toml_and_keeps_prescription_exactly() {
             if with_sd {
                 back.aperture_sizing = toml_lens.aperture_sizing;
             }
-            assert_eq!(back, toml_lens, "{stem} round trip (semi-diameters written: {with_sd})");
+            assert_eq!(
+                back, toml_lens,
+                "{stem} round trip (semi-diameters written: {with_sd})"
+            );
         }
         n += 1;
     }

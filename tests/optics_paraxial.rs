@@ -19,7 +19,10 @@ fn lens_files() -> Vec<PathBuf> {
         .filter(|p| p.extension().is_some_and(|e| e == "toml"))
         .collect();
     v.sort();
-    assert!(v.len() >= 7, "six converted lenses + the singlet, found {v:?}");
+    assert!(
+        v.len() >= 7,
+        "six converted lenses + the singlet, found {v:?}"
+    );
     v
 }
 
@@ -33,7 +36,10 @@ fn states(lens: &Lens) -> Vec<LensState> {
     };
     for z in zooms {
         out.push(lens.state(0.0, z).unwrap());
-        out.push(lens.state(*lens.focus_positions.last().unwrap(), z).unwrap());
+        out.push(
+            lens.state(*lens.focus_positions.last().unwrap(), z)
+                .unwrap(),
+        );
     }
     out
 }
@@ -75,13 +81,23 @@ fn exact_first_order(st: &LensState, fo: &FirstOrder) -> Exact {
     let k = st.stop_index;
     let h = 1e-4 * fo.entrance_pupil_radius_mm;
     // from the scene: parallel ray at height h
-    let out = run(st, Ray::new(DVec3::new(0.0, h, -1.0), DVec3::Z), 0..n, Direction::Forward);
+    let out = run(
+        st,
+        Ray::new(DVec3::new(0.0, h, -1.0), DVec3::Z),
+        0..n,
+        Direction::Forward,
+    );
     let rear_f = z_at_y(&out, 0.0);
     let h_cam = z_at_y(&out, h);
     // from the image side: parallel ray at height h' (1e-4 of the exit pupil radius)
     let hp = 1e-4 * fo.exit_pupil_radius_mm;
     let zi = st.image_plane_z_mm() + 1.0;
-    let back = run(st, Ray::new(DVec3::new(0.0, hp, zi), -DVec3::Z), 0..n, Direction::Reverse);
+    let back = run(
+        st,
+        Ray::new(DVec3::new(0.0, hp, zi), -DVec3::Z),
+        0..n,
+        Direction::Reverse,
+    );
     let front_f = z_at_y(&back, 0.0);
     let h_scene = z_at_y(&back, hp);
     // exit pupil: two rays from a stop point at height hs, through the rear group
@@ -89,9 +105,23 @@ fn exact_first_order(st: &LensState, fo: &FirstOrder) -> Exact {
     let hs = 1e-4 * fo.stop_radius_mm;
     let a = 1e-4 * fo.stop_radius_mm / fo.efl_mm.abs();
     let rays = |dir: Direction, sign: f64| {
-        let range = if dir == Direction::Forward { k + 1..n } else { 0..k };
-        let r1 = run(st, Ray::new(DVec3::new(0.0, hs, zs), DVec3::new(0.0, a, sign)), range.clone(), dir);
-        let r2 = run(st, Ray::new(DVec3::new(0.0, hs, zs), DVec3::new(0.0, -a, sign)), range, dir);
+        let range = if dir == Direction::Forward {
+            k + 1..n
+        } else {
+            0..k
+        };
+        let r1 = run(
+            st,
+            Ray::new(DVec3::new(0.0, hs, zs), DVec3::new(0.0, a, sign)),
+            range.clone(),
+            dir,
+        );
+        let r2 = run(
+            st,
+            Ray::new(DVec3::new(0.0, hs, zs), DVec3::new(0.0, -a, sign)),
+            range,
+            dir,
+        );
         meet(&r1, &r2)
     };
     let (xp_z, xp_y) = rays(Direction::Forward, 1.0);
@@ -120,7 +150,12 @@ fn paraxial_matches_exact_near_axis_rays_for_every_lens() {
             let ctx = format!("{} focus {} zoom {:?}", lens.name, st.focus, st.zoom_mm);
             // note: EFL from the exact rays is H' − F' with the sign convention f = z_F' − z_H'
             let efl_exact = -ex.efl;
-            assert!(((efl_exact - fo.efl_mm) / f).abs() < 1e-6, "{ctx}: EFL {} vs exact {}", fo.efl_mm, efl_exact);
+            assert!(
+                ((efl_exact - fo.efl_mm) / f).abs() < 1e-6,
+                "{ctx}: EFL {} vs exact {}",
+                fo.efl_mm,
+                efl_exact
+            );
             let tol = 1e-6 * f;
             for (name, p, e) in [
                 ("rear focal point", fo.rear_focal_z_mm, ex.rear_f),
@@ -130,21 +165,42 @@ fn paraxial_matches_exact_near_axis_rays_for_every_lens() {
                 ("exit pupil", fo.exit_pupil_z_mm, ex.xp_z),
                 ("entrance pupil", fo.entrance_pupil_z_mm, ex.ep_z),
             ] {
-                assert!((p - e).abs() < tol, "{ctx}: {name} paraxial {p} vs exact {e}");
+                assert!(
+                    (p - e).abs() < tol,
+                    "{ctx}: {name} paraxial {p} vs exact {e}"
+                );
             }
-            assert!((fo.exit_pupil_radius_mm - ex.xp_r).abs() < 1e-6 * fo.exit_pupil_radius_mm, "{ctx}: exit pupil radius {} vs {}", fo.exit_pupil_radius_mm, ex.xp_r);
-            assert!((fo.entrance_pupil_radius_mm - ex.ep_r).abs() < 1e-6 * fo.entrance_pupil_radius_mm, "{ctx}: entrance pupil radius {} vs {}", fo.entrance_pupil_radius_mm, ex.ep_r);
+            assert!(
+                (fo.exit_pupil_radius_mm - ex.xp_r).abs() < 1e-6 * fo.exit_pupil_radius_mm,
+                "{ctx}: exit pupil radius {} vs {}",
+                fo.exit_pupil_radius_mm,
+                ex.xp_r
+            );
+            assert!(
+                (fo.entrance_pupil_radius_mm - ex.ep_r).abs() < 1e-6 * fo.entrance_pupil_radius_mm,
+                "{ctx}: entrance pupil radius {} vs {}",
+                fo.entrance_pupil_radius_mm,
+                ex.ep_r
+            );
             // the paper's sign conventions, from the exact positions
             let x_exact = (ex.xp_z - st.stop_z_mm()) - (ex.h_cam - st.stop_z_mm());
-            assert!((fo.x_mm - x_exact).abs() < 2.0 * tol, "{ctx}: X {} vs exact {x_exact}", fo.x_mm);
-            assert!((fo.h_scene_mm - (st.stop_z_mm() - ex.h_scene)).abs() < tol, "{ctx}: h_scene sign");
+            assert!(
+                (fo.x_mm - x_exact).abs() < 2.0 * tol,
+                "{ctx}: X {} vs exact {x_exact}",
+                fo.x_mm
+            );
+            assert!(
+                (fo.h_scene_mm - (st.stop_z_mm() - ex.h_scene)).abs() < tol,
+                "{ctx}: h_scene sign"
+            );
         }
     }
 }
 
 #[test]
 fn thick_singlet_matches_closed_form() {
-    let lens = load_lens(&Path::new(env!("CARGO_MANIFEST_DIR")).join("lenses/thick-singlet.toml")).unwrap();
+    let lens = load_lens(&Path::new(env!("CARGO_MANIFEST_DIR")).join("lenses/thick-singlet.toml"))
+        .unwrap();
     let st = lens.design_state().unwrap();
     let fo = FirstOrder::compute(&st, Conjugate::Infinity).unwrap();
     let (r1, r2, t, n) = (50.0f64, -50.0f64, 5.0f64, 1.5168f64);
@@ -162,9 +218,22 @@ fn thick_singlet_matches_closed_form() {
     assert!((fo.efl_mm - f).abs() < tol, "EFL {} vs {f}", fo.efl_mm);
     assert!((fo.bfl_mm - bfl).abs() < tol, "BFL {} vs {bfl}", fo.bfl_mm);
     // FFL measured to the first lens vertex (z1): the stop plane in front is at z = 0
-    assert!((fo.ffl_mm + 0.0 - (ffl - z1)).abs() < tol, "FFL {} vs {}", fo.ffl_mm, ffl - z1);
-    assert!((fo.h_cam_z_mm - h_cam_z).abs() < tol, "H' {} vs {h_cam_z}", fo.h_cam_z_mm);
-    assert!((fo.h_scene_z_mm - h_scene_z).abs() < tol, "H {} vs {h_scene_z}", fo.h_scene_z_mm);
+    assert!(
+        (fo.ffl_mm + 0.0 - (ffl - z1)).abs() < tol,
+        "FFL {} vs {}",
+        fo.ffl_mm,
+        ffl - z1
+    );
+    assert!(
+        (fo.h_cam_z_mm - h_cam_z).abs() < tol,
+        "H' {} vs {h_cam_z}",
+        fo.h_cam_z_mm
+    );
+    assert!(
+        (fo.h_scene_z_mm - h_scene_z).abs() < tol,
+        "H {} vs {h_scene_z}",
+        fo.h_scene_z_mm
+    );
     // paper conventions from the stop at z = 0
     assert!((fo.h_cam_mm - h_cam_z).abs() < tol);
     assert!((fo.h_scene_mm + h_scene_z).abs() < tol);
@@ -174,7 +243,11 @@ fn thick_singlet_matches_closed_form() {
     let s = h_scene_z; // stop → H (positive: the stop is in front of H)
     let s_img = 1.0 / (1.0 / f - 1.0 / s); // image distance from H' (negative: virtual)
     let xp_z = h_cam_z + s_img;
-    assert!((fo.exit_pupil_z_mm - xp_z).abs() < tol, "exit pupil {} vs {xp_z}", fo.exit_pupil_z_mm);
+    assert!(
+        (fo.exit_pupil_z_mm - xp_z).abs() < tol,
+        "exit pupil {} vs {xp_z}",
+        fo.exit_pupil_z_mm
+    );
     assert!((fo.exit_pupil_radius_mm - 5.0 * (s_img / s).abs()).abs() < tol);
     assert!((fo.x_mm - (xp_z - h_cam_z)).abs() < tol);
 }
@@ -201,20 +274,38 @@ fn focus_500mm_from_h_scene_images_onto_image_plane() {
                 continue;
             }
         };
-        assert!(sol.image_error_mm.abs() < 1e-6, "{}: paraxial image error {}", lens.name, sol.image_error_mm);
+        assert!(
+            sol.image_error_mm.abs() < 1e-6,
+            "{}: paraxial image error {}",
+            lens.name,
+            sol.image_error_mm
+        );
         let st = lens.state(sol.focus, zoom).unwrap();
         let fo = FirstOrder::compute(&st, Conjugate::Infinity).unwrap();
         let ex = exact_first_order(&st, &fo);
         let zo = ex.h_scene - 500.0;
-        assert!((sol.object_z_mm.unwrap() - zo).abs() < 1e-5, "{}: object z", lens.name);
+        assert!(
+            (sol.object_z_mm.unwrap() - zo).abs() < 1e-5,
+            "{}: object z",
+            lens.name
+        );
         let u = 1e-5 * fo.entrance_pupil_radius_mm / 500.0;
         let o = DVec3::new(0.0, 0.0, zo);
-        let out = run(&st, Ray::new(o, DVec3::new(0.0, u, 1.0)), 0..st.len(), Direction::Forward);
+        let out = run(
+            &st,
+            Ray::new(o, DVec3::new(0.0, u, 1.0)),
+            0..st.len(),
+            Direction::Forward,
+        );
         let z_img = z_at_y(&out, 0.0);
         let err = z_img - st.image_plane_z_mm();
         // image-side depth of field of a 1e-5 pupil ray is far below 1e-6 mm; exact vs paraxial
         // H_scene differ by < 1e-6 f, which moves the image by < (m²) of that.
-        assert!(err.abs() < 1e-6 * fo.efl_mm.abs().max(1.0) , "{}: exact image − image plane = {err} mm", lens.name);
+        assert!(
+            err.abs() < 1e-6 * fo.efl_mm.abs().max(1.0),
+            "{}: exact image − image plane = {err} mm",
+            lens.name
+        );
     }
 }
 
@@ -226,14 +317,39 @@ fn infinity_focus_is_exact_and_zoom_reaches_requested_efl() {
         let sol = focus(&lens, FocusTarget::Infinity, zoom).unwrap();
         let st = lens.state(sol.focus, zoom).unwrap();
         let fo = FirstOrder::compute(&st, Conjugate::Infinity).unwrap();
-        assert!((fo.rear_focal_z_mm - st.image_plane_z_mm()).abs() < 1e-9, "{}", lens.name);
+        assert!(
+            (fo.rear_focal_z_mm - st.image_plane_z_mm()).abs() < 1e-9,
+            "{}",
+            lens.name
+        );
         if lens.is_zoom() {
-            let lo = FirstOrder::compute(&lens.state(0.0, Some(lens.zoom_positions_mm[0])).unwrap(), Conjugate::Infinity).unwrap().efl_mm;
-            let hi = FirstOrder::compute(&lens.state(0.0, lens.zoom_positions_mm.last().copied()).unwrap(), Conjugate::Infinity).unwrap().efl_mm;
+            let lo = FirstOrder::compute(
+                &lens.state(0.0, Some(lens.zoom_positions_mm[0])).unwrap(),
+                Conjugate::Infinity,
+            )
+            .unwrap()
+            .efl_mm;
+            let hi = FirstOrder::compute(
+                &lens
+                    .state(0.0, lens.zoom_positions_mm.last().copied())
+                    .unwrap(),
+                Conjugate::Infinity,
+            )
+            .unwrap()
+            .efl_mm;
             let target = 0.5 * (lo + hi);
             let z = zoom_to_efl(&lens, target, 0.0).unwrap();
-            let efl = FirstOrder::compute(&lens.state(0.0, Some(z.zoom_mm)).unwrap(), Conjugate::Infinity).unwrap().efl_mm;
-            assert!((efl - target).abs() < 1e-9 * target, "{}: zoom EFL {efl} vs {target}", lens.name);
+            let efl = FirstOrder::compute(
+                &lens.state(0.0, Some(z.zoom_mm)).unwrap(),
+                Conjugate::Infinity,
+            )
+            .unwrap()
+            .efl_mm;
+            assert!(
+                (efl - target).abs() < 1e-9 * target,
+                "{}: zoom EFL {efl} vs {target}",
+                lens.name
+            );
         }
     }
 }
@@ -243,10 +359,18 @@ fn infinity_focus_is_exact_and_zoom_reaches_requested_efl() {
 /// state (focus parameter 1) at every zoom position.
 #[test]
 fn olympus_two_metre_state_matches_tabulated_spacings() {
-    let lens = load_lens(&Path::new(env!("CARGO_MANIFEST_DIR")).join("lenses/olympus-zuiko-auto-zoom-85-250mm-f5.toml")).unwrap();
+    let lens = load_lens(
+        &Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("lenses/olympus-zuiko-auto-zoom-85-250mm-f5.toml"),
+    )
+    .unwrap();
     for &z in &lens.zoom_positions_mm {
         let sol = focus(&lens, FocusTarget::FromImagePlane(2000.0), Some(z)).unwrap();
-        assert!((sol.focus - 1.0).abs() < 1e-8, "zoom {z}: focus parameter {}", sol.focus);
+        assert!(
+            (sol.focus - 1.0).abs() < 1e-8,
+            "zoom {z}: focus parameter {}",
+            sol.focus
+        );
         assert!(!sol.extrapolated || (sol.focus - 1.0).abs() < 1e-8);
     }
 }

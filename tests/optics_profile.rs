@@ -8,7 +8,8 @@ use plenosim::optics::file::load_lens;
 use plenosim::optics::profile::{IntersectError, NewtonSettings, Profile};
 
 fn sony() -> plenosim::optics::Lens {
-    load_lens(&Path::new(env!("CARGO_MANIFEST_DIR")).join("lenses/sony-fe-24-70mm-f2.8-gm-ii.toml")).unwrap()
+    load_lens(&Path::new(env!("CARGO_MANIFEST_DIR")).join("lenses/sony-fe-24-70mm-f2.8-gm-ii.toml"))
+        .unwrap()
 }
 
 /// Direct evaluation of the even-asphere sag formula (independent of the Horner code under test).
@@ -37,18 +38,30 @@ fn asphere_sag_and_normal_match_finite_differences() {
         Profile::EvenAsphere {
             radius_mm: -40.0,
             conic: -0.7,
-            coefficients: [1e-6, -2e-9, 3e-12, -1e-15, 2e-18, -1e-21, 5e-25, -1e-28, 1e-31],
+            coefficients: [
+                1e-6, -2e-9, 3e-12, -1e-15, 2e-18, -1e-21, 5e-25, -1e-28, 1e-31,
+            ],
         },
         15.0,
     ));
     assert_eq!(profiles.len(), 9, "8 Sony aspheres + synthetic");
     for (label, p, sd) in &profiles {
-        let Profile::EvenAsphere { radius_mm, conic, coefficients } = p else { unreachable!() };
+        let Profile::EvenAsphere {
+            radius_mm,
+            conic,
+            coefficients,
+        } = p
+        else {
+            unreachable!()
+        };
         for k in 0..=20 {
             let r = sd * k as f64 / 20.0;
             let s = p.sag(r).unwrap();
             let s_ref = sag_direct(r, *radius_mm, *conic, coefficients);
-            assert!((s - s_ref).abs() < 1e-12 * (1.0 + s_ref.abs()), "{label} r={r}: sag {s} vs {s_ref}");
+            assert!(
+                (s - s_ref).abs() < 1e-12 * (1.0 + s_ref.abs()),
+                "{label} r={r}: sag {s} vs {s_ref}"
+            );
             // normal vs central differences of the sag in x and y at an azimuth
             let phi = 0.3 + k as f64;
             let (x, y) = (r * phi.cos(), r * phi.sin());
@@ -58,7 +71,10 @@ fn asphere_sag_and_normal_match_finite_differences() {
             let dzdy = (sz(x, y + h) - sz(x, y - h)) / (2.0 * h);
             let n_fd = DVec3::new(-dzdx, -dzdy, 1.0).normalize();
             let n = p.normal(x, y).unwrap();
-            assert!((n - n_fd).length() < 1e-8, "{label} r={r}: normal {n} vs fd {n_fd}");
+            assert!(
+                (n - n_fd).length() < 1e-8,
+                "{label} r={r}: normal {n} vs fd {n_fd}"
+            );
             n_checked += 1;
         }
     }
@@ -70,7 +86,11 @@ fn newton_converges_on_every_sony_asphere_over_its_clear_aperture() {
     let lens = sony();
     let newton = NewtonSettings::default();
     let mut count = 0;
-    for s in lens.surfaces.iter().filter(|s| matches!(s.profile, Profile::EvenAsphere { .. })) {
+    for s in lens
+        .surfaces
+        .iter()
+        .filter(|s| matches!(s.profile, Profile::EvenAsphere { .. }))
+    {
         let sd = s.semi_diameter_mm;
         for i in 0..=24 {
             for j in 0..8 {
@@ -83,13 +103,22 @@ fn newton_converges_on_every_sony_asphere_over_its_clear_aperture() {
                 for sign in [1.0, -1.0] {
                     let d = DVec3::new(tilt.sin(), 0.2 * tilt, sign * tilt.cos()).normalize();
                     let p = target - 5.0 * d;
-                    let (t, n) = s.profile.intersect(p, d, newton).unwrap_or_else(|e| {
-                        panic!("{}: r={r} sign {sign}: {e:?}", s.label)
-                    });
+                    let (t, n) = s
+                        .profile
+                        .intersect(p, d, newton)
+                        .unwrap_or_else(|e| panic!("{}: r={r} sign {sign}: {e:?}", s.label));
                     let q = p + t * d;
                     let rq = (q.x * q.x + q.y * q.y).sqrt();
-                    assert!((q.z - s.profile.sag(rq).unwrap()).abs() < 1e-10, "{}: residual", s.label);
-                    assert!((q - target).length() < 1e-8, "{}: hit {q} vs {target}", s.label);
+                    assert!(
+                        (q.z - s.profile.sag(rq).unwrap()).abs() < 1e-10,
+                        "{}: residual",
+                        s.label
+                    );
+                    assert!(
+                        (q - target).length() < 1e-8,
+                        "{}: hit {q} vs {target}",
+                        s.label
+                    );
                     assert!((n.length() - 1.0).abs() < 1e-12);
                     count += 1;
                 }
@@ -130,6 +159,10 @@ fn sphere_picks_the_vertex_cap_in_both_directions() {
         (DVec3::new(0.0, 2.0, 100.0), -DVec3::Z),
     ] {
         let (t, _) = p.intersect(o, d, NewtonSettings::default()).unwrap();
-        assert!(((o + t * d).z - z_cap).abs() < 1e-12, "from {o}: {}", (o + t * d).z);
+        assert!(
+            ((o + t * d).z - z_cap).abs() < 1e-12,
+            "from {o}: {}",
+            (o + t * d).z
+        );
     }
 }

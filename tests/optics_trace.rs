@@ -7,7 +7,9 @@ use plenosim::optics::batch::{bench_rays, f32x, f64x, ALIVE, BLOCK, TIR};
 use plenosim::optics::file::load_lens;
 use plenosim::optics::lens::{FocusMechanism, Lens, Medium, Surface, SurfaceKind};
 use plenosim::optics::profile::{NewtonSettings, Profile};
-use plenosim::optics::trace::{trace, trace_logged, trace_range, Direction, NoLog, Ray, TraceOutcome};
+use plenosim::optics::trace::{
+    trace, trace_logged, trace_range, Direction, NoLog, Ray, TraceOutcome,
+};
 
 fn lens_files() -> Vec<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("lenses");
@@ -28,16 +30,32 @@ fn forward_then_reverse_returns_to_the_input() {
         let rays = bench_rays(&st, 400, 16.0, 7).unwrap();
         let mut passed = 0;
         for r in rays {
-            let Some(out) = trace(&st, r, Direction::Forward).passed() else { continue };
+            let Some(out) = trace(&st, r, Direction::Forward).passed() else {
+                continue;
+            };
             passed += 1;
-            let back = trace(&st, Ray::new(out.origin, -out.direction), Direction::Reverse)
-                .passed()
-                .unwrap_or_else(|| panic!("{}: reversed ray blocked", lens.name));
+            let back = trace(
+                &st,
+                Ray::new(out.origin, -out.direction),
+                Direction::Reverse,
+            )
+            .passed()
+            .unwrap_or_else(|| panic!("{}: reversed ray blocked", lens.name));
             // back.origin lies on the first surface; the input ray, propagated to the same point
             let t = (back.origin - r.origin).dot(r.direction);
             let expected = r.at(t);
-            assert!((back.origin - expected).length() < 1e-9, "{}: position {} vs {}", lens.name, back.origin, expected);
-            assert!((-back.direction - r.direction).length() < 1e-9, "{}: direction", lens.name);
+            assert!(
+                (back.origin - expected).length() < 1e-9,
+                "{}: position {} vs {}",
+                lens.name,
+                back.origin,
+                expected
+            );
+            assert!(
+                (-back.direction - r.direction).length() < 1e-9,
+                "{}: direction",
+                lens.name
+            );
         }
         assert!(passed > 100, "{}: only {passed}/400 rays passed", lens.name);
     }
@@ -80,9 +98,24 @@ fn tir_at_the_critical_angle_of_the_exit_face() {
     // beyond asin(1/1.5).
     let st = plate(1.5).design_state().unwrap();
     let crit = (1.0f64 / 1.5).asin();
-    for (angle, tir) in [(crit - 1e-6, false), (crit + 1e-6, true), (1.2, true), (0.3, false)] {
-        let r = Ray::new(DVec3::new(0.0, 0.0, 3.0), DVec3::new(angle.sin(), 0.0, angle.cos()));
-        let out = trace_range(&st, r, 2..3, Direction::Forward, NewtonSettings::default(), &mut NoLog);
+    for (angle, tir) in [
+        (crit - 1e-6, false),
+        (crit + 1e-6, true),
+        (1.2, true),
+        (0.3, false),
+    ] {
+        let r = Ray::new(
+            DVec3::new(0.0, 0.0, 3.0),
+            DVec3::new(angle.sin(), 0.0, angle.cos()),
+        );
+        let out = trace_range(
+            &st,
+            r,
+            2..3,
+            Direction::Forward,
+            NewtonSettings::default(),
+            &mut NoLog,
+        );
         if tir {
             assert_eq!(out, TraceOutcome::Tir { surface: 2 }, "angle {angle}");
         } else {
@@ -96,7 +129,10 @@ fn steep_ray_through_a_real_lens_reports_tir_where_the_critical_angle_is_exceede
     // Sweep ever steeper rays into the Sironar-N with huge apertures (so only refraction can stop
     // them); the first failure must be TIR, at a surface where the incidence angle computed from the
     // logged path exceeds asin(n_out/n_in).
-    let mut lens = load_lens(&Path::new(env!("CARGO_MANIFEST_DIR")).join("lenses/rodenstock-sironar-n-100mm-f5.6.toml")).unwrap();
+    let mut lens = load_lens(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("lenses/rodenstock-sironar-n-100mm-f5.6.toml"),
+    )
+    .unwrap();
     for s in &mut lens.surfaces {
         s.semi_diameter_mm = 1e3;
     }
@@ -104,19 +140,34 @@ fn steep_ray_through_a_real_lens_reports_tir_where_the_critical_angle_is_exceede
     let mut found = false;
     for k in 0..400 {
         let a = 0.2 + k as f64 * 0.003;
-        let r = Ray::new(DVec3::new(0.0, -5.0, -2.0), DVec3::new(0.0, a.sin(), a.cos()));
+        let r = Ray::new(
+            DVec3::new(0.0, -5.0, -2.0),
+            DVec3::new(0.0, a.sin(), a.cos()),
+        );
         let (out, log) = trace_logged(&st, r, Direction::Forward);
         match out {
             TraceOutcome::Passed(_) => continue,
             TraceOutcome::Tir { surface } => {
-                let prev = log.last().map(|ic| (ic.position, ic.direction)).unwrap_or((r.origin, r.direction));
+                let prev = log
+                    .last()
+                    .map(|ic| (ic.position, ic.direction))
+                    .unwrap_or((r.origin, r.direction));
                 let s = &st.surfaces[surface];
                 let p = DVec3::new(prev.0.x, prev.0.y, prev.0.z - s.z_mm);
-                let (t, n) = s.profile.intersect(p, prev.1, NewtonSettings::default()).unwrap();
+                let (t, n) = s
+                    .profile
+                    .intersect(p, prev.1, NewtonSettings::default())
+                    .unwrap();
                 let _ = t;
                 let sin_i = n.cross(prev.1).length();
-                assert!(s.n_before > s.n_after, "TIR needs a denser medium before surface {surface}");
-                assert!(sin_i > s.n_after / s.n_before, "surface {surface}: sin i = {sin_i} below critical");
+                assert!(
+                    s.n_before > s.n_after,
+                    "TIR needs a denser medium before surface {surface}"
+                );
+                assert!(
+                    sin_i > s.n_after / s.n_before,
+                    "surface {surface}: sin i = {sin_i} below critical"
+                );
                 found = true;
                 break;
             }
@@ -131,13 +182,29 @@ fn steep_ray_through_a_real_lens_reports_tir_where_the_critical_angle_is_exceede
 
 #[test]
 fn vignetting_is_reported_at_the_stop() {
-    let lens = load_lens(&Path::new(env!("CARGO_MANIFEST_DIR")).join("lenses/thick-singlet.toml")).unwrap();
+    let lens = load_lens(&Path::new(env!("CARGO_MANIFEST_DIR")).join("lenses/thick-singlet.toml"))
+        .unwrap();
     let st = lens.design_state().unwrap();
-    let inside = trace(&st, Ray::new(DVec3::new(0.0, 4.99, -1.0), DVec3::Z), Direction::Forward);
-    let outside = trace(&st, Ray::new(DVec3::new(0.0, 5.01, -1.0), DVec3::Z), Direction::Forward);
+    let inside = trace(
+        &st,
+        Ray::new(DVec3::new(0.0, 4.99, -1.0), DVec3::Z),
+        Direction::Forward,
+    );
+    let outside = trace(
+        &st,
+        Ray::new(DVec3::new(0.0, 5.01, -1.0), DVec3::Z),
+        Direction::Forward,
+    );
     assert!(inside.passed().is_some());
     assert_eq!(outside, TraceOutcome::Vignetted { surface: 0 });
-    let nan = trace(&st, Ray { origin: DVec3::new(f64::NAN, 0.0, 0.0), direction: DVec3::Z }, Direction::Forward);
+    let nan = trace(
+        &st,
+        Ray {
+            origin: DVec3::new(f64::NAN, 0.0, 0.0),
+            direction: DVec3::Z,
+        },
+        Direction::Forward,
+    );
     assert_eq!(nan, TraceOutcome::Missed { surface: 0 });
 }
 
@@ -154,8 +221,13 @@ fn block_tracers_agree_with_the_scalar_tracer() {
         for (l, r) in rays.iter().enumerate() {
             (b.ox[l], b.oy[l], b.oz[l]) = (r.origin.x, r.origin.y, r.origin.z);
             (b.dx[l], b.dy[l], b.dz[l]) = (r.direction.x, r.direction.y, r.direction.z);
-            (b32.ox[l], b32.oy[l], b32.oz[l]) = (r.origin.x as f32, r.origin.y as f32, r.origin.z as f32);
-            (b32.dx[l], b32.dy[l], b32.dz[l]) = (r.direction.x as f32, r.direction.y as f32, r.direction.z as f32);
+            (b32.ox[l], b32.oy[l], b32.oz[l]) =
+                (r.origin.x as f32, r.origin.y as f32, r.origin.z as f32);
+            (b32.dx[l], b32.dy[l], b32.dz[l]) = (
+                r.direction.x as f32,
+                r.direction.y as f32,
+                r.direction.z as f32,
+            );
         }
         f64x::trace_block(&flat, &mut b, Direction::Forward);
         f32x::trace_block(&flat32, &mut b32, Direction::Forward);
@@ -167,17 +239,31 @@ fn block_tracers_agree_with_the_scalar_tracer() {
                     assert_eq!(b.status[l], ALIVE, "{} lane {l}", lens.name);
                     let p = DVec3::new(b.ox[l], b.oy[l], b.oz[l]);
                     let d = DVec3::new(b.dx[l], b.dy[l], b.dz[l]);
-                    assert!((p - o.origin).length() < 1e-9 && (d - o.direction).length() < 1e-12, "{} lane {l}", lens.name);
+                    assert!(
+                        (p - o.origin).length() < 1e-9 && (d - o.direction).length() < 1e-12,
+                        "{} lane {l}",
+                        lens.name
+                    );
                     if b32.status[l] == ALIVE {
                         let p32 = DVec3::new(b32.ox[l] as f64, b32.oy[l] as f64, b32.oz[l] as f64);
-                        assert!((p32 - o.origin).length() < 1e-2, "{} lane {l}: f32 {p32} vs {}", lens.name, o.origin);
+                        assert!(
+                            (p32 - o.origin).length() < 1e-2,
+                            "{} lane {l}: f32 {p32} vs {}",
+                            lens.name,
+                            o.origin
+                        );
                         agree32 += 1;
                     }
                 }
                 other => {
                     let code = b.status[l];
                     assert_ne!(code, ALIVE, "{} lane {l}: scalar {other:?}", lens.name);
-                    assert_eq!((code & 0xffff) as usize, other.surface().unwrap(), "{} lane {l}", lens.name);
+                    assert_eq!(
+                        (code & 0xffff) as usize,
+                        other.surface().unwrap(),
+                        "{} lane {l}",
+                        lens.name
+                    );
                     let kind = code >> 16;
                     assert_eq!(kind == TIR, matches!(other, TraceOutcome::Tir { .. }));
                 }
@@ -189,18 +275,33 @@ fn block_tracers_agree_with_the_scalar_tracer() {
 
 #[test]
 fn cli_trace_json_reports_passed_ray_on_the_last_surface() {
-    let lens = Path::new(env!("CARGO_MANIFEST_DIR")).join("lenses/rodenstock-sironar-n-100mm-f5.6.toml");
+    let lens =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("lenses/rodenstock-sironar-n-100mm-f5.6.toml");
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_plenosim"))
         .args(["lens", "trace"])
         .arg(&lens)
         .args(["--ray", "0,3,-5,0,0,1", "--json"])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["status"], "passed");
-    let pos: Vec<f64> = v["position"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
-    let dir: Vec<f64> = v["direction"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    let pos: Vec<f64> = v["position"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    let dir: Vec<f64> = v["direction"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
     let l = load_lens(&lens).unwrap();
     let st = l.design_state().unwrap();
     // position on the last surface: z = vertex + sag(r)
@@ -211,7 +312,10 @@ fn cli_trace_json_reports_passed_ray_on_the_last_surface() {
     // a parallel ray at 3 mm crosses the axis near the rear focal point (BFL ≈ 83.1 mm)
     let t = -pos[1] / dir[1];
     let z_cross = pos[2] + t * dir[2];
-    assert!((z_cross - (last.z_mm + 83.11)).abs() < 0.5, "axis crossing {z_cross}");
+    assert!(
+        (z_cross - (last.z_mm + 83.11)).abs() < 0.5,
+        "axis crossing {z_cross}"
+    );
     // blocked ray: 18.5 mm is inside the sphere of surface 1 (R = 18.8) but outside its clear aperture
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_plenosim"))
         .args(["lens", "trace"])

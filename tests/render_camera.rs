@@ -4,7 +4,9 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use plenosim::camera::raygen::mic_magnification;
-use plenosim::camera::{conventional_camera, design_spc, Camera, CameraFile, DesignRequest, FocusSetting, Sensor};
+use plenosim::camera::{
+    conventional_camera, design_spc, Camera, CameraFile, DesignRequest, FocusSetting, Sensor,
+};
 use plenosim::render::{render, Image, RenderError, RenderSettings, SceneRadiance, UniformEmitter};
 use plenosim::scene::SceneFile;
 
@@ -20,7 +22,13 @@ fn load_lens(stem: &str) -> plenosim::optics::Lens {
     plenosim::optics::file::load_lens(&root().join(lens_file(stem))).expect("lens loads")
 }
 
-fn spc(stem: &str, focus: FocusSetting, f_number: Option<f64>, sensor: Sensor, microlenses: u32) -> Camera {
+fn spc(
+    stem: &str,
+    focus: FocusSetting,
+    f_number: Option<f64>,
+    sensor: Sensor,
+    microlenses: u32,
+) -> Camera {
     let mut req = DesignRequest::new(lens_file(stem), load_lens(stem), focus, sensor);
     req.f_number = f_number;
     req.microlenses = microlenses;
@@ -29,7 +37,12 @@ fn spc(stem: &str, focus: FocusSetting, f_number: Option<f64>, sensor: Sensor, m
 }
 
 fn settings(spp: u32) -> RenderSettings {
-    RenderSettings { spp, seed: 1, tile_px: 16, ..RenderSettings::default() }
+    RenderSettings {
+        spp,
+        seed: 1,
+        tile_px: 16,
+        ..RenderSettings::default()
+    }
 }
 
 fn run(camera: &Camera, scene: &dyn SceneRadiance, s: &RenderSettings) -> Image {
@@ -37,7 +50,10 @@ fn run(camera: &Camera, scene: &dyn SceneRadiance, s: &RenderSettings) -> Image 
 }
 
 fn world(toml_text: &str) -> plenosim::scene::World {
-    SceneFile::parse(toml_text, Path::new("<test>")).unwrap().build(Path::new("."), Path::new("<test>")).unwrap()
+    SceneFile::parse(toml_text, Path::new("<test>"))
+        .unwrap()
+        .build(Path::new("."), Path::new("<test>"))
+        .unwrap()
 }
 
 /// Scene-frame z (from the sensor) of an object `o_mm` in front of H_scene.
@@ -50,7 +66,13 @@ fn variance_of_laplacian(img: &[f64], w: usize, h: usize) -> f64 {
     for y in 1..h - 1 {
         for x in 1..w - 1 {
             let c = img[y * w + x];
-            vals.push(img[y * w + x - 1] + img[y * w + x + 1] + img[(y - 1) * w + x] + img[(y + 1) * w + x] - 4.0 * c);
+            vals.push(
+                img[y * w + x - 1]
+                    + img[y * w + x + 1]
+                    + img[(y - 1) * w + x]
+                    + img[(y + 1) * w + x]
+                    - 4.0 * c,
+            );
         }
     }
     let m = vals.iter().sum::<f64>() / vals.len() as f64;
@@ -63,7 +85,15 @@ fn conventional_camera_images_at_paraxial_magnification_and_focuses() {
     let lens = load_lens(stem);
     let o_f = 500.0;
     let sensor = Sensor::new(200, 200, 0.02).unwrap();
-    let file = conventional_camera(lens_file(stem), &lens, FocusSetting::Distance(o_f), None, Some(5.6), sensor).unwrap();
+    let file = conventional_camera(
+        lens_file(stem),
+        &lens,
+        FocusSetting::Distance(o_f),
+        None,
+        Some(5.6),
+        sensor,
+    )
+    .unwrap();
     let camera = Camera::from_file(file, &root()).unwrap();
     let m = camera.first_order.magnification;
     // A bright square spanning ~10 % of the field at the focus distance, on black.
@@ -88,9 +118,17 @@ fn conventional_camera_images_at_paraxial_magnification_and_focuses() {
     }
     let (cx, cy) = (sx / sum, sy / sum);
     let side = sum.sqrt();
-    println!("centre ({cx:.4}, {cy:.4}) px, side {side:.4} px, paraxial {side_image_px} px (m = {m:.6})");
-    assert!((cx - 100.0).abs() < 0.1 && (cy - 100.0).abs() < 0.1, "centre ({cx}, {cy})");
-    assert!((side - side_image_px).abs() < 0.1, "side {side} vs {side_image_px}");
+    println!(
+        "centre ({cx:.4}, {cy:.4}) px, side {side:.4} px, paraxial {side_image_px} px (m = {m:.6})"
+    );
+    assert!(
+        (cx - 100.0).abs() < 0.1 && (cy - 100.0).abs() < 0.1,
+        "centre ({cx}, {cy})"
+    );
+    assert!(
+        (side - side_image_px).abs() < 0.1,
+        "side {side} vs {side_image_px}"
+    );
 
     // A Siemens star at the focus distance is sharper than one 20 % nearer or farther.
     let star_at = |o: f64| {
@@ -128,7 +166,8 @@ fn measured_mics(camera: &Camera, white: &Image) -> Vec<((u32, u32), (f64, f64))
                 let (mut s, mut sc, mut sr) = (0.0, 0.0, 0.0);
                 for rr in r0 - half..=r0 + half {
                     for cc in c0 - half..=c0 + half {
-                        if rr < 0 || cc < 0 || rr >= white.height as i64 || cc >= white.width as i64 {
+                        if rr < 0 || cc < 0 || rr >= white.height as i64 || cc >= white.width as i64
+                        {
                             continue;
                         }
                         let v = f64::from(white.get(cc as usize, rr as usize)[0]);
@@ -150,11 +189,19 @@ fn measured_mics(camera: &Camera, white: &Image) -> Vec<((u32, u32), (f64, f64))
 
 /// Max deviation (px) between measured MICs and the prediction c · (1 + f_m / (d − x)) over the
 /// microlenses within `fraction` of the array's half-width from the centre.
-fn mic_deviation(camera: &Camera, mics: &[((u32, u32), (f64, f64))], x_mm: f64, fraction: f64) -> f64 {
+fn mic_deviation(
+    camera: &Camera,
+    mics: &[((u32, u32), (f64, f64))],
+    x_mm: f64,
+    fraction: f64,
+) -> f64 {
     let m = camera.mla.unwrap().mla;
     let d = camera.d_mm().unwrap();
     let k = 1.0 + m.f_m_mm / (d - x_mm);
-    let (ci, cj) = (f64::from(m.count_x - 1) / 2.0, f64::from(m.count_y - 1) / 2.0);
+    let (ci, cj) = (
+        f64::from(m.count_x - 1) / 2.0,
+        f64::from(m.count_y - 1) / 2.0,
+    );
     let mut worst: f64 = 0.0;
     for &((i, j), (c, r)) in mics {
         if (f64::from(i) - ci).abs() > fraction * ci || (f64::from(j) - cj).abs() > fraction * cj {
@@ -169,8 +216,17 @@ fn mic_deviation(camera: &Camera, mics: &[((u32, u32), (f64, f64))], x_mm: f64, 
 
 #[test]
 fn spc_mics_follow_the_exit_pupil_projection() {
-    for (stem, f_number) in [("rodenstock-sironar-n-100mm-f5.6", 5.6), ("zeiss-batis-85mm-f1.8", 5.87)] {
-        let camera = spc(stem, FocusSetting::INFINITY, Some(f_number), Sensor::preset("paper").unwrap(), 129);
+    for (stem, f_number) in [
+        ("rodenstock-sironar-n-100mm-f5.6", 5.6),
+        ("zeiss-batis-85mm-f1.8", 5.87),
+    ] {
+        let camera = spc(
+            stem,
+            FocusSetting::INFINITY,
+            Some(f_number),
+            Sensor::preset("paper").unwrap(),
+            129,
+        );
         let white = run(&camera, &UniformEmitter([1.0; 3]), &settings(4));
         let mics = measured_mics(&camera, &white);
         let x = camera.first_order.x_mm;
@@ -182,7 +238,10 @@ fn spc_mics_follow_the_exit_pupil_projection() {
         );
         assert!(with_x < 0.2, "{stem}: {with_x} px");
         if x.abs() > 20.0 {
-            assert!(with_x0 > 5.0 * with_x.max(0.2), "{stem}: X = 0 model off by only {with_x0} px");
+            assert!(
+                with_x0 > 5.0 * with_x.max(0.2),
+                "{stem}: X = 0 model off by only {with_x0} px"
+            );
         }
     }
 }
@@ -197,10 +256,18 @@ fn renders_are_bit_identical_across_threads_and_resume() {
         43,
     );
     let z = scene_z(&camera, 500.0);
-    let star = world(&format!("[[object]]\ntarget = \"siemens-star\"\nsize_mm = 60\ntranslate = [0.0, 0.0, {z}]\n"));
+    let star = world(&format!(
+        "[[object]]\ntarget = \"siemens-star\"\nsize_mm = 60\ntranslate = [0.0, 0.0, {z}]\n"
+    ));
     let s = settings(4);
-    let pool1 = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
-    let pool2 = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    let pool1 = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let pool2 = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
     let one = pool1.install(|| run(&camera, &star, &s));
     let two = pool2.install(|| run(&camera, &star, &s));
     assert!(one.pixels.iter().any(|p| p[0] > 0.0));
@@ -216,11 +283,17 @@ fn renders_are_bit_identical_across_threads_and_resume() {
     let cancel = AtomicBool::new(false);
     let tiles = AtomicUsize::new(0);
     let r = pool2.install(|| {
-        render(&camera, &star, &s2, &|_| {
-            if tiles.fetch_add(1, Ordering::Relaxed) >= 20 {
-                cancel.store(true, Ordering::Relaxed);
-            }
-        }, &cancel)
+        render(
+            &camera,
+            &star,
+            &s2,
+            &|_| {
+                if tiles.fetch_add(1, Ordering::Relaxed) >= 20 {
+                    cancel.store(true, Ordering::Relaxed);
+                }
+            },
+            &cancel,
+        )
     });
     assert!(matches!(r, Err(RenderError::Interrupted { .. })), "{r:?}");
     assert!(ckpt.exists());
@@ -237,7 +310,12 @@ fn renders_are_bit_identical_across_threads_and_resume() {
 #[test]
 fn impossible_cameras_fail_before_rendering() {
     let stem = "rodenstock-sironar-n-100mm-f5.6";
-    let mut req = DesignRequest::new(lens_file(stem), load_lens(stem), FocusSetting::INFINITY, Sensor::preset("paper-small").unwrap());
+    let mut req = DesignRequest::new(
+        lens_file(stem),
+        load_lens(stem),
+        FocusSetting::INFINITY,
+        Sensor::preset("paper-small").unwrap(),
+    );
     req.microlenses = 43;
     let good: CameraFile = design_spc(&req).unwrap().file;
     Camera::from_file(good.clone(), &root()).unwrap();
@@ -262,6 +340,8 @@ fn impossible_cameras_fail_before_rendering() {
     let e = Camera::from_file(missing, &root()).unwrap_err().to_string();
     assert!(e.contains("no-such-lens.toml"), "{e}");
 
-    let e = Camera::load(Path::new("/nonexistent/camera.toml")).unwrap_err().to_string();
+    let e = Camera::load(Path::new("/nonexistent/camera.toml"))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("/nonexistent/camera.toml"), "{e}");
 }

@@ -162,7 +162,10 @@ pub struct Camera {
 }
 
 fn invalid(field: &str, reason: impl Into<String>) -> CameraError {
-    CameraError::Invalid { field: field.into(), reason: reason.into() }
+    CameraError::Invalid {
+        field: field.into(),
+        reason: reason.into(),
+    }
 }
 
 /// Loads the lens, sizes its apertures for `f_number` and the sensor's half-diagonal, and focuses it.
@@ -175,11 +178,17 @@ pub fn prepare_lens(
     field_half_diagonal_mm: f64,
 ) -> Result<(Lens, LensState, FirstOrder), CameraError> {
     if !(f_number.is_finite() && f_number > 0.0) {
-        return Err(invalid("lens.f_number", format!("must be positive, got {f_number}")));
+        return Err(invalid(
+            "lens.f_number",
+            format!("must be positive, got {f_number}"),
+        ));
     }
     if let Some(o) = focus_setting.distance_mm() {
         if !(o.is_finite() && o > 0.0) {
-            return Err(invalid("lens.focus", format!("must be a positive distance or \"infinity\", got {o}")));
+            return Err(invalid(
+                "lens.focus",
+                format!("must be a positive distance or \"infinity\", got {o}"),
+            ));
         }
     }
     let spec = ApertureSpec {
@@ -190,7 +199,10 @@ pub fn prepare_lens(
     // The stop is sized for the f-number and every other clear aperture for the marginal and chief
     // rays; an f-number the lens cannot reach shows up as a clear aperture beyond its sag limit.
     size_apertures(&mut lens, spec, &[]).map_err(|e| {
-        invalid("lens.f_number", format!("f/{f_number} cannot be set on {}: {e}", lens.name))
+        invalid(
+            "lens.f_number",
+            format!("f/{f_number} cannot be set on {}: {e}", lens.name),
+        )
     })?;
     let target = match focus_setting.distance_mm() {
         Some(o) => FocusTarget::FromHScene(o),
@@ -209,17 +221,25 @@ pub fn prepare_lens(
 impl Camera {
     /// Reads and resolves a camera file; relative paths resolve against its directory.
     pub fn load(path: &Path) -> Result<Camera, CameraError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| CameraError::Io { path: path.to_path_buf(), source: e })?;
-        let file: CameraFile = toml::from_str(&text)
-            .map_err(|e| CameraError::Parse { path: path.to_path_buf(), reason: e.to_string() })?;
+        let text = std::fs::read_to_string(path).map_err(|e| CameraError::Io {
+            path: path.to_path_buf(),
+            source: e,
+        })?;
+        let file: CameraFile = toml::from_str(&text).map_err(|e| CameraError::Parse {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        })?;
         let base = path.parent().unwrap_or(Path::new("."));
         Camera::from_file(file, base).map_err(|e| e.in_file(path))
     }
 
     /// Resolves a parsed camera file; `base` is the directory relative lens paths start from.
     pub fn from_file(file: CameraFile, base: &Path) -> Result<Camera, CameraError> {
-        let sensor = Sensor::new(file.sensor.width_px, file.sensor.height_px, file.sensor.s_px_mm)?;
+        let sensor = Sensor::new(
+            file.sensor.width_px,
+            file.sensor.height_px,
+            file.sensor.s_px_mm,
+        )?;
         let lens_path = base.join(&file.lens.file);
         let lens = crate::optics::file::load_lens(&lens_path)?;
         let (lens, state, first_order) = prepare_lens(
@@ -248,15 +268,25 @@ impl Camera {
                 if !(m.mla_to_sensor_mm.is_finite() && m.mla_to_sensor_mm > 0.0) {
                     return Err(invalid(
                         "mla.mla_to_sensor_mm",
-                        format!("the MLA must lie in front of the sensor (gap {} mm)", m.mla_to_sensor_mm),
+                        format!(
+                            "the MLA must lie in front of the sensor (gap {} mm)",
+                            m.mla_to_sensor_mm
+                        ),
                     ));
                 }
                 let back_z_mm = sensor_z_mm - m.mla_to_sensor_mm;
                 let front_z_mm = back_z_mm - m.mla.thickness_mm;
                 if front_z_mm <= last_z {
-                    return Err(invalid("mla.mla_to_sensor_mm", "the MLA would lie inside the main lens"));
+                    return Err(invalid(
+                        "mla.mla_to_sensor_mm",
+                        "the MLA would lie inside the main lens",
+                    ));
                 }
-                Some(PlacedMla { mla: m.mla, front_z_mm, back_z_mm })
+                Some(PlacedMla {
+                    mla: m.mla,
+                    front_z_mm,
+                    back_z_mm,
+                })
             }
         };
         Ok(Camera {
@@ -287,6 +317,9 @@ impl Camera {
         let tmp = path.with_extension("toml.tmp");
         std::fs::write(&tmp, text)
             .and_then(|_| std::fs::rename(&tmp, path))
-            .map_err(|e| CameraError::Io { path: path.to_path_buf(), source: e })
+            .map_err(|e| CameraError::Io {
+                path: path.to_path_buf(),
+                source: e,
+            })
     }
 }

@@ -19,7 +19,9 @@ use std::fmt;
 
 use serde::Serialize;
 
-use super::config::{prepare_lens, CameraFile, FocusSetting, LensSetting, MlaSetting, SensorSetting};
+use super::config::{
+    prepare_lens, CameraFile, FocusSetting, LensSetting, MlaSetting, SensorSetting,
+};
 use super::mla::{Lattice, MicrolensModel, Mla};
 use super::sensor::Sensor;
 use super::CameraError;
@@ -50,7 +52,12 @@ pub struct DesignRequest {
 
 impl DesignRequest {
     /// A request with the paper's defaults: 129 microlenses, 0.1 mm thick array of n = 1.5.
-    pub fn new(lens_file: std::path::PathBuf, lens: Lens, focus: FocusSetting, sensor: Sensor) -> Self {
+    pub fn new(
+        lens_file: std::path::PathBuf,
+        lens: Lens,
+        focus: FocusSetting,
+        sensor: Sensor,
+    ) -> Self {
         Self {
             lens_file,
             lens,
@@ -88,7 +95,10 @@ pub struct Design {
 pub fn design_spc(req: &DesignRequest) -> Result<Design, CameraError> {
     req.sensor.validate()?;
     if req.microlenses == 0 {
-        return Err(CameraError::Invalid { field: "microlenses".into(), reason: "must be ≥ 1".into() });
+        return Err(CameraError::Invalid {
+            field: "microlenses".into(),
+            reason: "must be ≥ 1".into(),
+        });
     }
     let p = req.sensor.width_px / req.microlenses;
     if p < 2 {
@@ -101,8 +111,13 @@ pub fn design_spc(req: &DesignRequest) -> Result<Design, CameraError> {
         });
     }
     let f_number = req.f_number.unwrap_or(req.lens.f_number);
-    let (_, state, fo) =
-        prepare_lens(req.lens.clone(), f_number, req.focus, req.zoom_mm, req.sensor.half_diagonal_mm())?;
+    let (_, state, fo) = prepare_lens(
+        req.lens.clone(),
+        f_number,
+        req.focus,
+        req.zoom_mm,
+        req.sensor.half_diagonal_mm(),
+    )?;
     let mla_front_z = state.image_plane_z_mm();
     let d = mla_front_z - fo.h_cam_z_mm;
     let x = fo.x_mm;
@@ -123,7 +138,9 @@ pub fn design_spc(req: &DesignRequest) -> Result<Design, CameraError> {
     if mla_to_sensor <= 0.0 {
         return Err(CameraError::Invalid {
             field: "mla.thickness_mm".into(),
-            reason: format!("array too thick ({t} mm) for f_m = {f_m:.4} mm: the focus lies inside it"),
+            reason: format!(
+                "array too thick ({t} mm) for f_m = {f_m:.4} mm: the focus lies inside it"
+            ),
         });
     }
     // Sub-pixel offset so that the central MIC falls on a pixel centre (see module docs).
@@ -157,7 +174,9 @@ pub fn design_spc(req: &DesignRequest) -> Result<Design, CameraError> {
         name: format!(
             "{} SPC, focus {}",
             req.lens.name,
-            req.focus.distance_mm().map_or("infinity".to_string(), |o| format!("{o} mm"))
+            req.focus
+                .distance_mm()
+                .map_or("infinity".to_string(), |o| format!("{o} mm"))
         ),
         lens: LensSetting {
             file: req.lens_file.clone(),
@@ -171,7 +190,10 @@ pub fn design_spc(req: &DesignRequest) -> Result<Design, CameraError> {
             s_px_mm: req.sensor.s_px_mm,
             stop_to_sensor_mm: sensor_z - state.stop_z_mm(),
         },
-        mla: Some(MlaSetting { mla, mla_to_sensor_mm: mla_to_sensor }),
+        mla: Some(MlaSetting {
+            mla,
+            mla_to_sensor_mm: mla_to_sensor,
+        }),
     };
     Ok(Design {
         file,
@@ -195,30 +217,49 @@ impl fmt::Display for Design {
             ("H_cam (mm)", format!("{:.3}", fo.h_cam_mm)),
             ("H_scene (mm)", format!("{:.3}", fo.h_scene_mm)),
             ("Exit Pupil Loc. (mm)", format!("{:.3}", fo.exit_pupil_mm)),
-            ("Exit Pupil Radius (mm)", format!("{:.3}", fo.exit_pupil_radius_mm)),
+            (
+                "Exit Pupil Radius (mm)",
+                format!("{:.3}", fo.exit_pupil_radius_mm),
+            ),
             ("X (mm)", format!("{:.3}", fo.x_mm)),
             ("f-number", format!("{:.3}", self.file.lens.f_number)),
             (
                 "Focus Distance (mm)",
-                self.focus_distance_mm.map_or("∞".into(), |o| format!("{o:.1}")),
+                self.focus_distance_mm
+                    .map_or("∞".into(), |o| format!("{o:.1}")),
             ),
             ("ML Pitch (µm)", format!("{:.3}", m.mla.d_ml_mm * 1e3)),
             ("ML Diam (µm)", format!("{:.3}", m.mla.diameter_mm * 1e3)),
             ("ML Focal Length f_m (mm)", format!("{:.3}", m.mla.f_m_mm)),
             ("MLA Thickness (mm)", format!("{:.3}", m.mla.thickness_mm)),
             ("MLA-Sensor Dist (mm)", format!("{:.3}", m.mla_to_sensor_mm)),
-            ("Aperture-Sensor Dist (mm)", format!("{:.3}", self.file.sensor.stop_to_sensor_mm)),
+            (
+                "Aperture-Sensor Dist (mm)",
+                format!("{:.3}", self.file.sensor.stop_to_sensor_mm),
+            ),
             (
                 "Sensor Width (mm)",
-                format!("{:.3}", f64::from(self.file.sensor.width_px) * self.file.sensor.s_px_mm),
+                format!(
+                    "{:.3}",
+                    f64::from(self.file.sensor.width_px) * self.file.sensor.s_px_mm
+                ),
             ),
             (
                 "Sensor Height (mm)",
-                format!("{:.3}", f64::from(self.file.sensor.height_px) * self.file.sensor.s_px_mm),
+                format!(
+                    "{:.3}",
+                    f64::from(self.file.sensor.height_px) * self.file.sensor.s_px_mm
+                ),
             ),
             ("d: H_cam → MLA (mm)", format!("{:.3}", self.d_mm)),
-            ("MIC pitch d_MLI (px)", format!("{}", self.pixels_per_microlens)),
-            ("Microlens f-number", format!("{:.3}", self.microlens_f_number)),
+            (
+                "MIC pitch d_MLI (px)",
+                format!("{}", self.pixels_per_microlens),
+            ),
+            (
+                "Microlens f-number",
+                format!("{:.3}", self.microlens_f_number),
+            ),
         ];
         writeln!(f, "| Property | {} |", self.file.name)?;
         writeln!(f, "|---|---:|")?;
@@ -240,10 +281,21 @@ pub fn conventional_camera(
 ) -> Result<CameraFile, CameraError> {
     sensor.validate()?;
     let f_number = f_number.unwrap_or(lens.f_number);
-    let (_, state, _) = prepare_lens(lens.clone(), f_number, focus, zoom_mm, sensor.half_diagonal_mm())?;
+    let (_, state, _) = prepare_lens(
+        lens.clone(),
+        f_number,
+        focus,
+        zoom_mm,
+        sensor.half_diagonal_mm(),
+    )?;
     Ok(CameraFile {
         name: format!("{} conventional camera", lens.name),
-        lens: LensSetting { file: lens_file, f_number, focus, zoom_mm },
+        lens: LensSetting {
+            file: lens_file,
+            f_number,
+            focus,
+            zoom_mm,
+        },
         sensor: SensorSetting {
             width_px: sensor.width_px,
             height_px: sensor.height_px,

@@ -70,8 +70,13 @@ impl CameraError {
     /// Wraps the error with the camera file it came from (unless it already names a file).
     pub fn in_file(self, path: &std::path::Path) -> CameraError {
         match self {
-            e @ (CameraError::Io { .. } | CameraError::Parse { .. } | CameraError::InFile { .. }) => e,
-            e => CameraError::InFile { path: path.to_path_buf(), source: Box::new(e) },
+            e @ (CameraError::Io { .. }
+            | CameraError::Parse { .. }
+            | CameraError::InFile { .. }) => e,
+            e => CameraError::InFile {
+                path: path.to_path_buf(),
+                source: Box::new(e),
+            },
         }
     }
 }

@@ -33,7 +33,11 @@ pub enum SampleLoss {
 
 /// Generates the backward ray for pixel-plane point `pixel_xy_mm` (sensor frame = lens-frame x, y at
 /// the sensor plane) with `aperture_uv` ∈ [0, 1)² choosing the point on the aperture in front of it.
-pub fn generate(camera: &Camera, pixel_xy_mm: DVec2, aperture_uv: DVec2) -> Result<CameraRay, SampleLoss> {
+pub fn generate(
+    camera: &Camera,
+    pixel_xy_mm: DVec2,
+    aperture_uv: DVec2,
+) -> Result<CameraRay, SampleLoss> {
     let p = DVec3::new(pixel_xy_mm.x, pixel_xy_mm.y, camera.sensor_z_mm);
     let (ray, weight) = match &camera.mla {
         None => through_rear_element(camera, p, aperture_uv),
@@ -55,7 +59,13 @@ fn through_rear_element(camera: &Camera, p: DVec3, uv: DVec2) -> (Ray, f64) {
     let v = target - p;
     let r2 = v.length_squared();
     let w = v / r2.sqrt();
-    (Ray { origin: p, direction: w }, area * w.z * w.z / r2)
+    (
+        Ray {
+            origin: p,
+            direction: w,
+        },
+        area * w.z * w.z / r2,
+    )
 }
 
 /// Concentric mapping of the unit square to the unit disc (Shirley–Chiu): area-preserving.
@@ -67,7 +77,10 @@ pub fn sample_disc(uv: DVec2) -> DVec2 {
     let (r, phi) = if a.x.abs() > a.y.abs() {
         (a.x, std::f64::consts::FRAC_PI_4 * (a.y / a.x))
     } else {
-        (a.y, std::f64::consts::FRAC_PI_2 - std::f64::consts::FRAC_PI_4 * (a.x / a.y))
+        (
+            a.y,
+            std::f64::consts::FRAC_PI_2 - std::f64::consts::FRAC_PI_4 * (a.x / a.y),
+        )
     };
     DVec2::new(r * phi.cos(), r * phi.sin())
 }
@@ -99,7 +112,10 @@ fn through_microlens(camera: &Camera, p: DVec3, uv: DVec2) -> Result<(Ray, f64),
         Lattice::Rectangular => {
             let (s, c) = mla.rotation_rad.sin_cos();
             let a = (uv - DVec2::splat(0.5)) * mla.diameter_mm;
-            (DVec2::new(c * a.x - s * a.y, s * a.x + c * a.y), mla.diameter_mm * mla.diameter_mm)
+            (
+                DVec2::new(c * a.x - s * a.y, s * a.x + c * a.y),
+                mla.diameter_mm * mla.diameter_mm,
+            )
         }
         Lattice::Hexagonal => {
             let r = 0.5 * mla.diameter_mm;
@@ -130,7 +146,13 @@ fn through_microlens(camera: &Camera, p: DVec3, uv: DVec2) -> Result<(Ray, f64),
             let hit = b + t * w_in;
             let normal = (hit - c3) / radius;
             let w_out = refract(w_in, normal, mla.n).ok_or(SampleLoss::MlaTir)?;
-            Ok((Ray { origin: hit, direction: w_out }, weight))
+            Ok((
+                Ray {
+                    origin: hit,
+                    direction: w_out,
+                },
+                weight,
+            ))
         }
         MicrolensModel::Thin => {
             // Ideal lens at the rear principal plane of the thick lens, so the sensor stays in focus.
@@ -144,7 +166,13 @@ fn through_microlens(camera: &Camera, p: DVec3, uv: DVec2) -> Result<(Ray, f64),
             let s_in = DVec2::new(w.x, w.y) / -w.z;
             let s_out = s_in - local / mla.f_m_mm;
             let dir = DVec3::new(s_out.x, s_out.y, -1.0).normalize();
-            Ok((Ray { origin: q, direction: dir }, weight))
+            Ok((
+                Ray {
+                    origin: q,
+                    direction: dir,
+                },
+                weight,
+            ))
         }
     }
 }

@@ -61,7 +61,10 @@ pub fn set_f_number(
     zoom_mm: Option<f64>,
 ) -> Result<(), OpticsError> {
     if !(f_number.is_finite() && f_number > 0.0) {
-        return Err(arg("f_number", format!("must be a positive number, got {f_number}")));
+        return Err(arg(
+            "f_number",
+            format!("must be a positive number, got {f_number}"),
+        ));
     }
     let k = lens.stop_index()?;
     // First order is linear in the stop radius: evaluate at radius 1.
@@ -96,7 +99,11 @@ pub fn tabulated_states(lens: &Lens) -> Result<Vec<LensState>, OpticsError> {
 
 /// Sizes the stop (at the design state) and the semi-diameters of the surfaces whose entry in
 /// `fixed` is false (all when `fixed` is empty), then checks sag limits. See the module docs.
-pub fn size_apertures(lens: &mut Lens, spec: ApertureSpec, fixed: &[bool]) -> Result<(), OpticsError> {
+pub fn size_apertures(
+    lens: &mut Lens,
+    spec: ApertureSpec,
+    fixed: &[bool],
+) -> Result<(), OpticsError> {
     if !(spec.field_image_height_mm.is_finite() && spec.field_image_height_mm >= 0.0) {
         return Err(arg(
             "field_image_height_mm",
@@ -104,7 +111,10 @@ pub fn size_apertures(lens: &mut Lens, spec: ApertureSpec, fixed: &[bool]) -> Re
         ));
     }
     if !(0.0..=0.5).contains(&spec.vignetting) {
-        return Err(arg("vignetting", format!("must be in [0, 0.5], got {}", spec.vignetting)));
+        return Err(arg(
+            "vignetting",
+            format!("must be in [0, 0.5], got {}", spec.vignetting),
+        ));
     }
     if !(spec.margin.is_finite() && spec.margin >= 0.0) {
         return Err(arg("margin", format!("must be ≥ 0, got {}", spec.margin)));
@@ -157,7 +167,10 @@ pub fn check_sag_limits(lens: &Lens) -> Result<(), OpticsError> {
     for s in &lens.surfaces {
         let lim = s.profile.max_radius_mm();
         if !(s.semi_diameter_mm.is_finite() && s.semi_diameter_mm > 0.0) {
-            return Err(geo(&s.label, format!("semi-diameter {} mm is not positive", s.semi_diameter_mm)));
+            return Err(geo(
+                &s.label,
+                format!("semi-diameter {} mm is not positive", s.semi_diameter_mm),
+            ));
         }
         if s.semi_diameter_mm >= lim {
             return Err(geo(
@@ -178,7 +191,10 @@ pub fn check_sag_limits(lens: &Lens) -> Result<(), OpticsError> {
         let (a, b) = (&lens.surfaces[i], &lens.surfaces[i + 1]);
         let r = a.semi_diameter_mm.min(b.semi_diameter_mm);
         let (Some(sa), Some(sb)) = (a.profile.sag(r), b.profile.sag(r)) else {
-            return Err(geo(&a.label, format!("sag undefined at the rim radius {r:.4} mm")));
+            return Err(geo(
+                &a.label,
+                format!("sag undefined at the rim radius {r:.4} mm"),
+            ));
         };
         let edge = t_min + sb - sa;
         if edge <= 0.0 {

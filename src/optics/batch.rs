@@ -80,7 +80,11 @@ macro_rules! soa_tracer {
                             eta_reverse: (s.n_after / s.n_before) as $t,
                             refract: s.kind == SurfaceKind::Refracting && s.n_before != s.n_after,
                             asphere: match &s.profile {
-                                Profile::EvenAsphere { conic, coefficients, .. } => {
+                                Profile::EvenAsphere {
+                                    conic,
+                                    coefficients,
+                                    ..
+                                } => {
                                     let mut a = [0.0 as $t; 9];
                                     for (d, s) in a.iter_mut().zip(coefficients) {
                                         *d = *s as $t;
@@ -91,7 +95,10 @@ macro_rules! soa_tracer {
                             },
                         })
                         .collect();
-                    Self { surfaces, max_iterations: 40 }
+                    Self {
+                        surfaces,
+                        max_iterations: 40,
+                    }
                 }
             }
 
@@ -130,7 +137,11 @@ macro_rules! soa_tracer {
 
             #[inline(always)]
             fn sel(c: bool, a: $t, b: $t) -> $t {
-                if c { a } else { b }
+                if c {
+                    a
+                } else {
+                    b
+                }
             }
 
             /// Even-asphere sag and dsag/dρ (ρ = r²); NaN outside the domain.
@@ -178,7 +189,11 @@ macro_rules! soa_tracer {
                         let ok = disc >= 0.0 && q != 0.0 && tt.is_finite();
                         t[l] = sel(ok, tt, 0.0);
                         let alive = b.status[l] == ALIVE;
-                        b.status[l] = if alive && !ok && s.asphere.is_none() { code(MISSED) } else { b.status[l] };
+                        b.status[l] = if alive && !ok && s.asphere.is_none() {
+                            code(MISSED)
+                        } else {
+                            b.status[l]
+                        };
                     }
                     if let Some((kk, ref a)) = s.asphere {
                         let mut converged = [false; BLOCK];
@@ -206,7 +221,11 @@ macro_rules! soa_tracer {
                         for l in 0..BLOCK {
                             let alive = b.status[l] == ALIVE;
                             let ok = converged[l] && t[l].is_finite();
-                            b.status[l] = if alive && !ok { code(NO_CONVERGENCE) } else { b.status[l] };
+                            b.status[l] = if alive && !ok {
+                                code(NO_CONVERGENCE)
+                            } else {
+                                b.status[l]
+                            };
                         }
                     }
                     for l in 0..BLOCK {
@@ -216,7 +235,11 @@ macro_rules! soa_tracer {
                         let r2 = hx * hx + hy * hy;
                         let alive = b.status[l] == ALIVE;
                         let vign = !(r2 <= sd2);
-                        b.status[l] = if alive && vign { code(VIGNETTED) } else { b.status[l] };
+                        b.status[l] = if alive && vign {
+                            code(VIGNETTED)
+                        } else {
+                            b.status[l]
+                        };
                         b.ox[l] = hx;
                         b.oy[l] = hy;
                         b.oz[l] = hz + z0;
@@ -243,7 +266,11 @@ macro_rules! soa_tracer {
                         b.dy[l] = eta * dy + g * ny;
                         b.dz[l] = eta * dz + g * nz;
                         let alive = b.status[l] == ALIVE;
-                        b.status[l] = if alive && k < 0.0 { code(TIR) } else { b.status[l] };
+                        b.status[l] = if alive && k < 0.0 {
+                            code(TIR)
+                        } else {
+                            b.status[l]
+                        };
                     }
                 }
             }
@@ -251,12 +278,27 @@ macro_rules! soa_tracer {
     };
 }
 
-soa_tracer!(f64x, f64, 1e-12, "Block tracer in f64 (exact trace, same tolerance as the scalar one).");
-soa_tracer!(f32x, f32, 1e-5, "Block tracer in f32 (Newton tolerance 1e-5 mm).");
+soa_tracer!(
+    f64x,
+    f64,
+    1e-12,
+    "Block tracer in f64 (exact trace, same tolerance as the scalar one)."
+);
+soa_tracer!(
+    f32x,
+    f32,
+    1e-5,
+    "Block tracer in f32 (Newton tolerance 1e-5 mm)."
+);
 
 /// Deterministic test rays for benches: from z = −5 mm, aimed at random points of the entrance
 /// pupil (uniform in the disk), field angles uniform in the disk up to `field_image_height_mm / EFL`.
-pub fn bench_rays(state: &LensState, count: usize, field_image_height_mm: f64, seed: u64) -> Result<Vec<Ray>, OpticsError> {
+pub fn bench_rays(
+    state: &LensState,
+    count: usize,
+    field_image_height_mm: f64,
+    seed: u64,
+) -> Result<Vec<Ray>, OpticsError> {
     let fo = FirstOrder::compute(state, Conjugate::Infinity)?;
     let mut s = seed;
     let mut next = move || {
@@ -275,10 +317,17 @@ pub fn bench_rays(state: &LensState, count: usize, field_image_height_mm: f64, s
         if u * u + v * v > 1.0 || a * a + b * b > 1.0 {
             continue;
         }
-        let p = DVec3::new(u * fo.entrance_pupil_radius_mm, v * fo.entrance_pupil_radius_mm, fo.entrance_pupil_z_mm);
+        let p = DVec3::new(
+            u * fo.entrance_pupil_radius_mm,
+            v * fo.entrance_pupil_radius_mm,
+            fo.entrance_pupil_z_mm,
+        );
         let d = DVec3::new(a * tmax, b * tmax, 1.0).normalize();
         let o = p - d * ((p.z + 5.0) / d.z);
-        out.push(Ray { origin: o, direction: d });
+        out.push(Ray {
+            origin: o,
+            direction: d,
+        });
     }
     Ok(out)
 }
@@ -299,17 +348,32 @@ pub struct Throughput {
 }
 
 /// Measures rays/s of the f64 block tracer and the scalar tracer on `threads` threads.
-pub fn throughput(state: &LensState, rays: usize, threads: usize) -> Result<Throughput, OpticsError> {
+pub fn throughput(
+    state: &LensState,
+    rays: usize,
+    threads: usize,
+) -> Result<Throughput, OpticsError> {
     use rayon::prelude::*;
     if rays == 0 || threads == 0 {
-        return Err(OpticsError::Argument { name: "rays/threads".into(), reason: "must be > 0".into() });
+        return Err(OpticsError::Argument {
+            name: "rays/threads".into(),
+            reason: "must be > 0".into(),
+        });
     }
-    let input = bench_rays(state, rays, super::aperture::DEFAULT_FIELD_HALF_DIAGONAL_MM, 1)?;
+    let input = bench_rays(
+        state,
+        rays,
+        super::aperture::DEFAULT_FIELD_HALF_DIAGONAL_MM,
+        1,
+    )?;
     let flat = f64x::FlatLens::new(state);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
-        .map_err(|e| OpticsError::Argument { name: "threads".into(), reason: e.to_string() })?;
+        .map_err(|e| OpticsError::Argument {
+            name: "threads".into(),
+            reason: e.to_string(),
+        })?;
     let (t_soa, passed) = pool.install(|| {
         let t0 = Instant::now();
         let passed: usize = input

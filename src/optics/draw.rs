@@ -20,16 +20,30 @@ fn draw_err(e: impl std::fmt::Display) -> OpticsError {
 /// Polylines (z, y) of the fans: on axis and at the default field, `rays` rays each across the
 /// entrance pupil, from 10 mm before the first vertex to the image plane (vignetted rays stop at the
 /// surface that blocked them).
-pub fn ray_fans(state: &LensState, rays: usize) -> Result<Vec<(usize, Vec<(f64, f64)>)>, OpticsError> {
+pub fn ray_fans(
+    state: &LensState,
+    rays: usize,
+) -> Result<Vec<(usize, Vec<(f64, f64)>)>, OpticsError> {
     let fo = FirstOrder::compute(state, Conjugate::Infinity)?;
     let mut out = Vec::new();
     let z0 = -10.0;
-    for (fan, h) in [0.0, DEFAULT_FIELD_HALF_DIAGONAL_MM].into_iter().enumerate() {
+    for (fan, h) in [0.0, DEFAULT_FIELD_HALF_DIAGONAL_MM]
+        .into_iter()
+        .enumerate()
+    {
         let u = h / fo.efl_mm.abs();
         let d = DVec3::new(0.0, u, 1.0).normalize();
         for k in 0..rays.max(1) {
-            let f = if rays > 1 { 2.0 * k as f64 / (rays - 1) as f64 - 1.0 } else { 0.0 };
-            let p = DVec3::new(0.0, 0.999 * f * fo.entrance_pupil_radius_mm, fo.entrance_pupil_z_mm);
+            let f = if rays > 1 {
+                2.0 * k as f64 / (rays - 1) as f64 - 1.0
+            } else {
+                0.0
+            };
+            let p = DVec3::new(
+                0.0,
+                0.999 * f * fo.entrance_pupil_radius_mm,
+                fo.entrance_pupil_z_mm,
+            );
             let o = p - d * ((p.z - z0) / d.z);
             let (res, log) = trace_logged(state, Ray::new(o, d), Direction::Forward);
             let mut pts = vec![(o.z, o.y)];
@@ -47,11 +61,22 @@ pub fn ray_fans(state: &LensState, rays: usize) -> Result<Vec<(usize, Vec<(f64, 
 }
 
 /// Draws the lens cross-section and two ray fans to a PNG of `width_px` pixels.
-pub fn draw_lens(state: &LensState, path: &Path, rays: usize, width_px: u32) -> Result<(), OpticsError> {
+pub fn draw_lens(
+    state: &LensState,
+    path: &Path,
+    rays: usize,
+    width_px: u32,
+) -> Result<(), OpticsError> {
     let z_max = state.image_plane_z_mm() + 2.0;
-    let sd_max = state.surfaces.iter().map(|s| s.semi_diameter_mm).fold(0.0, f64::max) * 1.15;
+    let sd_max = state
+        .surfaces
+        .iter()
+        .map(|s| s.semi_diameter_mm)
+        .fold(0.0, f64::max)
+        * 1.15;
     let z_min = -12.0;
-    let height_px = ((width_px as f64) * (2.0 * sd_max) / (z_max - z_min)).clamp(200.0, 4000.0) as u32;
+    let height_px =
+        ((width_px as f64) * (2.0 * sd_max) / (z_max - z_min)).clamp(200.0, 4000.0) as u32;
     let root = BitMapBackend::new(path, (width_px, height_px)).into_drawing_area();
     root.fill(&WHITE).map_err(draw_err)?;
     let mut chart = ChartBuilder::on(&root)
@@ -60,7 +85,10 @@ pub fn draw_lens(state: &LensState, path: &Path, rays: usize, width_px: u32) -> 
         .map_err(draw_err)?;
     // axis
     chart
-        .draw_series(LineSeries::new([(z_min, 0.0), (z_max, 0.0)], BLACK.mix(0.3)))
+        .draw_series(LineSeries::new(
+            [(z_min, 0.0), (z_max, 0.0)],
+            BLACK.mix(0.3),
+        ))
         .map_err(draw_err)?;
     let profile_pts = |i: usize, sd: f64| -> Vec<(f64, f64)> {
         let s = &state.surfaces[i];
@@ -85,7 +113,10 @@ pub fn draw_lens(state: &LensState, path: &Path, rays: usize, width_px: u32) -> 
             }
             SurfaceKind::Refracting => {
                 chart
-                    .draw_series(LineSeries::new(profile_pts(i, s.semi_diameter_mm), BLUE.stroke_width(2)))
+                    .draw_series(LineSeries::new(
+                        profile_pts(i, s.semi_diameter_mm),
+                        BLUE.stroke_width(2),
+                    ))
                     .map_err(draw_err)?;
                 // element edges: glass after this surface
                 if s.n_after > 1.0 && i + 1 < state.surfaces.len() {
@@ -113,11 +144,20 @@ pub fn draw_lens(state: &LensState, path: &Path, rays: usize, width_px: u32) -> 
     // image plane
     let zi = state.image_plane_z_mm();
     chart
-        .draw_series(LineSeries::new([(zi, -sd_max), (zi, sd_max)], BLACK.mix(0.6)))
+        .draw_series(LineSeries::new(
+            [(zi, -sd_max), (zi, sd_max)],
+            BLACK.mix(0.6),
+        ))
         .map_err(draw_err)?;
     for (fan, pts) in ray_fans(state, rays)? {
-        let col = if fan == 0 { RED.mix(0.8) } else { GREEN.mix(0.8) };
-        chart.draw_series(LineSeries::new(pts, col)).map_err(draw_err)?;
+        let col = if fan == 0 {
+            RED.mix(0.8)
+        } else {
+            GREEN.mix(0.8)
+        };
+        chart
+            .draw_series(LineSeries::new(pts, col))
+            .map_err(draw_err)?;
     }
     root.present().map_err(draw_err)?;
     Ok(())

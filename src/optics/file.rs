@@ -90,12 +90,19 @@ pub fn parse_lens_toml(text: &str, file: &Path) -> Result<Lens, LensFileError> {
         file: file.to_path_buf(),
         message: e.to_string(),
     })?;
-    let name = raw.name.ok_or_else(|| field(file, "lens", "name", "missing"))?;
+    let name = raw
+        .name
+        .ok_or_else(|| field(file, "lens", "name", "missing"))?;
     let f_number = raw
         .f_number
         .ok_or_else(|| field(file, "lens", "f_number", "missing"))?;
     if !(f_number.is_finite() && f_number > 0.0) {
-        return Err(field(file, "lens", "f_number", format!("must be > 0, got {f_number}")));
+        return Err(field(
+            file,
+            "lens",
+            "f_number",
+            format!("must be > 0, got {f_number}"),
+        ));
     }
     if raw.surface.is_empty() {
         return Err(field(file, "lens", "surface", "no [[surface]] entries"));
@@ -105,15 +112,27 @@ pub fn parse_lens_toml(text: &str, file: &Path) -> Result<Lens, LensFileError> {
     let mut prev_n = 1.0;
     for (i, rs) in raw.surface.into_iter().enumerate() {
         let label = rs.label.clone().ok_or_else(|| {
-            field(file, &format!("#{} (unlabelled)", i + 1), "label", "missing")
+            field(
+                file,
+                &format!("#{} (unlabelled)", i + 1),
+                "label",
+                "missing",
+            )
         })?;
         let f = |fld: &str, why: String| field(file, &label, fld, why);
         let kind = match rs.kind.as_deref().unwrap_or("refracting") {
             "refracting" => SurfaceKind::Refracting,
             "stop" => SurfaceKind::Stop,
-            other => return Err(f("kind", format!("must be \"refracting\" or \"stop\", got {other:?}"))),
+            other => {
+                return Err(f(
+                    "kind",
+                    format!("must be \"refracting\" or \"stop\", got {other:?}"),
+                ))
+            }
         };
-        let thickness_mm = rs.thickness_mm.ok_or_else(|| f("thickness_mm", "missing".into()))?;
+        let thickness_mm = rs
+            .thickness_mm
+            .ok_or_else(|| f("thickness_mm", "missing".into()))?;
         if !thickness_mm.is_finite() || thickness_mm < 0.0 {
             return Err(f(
                 "thickness_mm",
@@ -131,16 +150,27 @@ pub fn parse_lens_toml(text: &str, file: &Path) -> Result<Lens, LensFileError> {
         }
         let flat = rs.flat.unwrap_or(false);
         let profile = match (rs.radius_mm, flat) {
-            (Some(_), true) => return Err(f("radius_mm", "given together with flat = true".into())),
+            (Some(_), true) => {
+                return Err(f("radius_mm", "given together with flat = true".into()))
+            }
             (None, false) => {
-                return Err(f("radius_mm", "missing (give radius_mm, or flat = true for a plane)".into()))
+                return Err(f(
+                    "radius_mm",
+                    "missing (give radius_mm, or flat = true for a plane)".into(),
+                ))
             }
             (Some(r), false) if !(r.is_finite() && r != 0.0) => {
-                return Err(f("radius_mm", format!("must be finite and non-zero (use flat = true), got {r}")))
+                return Err(f(
+                    "radius_mm",
+                    format!("must be finite and non-zero (use flat = true), got {r}"),
+                ))
             }
             (None, true) => {
                 if rs.asphere.is_some() {
-                    return Err(f("asphere", "asphere on a flat surface (no base radius)".into()));
+                    return Err(f(
+                        "asphere",
+                        "asphere on a flat surface (no base radius)".into(),
+                    ));
                 }
                 Profile::Plane
             }
@@ -183,7 +213,10 @@ pub fn parse_lens_toml(text: &str, file: &Path) -> Result<Lens, LensFileError> {
                 return Err(f("radius_mm", "the stop must be flat (flat = true)".into()));
             }
             if n != prev_n {
-                return Err(f("n", format!("the stop must not change the index ({prev_n} before, {n} after)")));
+                return Err(f(
+                    "n",
+                    format!("the stop must not change the index ({prev_n} before, {n} after)"),
+                ));
             }
         }
         if let Some(sd) = rs.semi_diameter_mm {
@@ -203,36 +236,66 @@ pub fn parse_lens_toml(text: &str, file: &Path) -> Result<Lens, LensFileError> {
         });
         prev_n = n;
     }
-    let stops: Vec<&Surface> = surfaces.iter().filter(|s| s.kind == SurfaceKind::Stop).collect();
+    let stops: Vec<&Surface> = surfaces
+        .iter()
+        .filter(|s| s.kind == SurfaceKind::Stop)
+        .collect();
     if stops.is_empty() {
-        return Err(field(file, "lens", "kind", "stop missing: no surface has kind = \"stop\""));
+        return Err(field(
+            file,
+            "lens",
+            "kind",
+            "stop missing: no surface has kind = \"stop\"",
+        ));
     }
     if stops.len() > 1 {
-        return Err(field(file, &stops[1].label, "kind", "a second stop (only one aperture stop allowed)"));
+        return Err(field(
+            file,
+            &stops[1].label,
+            "kind",
+            "a second stop (only one aperture stop allowed)",
+        ));
     }
     // variable gaps
     let zoom_rows = raw.zoom_positions_mm.len().max(1);
     if raw.zoom_positions_mm.windows(2).any(|w| !(w[1] > w[0])) {
-        return Err(field(file, "lens", "zoom_positions_mm", "must be strictly ascending"));
+        return Err(field(
+            file,
+            "lens",
+            "zoom_positions_mm",
+            "must be strictly ascending",
+        ));
     }
     let mut focus_positions = raw.focus_positions;
     if focus_positions.windows(2).any(|w| !(w[1] > w[0])) {
-        return Err(field(file, "lens", "focus_positions", "must be strictly ascending"));
+        return Err(field(
+            file,
+            "lens",
+            "focus_positions",
+            "must be strictly ascending",
+        ));
     }
     let mut variable_gaps = Vec::new();
     for v in raw.variable {
-        let after = v.after.ok_or_else(|| field(file, "variable", "after", "missing"))?;
+        let after = v
+            .after
+            .ok_or_else(|| field(file, "variable", "after", "missing"))?;
         let gap_index = surfaces
             .iter()
             .position(|s| s.label == after)
             .ok_or_else(|| field(file, &after, "after", "no surface with this label"))?;
-        let values = v.values_mm.ok_or_else(|| field(file, &after, "values_mm", "missing"))?;
+        let values = v
+            .values_mm
+            .ok_or_else(|| field(file, &after, "values_mm", "missing"))?;
         if values.len() != zoom_rows {
             return Err(field(
                 file,
                 &after,
                 "values_mm",
-                format!("{} zoom rows, expected {zoom_rows} (one per zoom position)", values.len()),
+                format!(
+                    "{} zoom rows, expected {zoom_rows} (one per zoom position)",
+                    values.len()
+                ),
             ));
         }
         for row in &values {
@@ -244,11 +307,20 @@ pub fn parse_lens_toml(text: &str, file: &Path) -> Result<Lens, LensFileError> {
                     file,
                     &after,
                     "values_mm",
-                    format!("{} focus states, expected {} (focus_positions)", row.len(), focus_positions.len()),
+                    format!(
+                        "{} focus states, expected {} (focus_positions)",
+                        row.len(),
+                        focus_positions.len()
+                    ),
                 ));
             }
             if let Some(bad) = row.iter().find(|x| !(x.is_finite() && **x >= 0.0)) {
-                return Err(field(file, &after, "values_mm", format!("negative or non-finite thickness {bad}")));
+                return Err(field(
+                    file,
+                    &after,
+                    "values_mm",
+                    format!("negative or non-finite thickness {bad}"),
+                ));
             }
         }
         variable_gaps.push(VariableGap {
@@ -262,19 +334,33 @@ pub fn parse_lens_toml(text: &str, file: &Path) -> Result<Lens, LensFileError> {
     let n_s = surfaces.len();
     let focus_gaps: Vec<usize> = variable_gaps
         .iter()
-        .filter(|g| g.values_mm.iter().any(|row| row.iter().any(|&x| x != row[0])))
+        .filter(|g| {
+            g.values_mm
+                .iter()
+                .any(|row| row.iter().any(|&x| x != row[0]))
+        })
         .map(|g| g.gap_index)
         .collect();
     let focus_mechanism = match raw.focus_mechanism.as_deref() {
         Some("unit") => {
             if focus_gaps.iter().any(|&g| g != n_s - 1) {
-                return Err(field(file, "lens", "focus_mechanism", "\"unit\" but gaps other than the last change with focus"));
+                return Err(field(
+                    file,
+                    "lens",
+                    "focus_mechanism",
+                    "\"unit\" but gaps other than the last change with focus",
+                ));
             }
             FocusMechanism::Unit
         }
         Some("groups") | None => FocusMechanism::Groups { gaps: focus_gaps },
         Some(other) => {
-            return Err(field(file, "lens", "focus_mechanism", format!("must be \"unit\" or \"groups\", got {other:?}")))
+            return Err(field(
+                file,
+                "lens",
+                "focus_mechanism",
+                format!("must be \"unit\" or \"groups\", got {other:?}"),
+            ))
         }
     };
     let mut lens = Lens {
@@ -299,13 +385,21 @@ pub fn parse_lens_toml(text: &str, file: &Path) -> Result<Lens, LensFileError> {
     if fixed.iter().any(|f| !f) {
         let mut spec = ApertureSpec::nominal(&lens);
         if let Some(a) = &raw.apertures {
-            spec.field_image_height_mm = a.field_image_height_mm.unwrap_or(spec.field_image_height_mm);
+            spec.field_image_height_mm = a
+                .field_image_height_mm
+                .unwrap_or(spec.field_image_height_mm);
             spec.margin = a.margin.unwrap_or(spec.margin);
             spec.vignetting = a.vignetting.unwrap_or(spec.vignetting);
         }
         lens.aperture_sizing = Some(spec);
-        size_apertures(&mut lens, spec, &fixed)
-            .map_err(|e| field(file, "lens", "semi_diameter_mm", format!("aperture sizing failed: {e}")))?;
+        size_apertures(&mut lens, spec, &fixed).map_err(|e| {
+            field(
+                file,
+                "lens",
+                "semi_diameter_mm",
+                format!("aperture sizing failed: {e}"),
+            )
+        })?;
     }
     Ok(lens)
 }
@@ -326,7 +420,11 @@ fn toml_str(s: &str) -> String {
 
 /// Writes a lens as TOML (the `lenses/` format). `with_semi_diameters` writes the sized clear
 /// apertures; without them the reader re-sizes at the nominal f-number.
-pub fn to_toml_string(lens: &Lens, header_comments: &[String], with_semi_diameters: bool) -> String {
+pub fn to_toml_string(
+    lens: &Lens,
+    header_comments: &[String],
+    with_semi_diameters: bool,
+) -> String {
     let mut o = String::new();
     for c in header_comments {
         o += &format!("# {c}\n");
@@ -338,14 +436,21 @@ pub fn to_toml_string(lens: &Lens, header_comments: &[String], with_semi_diamete
     o += &format!("source = {}\n", toml_str(&lens.source));
     o += &format!("index_line = {}\n", toml_str(&lens.index_line));
     o += &format!("f_number = {}\n", fmt_f(lens.f_number));
-    let dfl: Vec<String> = lens.design_focal_length_mm.iter().map(|&x| fmt_f(x)).collect();
+    let dfl: Vec<String> = lens
+        .design_focal_length_mm
+        .iter()
+        .map(|&x| fmt_f(x))
+        .collect();
     o += &format!("design_focal_length_mm = [{}]\n", dfl.join(", "));
     let mech = match lens.focus_mechanism {
         FocusMechanism::Unit => "unit",
         FocusMechanism::Groups { .. } => "groups",
     };
     o += &format!("focus_mechanism = \"{mech}\"\n");
-    o += &format!("focus_description = {}\n", toml_str(&lens.focus_description));
+    o += &format!(
+        "focus_description = {}\n",
+        toml_str(&lens.focus_description)
+    );
     if let Some(c) = lens.closest_focus_m {
         o += &format!("closest_focus_m = {}\n", fmt_f(c));
     }
@@ -376,8 +481,12 @@ pub fn to_toml_string(lens: &Lens, header_comments: &[String], with_semi_diamete
         }
         match &s.profile {
             Profile::Plane => o += "flat = true\n",
-            Profile::Sphere { radius_mm, .. } => o += &format!("radius_mm = {}\n", fmt_f(*radius_mm)),
-            Profile::EvenAsphere { radius_mm, .. } => o += &format!("radius_mm = {}\n", fmt_f(*radius_mm)),
+            Profile::Sphere { radius_mm, .. } => {
+                o += &format!("radius_mm = {}\n", fmt_f(*radius_mm))
+            }
+            Profile::EvenAsphere { radius_mm, .. } => {
+                o += &format!("radius_mm = {}\n", fmt_f(*radius_mm))
+            }
         }
         o += &format!("thickness_mm = {}\n", fmt_f(s.thickness_mm));
         o += &format!("n = {}\n", fmt_f(s.medium.n));
@@ -387,7 +496,12 @@ pub fn to_toml_string(lens: &Lens, header_comments: &[String], with_semi_diamete
         if with_semi_diameters {
             o += &format!("semi_diameter_mm = {}\n", fmt_f(s.semi_diameter_mm));
         }
-        if let Profile::EvenAsphere { conic, coefficients, .. } = &s.profile {
+        if let Profile::EvenAsphere {
+            conic,
+            coefficients,
+            ..
+        } = &s.profile
+        {
             let mut parts = vec![format!("conic = {}", fmt_f(*conic))];
             for (k, &a) in coefficients.iter().enumerate() {
                 if a != 0.0 {
@@ -403,9 +517,17 @@ pub fn to_toml_string(lens: &Lens, header_comments: &[String], with_semi_diamete
         let rows: Vec<String> = g
             .values_mm
             .iter()
-            .map(|r| format!("[{}]", r.iter().map(|&x| fmt_f(x)).collect::<Vec<_>>().join(", ")))
+            .map(|r| {
+                format!(
+                    "[{}]",
+                    r.iter().map(|&x| fmt_f(x)).collect::<Vec<_>>().join(", ")
+                )
+            })
             .collect();
-        o += &format!("values_mm = [{}]  # [zoom position][focus state]\n", rows.join(", "));
+        o += &format!(
+            "values_mm = [{}]  # [zoom position][focus state]\n",
+            rows.join(", ")
+        );
     }
     o
 }
@@ -418,7 +540,10 @@ pub fn toml_path_for(input: &Path, out_dir: &Path) -> PathBuf {
 
 /// Loads `.toml` (our format) or `.json` (neutral prescription form, converted on the fly).
 pub fn load_lens_any(path: &Path) -> Result<Lens, LensFileError> {
-    if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json")) {
+    if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("json"))
+    {
         super::import::import_json_file(path)
     } else {
         load_lens(path)

@@ -83,7 +83,9 @@ pub fn focus(
     zoom_mm: Option<f64>,
 ) -> Result<FocusSolution, OpticsError> {
     match target {
-        FocusTarget::FromHScene(o) | FocusTarget::FromImagePlane(o) if !(o.is_finite() && o > 0.0) => {
+        FocusTarget::FromHScene(o) | FocusTarget::FromImagePlane(o)
+            if !(o.is_finite() && o > 0.0) =>
+        {
             return Err(OpticsError::Argument {
                 name: "object_distance_mm".into(),
                 reason: format!("must be a positive finite distance, got {o}"),
@@ -101,14 +103,22 @@ pub fn focus(
     // find the bracket nearest to [0, 1]
     let mut vals = Vec::with_capacity(knots.len());
     for &p in &knots {
-        vals.push(lens.state(p, zoom_mm).ok().and_then(|s| residual(&s, target).ok()));
+        vals.push(
+            lens.state(p, zoom_mm)
+                .ok()
+                .and_then(|s| residual(&s, target).ok()),
+        );
     }
     let mut brackets: Vec<(f64, (f64, f64, f64, f64))> = Vec::new();
     for w in 0..knots.len() - 1 {
         if let (Some(a), Some(b)) = (vals[w], vals[w + 1]) {
             if a == 0.0 || a.signum() != b.signum() {
                 let mid = 0.5 * (knots[w] + knots[w + 1]);
-                let dist = if (0.0..=1.0).contains(&mid) { 0.0 } else { (mid - 0.5).abs() };
+                let dist = if (0.0..=1.0).contains(&mid) {
+                    0.0
+                } else {
+                    (mid - 0.5).abs()
+                };
                 brackets.push((dist, (knots[w], a, knots[w + 1], b)));
             }
         }
@@ -154,7 +164,11 @@ fn solve_bracket(
             break;
         }
         let c = (a * fb - b * fa) / (fb - fa);
-        let c = if c.is_finite() && c > a.min(b) && c < a.max(b) { c } else { 0.5 * (a + b) };
+        let c = if c.is_finite() && c > a.min(b) && c < a.max(b) {
+            c
+        } else {
+            0.5 * (a + b)
+        };
         let fc = f(c)?;
         if fc == 0.0 || (b - a).abs() < 1e-14 {
             a = c;

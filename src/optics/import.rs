@@ -64,7 +64,12 @@ pub fn import_json_str(text: &str, file: &Path) -> Result<Lens, LensFileError> {
             .ok_or_else(|| fe(file, &format!("#{}", i + 1), "label", "missing"))?;
         let thickness_mm = num(s, file, &label, "thickness_mm")?;
         if thickness_mm < 0.0 {
-            return Err(fe(file, &label, "thickness_mm", format!("negative thickness {thickness_mm}")));
+            return Err(fe(
+                file,
+                &label,
+                "thickness_mm",
+                format!("negative thickness {thickness_mm}"),
+            ));
         }
         let n = num(s, file, &label, "n")?;
         let abbe = s.get("abbe").and_then(Value::as_f64);
@@ -72,24 +77,40 @@ pub fn import_json_str(text: &str, file: &Path) -> Result<Lens, LensFileError> {
         let radius = match s.get("radius_mm") {
             None => return Err(fe(file, &label, "radius_mm", "missing (null = flat)")),
             Some(Value::Null) => None,
-            Some(v) => Some(v.as_f64().ok_or_else(|| fe(file, &label, "radius_mm", "not a number"))?),
+            Some(v) => Some(
+                v.as_f64()
+                    .ok_or_else(|| fe(file, &label, "radius_mm", "not a number"))?,
+            ),
         };
         let asph = aspheres.and_then(|a| a.get(&label));
         let profile = match (radius, asph) {
-            (None, Some(_)) => return Err(fe(file, &label, "aspheres", "asphere on a flat surface")),
+            (None, Some(_)) => {
+                return Err(fe(file, &label, "aspheres", "asphere on a flat surface"))
+            }
             (None, None) => Profile::Plane,
             (Some(r), None) => Profile::sphere(r),
             (Some(r), Some(a)) => {
-                let obj = a.as_object().ok_or_else(|| fe(file, &label, "aspheres", "not an object"))?;
+                let obj = a
+                    .as_object()
+                    .ok_or_else(|| fe(file, &label, "aspheres", "not an object"))?;
                 let mut coefficients = [0.0; 9];
                 let mut conic = 0.0;
                 for (k, v) in obj {
-                    let x = v.as_f64().ok_or_else(|| fe(file, &label, &format!("aspheres.{k}"), "not a number"))?;
+                    let x = v.as_f64().ok_or_else(|| {
+                        fe(file, &label, &format!("aspheres.{k}"), "not a number")
+                    })?;
                     if k == "conic" {
                         conic = x;
-                    } else if let Some(jj) = k.strip_prefix('A').and_then(|d| d.parse::<usize>().ok()) {
+                    } else if let Some(jj) =
+                        k.strip_prefix('A').and_then(|d| d.parse::<usize>().ok())
+                    {
                         if !(4..=20).contains(&jj) || jj % 2 == 1 {
-                            return Err(fe(file, &label, &format!("aspheres.{k}"), "only even A4…A20 supported"));
+                            return Err(fe(
+                                file,
+                                &label,
+                                &format!("aspheres.{k}"),
+                                "only even A4…A20 supported",
+                            ));
                         }
                         coefficients[(jj - 4) / 2] = x;
                     } else {
@@ -109,11 +130,20 @@ pub fn import_json_str(text: &str, file: &Path) -> Result<Lens, LensFileError> {
             thickness_mm,
             medium: Medium { n, abbe },
             semi_diameter_mm: 1.0, // sized below
-            kind: if stop { SurfaceKind::Stop } else { SurfaceKind::Refracting },
+            kind: if stop {
+                SurfaceKind::Stop
+            } else {
+                SurfaceKind::Refracting
+            },
         });
     }
     if !surfaces.iter().any(|s| s.kind == SurfaceKind::Stop) {
-        return Err(fe(file, "lens", "stop", "stop missing: no surface has stop = true"));
+        return Err(fe(
+            file,
+            "lens",
+            "stop",
+            "stop missing: no surface has stop = true",
+        ));
     }
     let vs = j.get("variable_spacings");
     let zoom_positions_mm: Vec<f64> = vs
@@ -124,12 +154,22 @@ pub fn import_json_str(text: &str, file: &Path) -> Result<Lens, LensFileError> {
     let is_zoom = zoom_positions_mm.len() > 1;
     let mut variable_gaps = Vec::new();
     let mut n_focus = 1usize;
-    if let Some(after) = vs.and_then(|v| v.get("after_surface")).and_then(Value::as_object) {
+    if let Some(after) = vs
+        .and_then(|v| v.get("after_surface"))
+        .and_then(Value::as_object)
+    {
         for (lab, vals) in after {
             let gap_index = surfaces
                 .iter()
                 .position(|s| &s.label == lab)
-                .ok_or_else(|| fe(file, lab, "variable_spacings.after_surface", "no surface with this label"))?;
+                .ok_or_else(|| {
+                    fe(
+                        file,
+                        lab,
+                        "variable_spacings.after_surface",
+                        "no surface with this label",
+                    )
+                })?;
             let list = vals
                 .as_array()
                 .ok_or_else(|| fe(file, lab, "variable_spacings.after_surface", "not an array"))?;
@@ -137,9 +177,18 @@ pub fn import_json_str(text: &str, file: &Path) -> Result<Lens, LensFileError> {
                 match v {
                     Value::Array(a) => a
                         .iter()
-                        .map(|x| x.as_f64().ok_or_else(|| fe(file, lab, "variable_spacings.after_surface", "not a number")))
+                        .map(|x| {
+                            x.as_f64().ok_or_else(|| {
+                                fe(file, lab, "variable_spacings.after_surface", "not a number")
+                            })
+                        })
                         .collect(),
-                    _ => Err(fe(file, lab, "variable_spacings.after_surface", "expected a list of focus states per zoom position")),
+                    _ => Err(fe(
+                        file,
+                        lab,
+                        "variable_spacings.after_surface",
+                        "expected a list of focus states per zoom position",
+                    )),
                 }
             };
             let values_mm: Vec<Vec<f64>> = if is_zoom {
@@ -148,25 +197,47 @@ pub fn import_json_str(text: &str, file: &Path) -> Result<Lens, LensFileError> {
                 vec![to_row(vals)?]
             };
             if is_zoom && values_mm.len() != zoom_positions_mm.len() {
-                return Err(fe(file, lab, "variable_spacings.after_surface", "one row per zoom position expected"));
+                return Err(fe(
+                    file,
+                    lab,
+                    "variable_spacings.after_surface",
+                    "one row per zoom position expected",
+                ));
             }
             n_focus = n_focus.max(values_mm[0].len());
-            variable_gaps.push(VariableGap { gap_index, values_mm });
+            variable_gaps.push(VariableGap {
+                gap_index,
+                values_mm,
+            });
         }
     }
     variable_gaps.sort_by_key(|g| g.gap_index);
-    let focus_positions: Vec<f64> = match vs.and_then(|v| v.get("focus_state_fraction")).and_then(Value::as_array) {
+    let focus_positions: Vec<f64> = match vs
+        .and_then(|v| v.get("focus_state_fraction"))
+        .and_then(Value::as_array)
+    {
         Some(a) => a.iter().filter_map(Value::as_f64).collect(),
-        None if n_focus > 1 => (0..n_focus).map(|k| k as f64 / (n_focus - 1) as f64).collect(),
+        None if n_focus > 1 => (0..n_focus)
+            .map(|k| k as f64 / (n_focus - 1) as f64)
+            .collect(),
         None => vec![0.0],
     };
     if focus_positions.len() != n_focus {
-        return Err(fe(file, "lens", "focus_state_fraction", "length differs from the number of focus states"));
+        return Err(fe(
+            file,
+            "lens",
+            "focus_state_fraction",
+            "length differs from the number of focus states",
+        ));
     }
     let nsurf = surfaces.len();
     let focus_gaps: Vec<usize> = variable_gaps
         .iter()
-        .filter(|g| g.values_mm.iter().any(|row| row.iter().any(|&x| x != row[0])))
+        .filter(|g| {
+            g.values_mm
+                .iter()
+                .any(|row| row.iter().any(|&x| x != row[0]))
+        })
         .map(|g| g.gap_index)
         .collect();
     let focus_mechanism = if focus_gaps == [nsurf - 1] {
@@ -182,20 +253,39 @@ pub fn import_json_str(text: &str, file: &Path) -> Result<Lens, LensFileError> {
     let notes = j
         .get("notes")
         .and_then(Value::as_array)
-        .map(|a| a.iter().filter_map(Value::as_str).map(str::to_string).collect())
+        .map(|a| {
+            a.iter()
+                .filter_map(Value::as_str)
+                .map(str::to_string)
+                .collect()
+        })
         .unwrap_or_default();
     let lens = Lens {
         name,
-        source: j.get("source").and_then(Value::as_str).unwrap_or_default().to_string(),
+        source: j
+            .get("source")
+            .and_then(Value::as_str)
+            .unwrap_or_default()
+            .to_string(),
         notes,
-        index_line: j.get("index_line").and_then(Value::as_str).unwrap_or("d").to_string(),
+        index_line: j
+            .get("index_line")
+            .and_then(Value::as_str)
+            .unwrap_or("d")
+            .to_string(),
         surfaces,
         variable_gaps,
         zoom_positions_mm: if is_zoom { zoom_positions_mm } else { vec![] },
         focus_positions,
-        closest_focus_m: vs.and_then(|v| v.get("closest_focus_m")).and_then(Value::as_f64),
+        closest_focus_m: vs
+            .and_then(|v| v.get("closest_focus_m"))
+            .and_then(Value::as_f64),
         focus_mechanism,
-        focus_description: j.get("focus").and_then(Value::as_str).unwrap_or_default().to_string(),
+        focus_description: j
+            .get("focus")
+            .and_then(Value::as_str)
+            .unwrap_or_default()
+            .to_string(),
         f_number,
         design_focal_length_mm,
         aperture_sizing: None,
@@ -222,5 +312,10 @@ pub fn import_json_str(text: &str, file: &Path) -> Result<Lens, LensFileError> {
         }
     }
     let e = last_err.map(|e| e.to_string()).unwrap_or_default();
-    Err(fe(file, "lens", "semi_diameter_mm", format!("aperture sizing failed even with vignetting 0.5: {e}")))
+    Err(fe(
+        file,
+        "lens",
+        "semi_diameter_mm",
+        format!("aperture sizing failed even with vignetting 0.5: {e}"),
+    ))
 }

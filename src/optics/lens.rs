@@ -201,7 +201,10 @@ impl Lens {
 
     /// Zoom coordinate of the design (first tabulated) position, `None` for primes.
     pub fn design_zoom_mm(&self) -> Option<f64> {
-        self.zoom_positions_mm.first().copied().filter(|_| self.is_zoom())
+        self.zoom_positions_mm
+            .first()
+            .copied()
+            .filter(|_| self.is_zoom())
     }
 
     /// Thickness of variable gap `g` at focus parameter `focus` and zoom coordinate `zoom_mm`.
@@ -237,7 +240,11 @@ impl Lens {
                 ),
             });
         }
-        Ok(interp_linear(&self.zoom_positions_mm, &per_zoom, z.clamp(lo, hi)))
+        Ok(interp_linear(
+            &self.zoom_positions_mm,
+            &per_zoom,
+            z.clamp(lo, hi),
+        ))
     }
 
     /// Resolves a focus/zoom state: focus parameter (0 = tabulated infinity state, 1 = closest

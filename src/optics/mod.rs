@@ -32,6 +32,7 @@ pub mod focus;
 pub mod import;
 pub mod info;
 pub mod lens;
+pub mod library;
 pub mod paraxial;
 pub mod profile;
 pub mod trace;

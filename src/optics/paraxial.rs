@@ -245,7 +245,11 @@ impl FirstOrder {
                 // marginal ray from the object through the entrance-pupil rim
                 let u_m = ep_r / (ep_z - zo);
                 let up_m = uk / u0 * u_m;
-                (Some(zi), 1.0 / (2.0 * n_img * up_m.abs()), u0 / (n_img * uk))
+                (
+                    Some(zi),
+                    1.0 / (2.0 * n_img * up_m.abs()),
+                    u0 / (n_img * uk),
+                )
             }
         };
         let h_cam_mm = h_cam_z - z_stop;
@@ -289,7 +293,11 @@ impl fmt::Display for FirstOrder {
             ("H_scene (from stop, + scene)", self.h_scene_mm, "mm"),
             ("exit pupil (from stop, + sensor)", self.exit_pupil_mm, "mm"),
             ("exit pupil radius", self.exit_pupil_radius_mm, "mm"),
-            ("entrance pupil (from stop, + sensor)", self.entrance_pupil_mm, "mm"),
+            (
+                "entrance pupil (from stop, + sensor)",
+                self.entrance_pupil_mm,
+                "mm",
+            ),
             ("entrance pupil radius", self.entrance_pupil_radius_mm, "mm"),
             ("X = exit pupil − H_cam", self.x_mm, "mm"),
             ("X / f_M", self.x_mm / self.efl_mm, ""),

@@ -47,7 +47,8 @@ pub fn save(
     done: &[Option<Vec<[f32; 3]>>],
 ) -> Result<(), RenderError> {
     let finished = done.iter().filter(|d| d.is_some()).count();
-    let mut bytes = serde_json::to_vec(&header(settings, width, height, finished)).expect("header serialises");
+    let mut bytes =
+        serde_json::to_vec(&header(settings, width, height, finished)).expect("header serialises");
     bytes.push(b'\n');
     for (i, (_t, d)) in all.iter().zip(done).enumerate() {
         if let Some(px) = d {
@@ -71,10 +72,20 @@ pub fn load(
     all: &[Tile],
     done: &mut [Option<Vec<[f32; 3]>>],
 ) -> Result<(), RenderError> {
-    let bad = |reason: String| RenderError::Checkpoint { path: path.to_path_buf(), reason };
-    let bytes = std::fs::read(path).map_err(|e| RenderError::Io { path: path.to_path_buf(), source: e })?;
-    let nl = bytes.iter().position(|&b| b == b'\n').ok_or_else(|| bad("no header line".into()))?;
-    let h: Header = serde_json::from_slice(&bytes[..nl]).map_err(|e| bad(format!("header: {e}")))?;
+    let bad = |reason: String| RenderError::Checkpoint {
+        path: path.to_path_buf(),
+        reason,
+    };
+    let bytes = std::fs::read(path).map_err(|e| RenderError::Io {
+        path: path.to_path_buf(),
+        source: e,
+    })?;
+    let nl = bytes
+        .iter()
+        .position(|&b| b == b'\n')
+        .ok_or_else(|| bad("no header line".into()))?;
+    let h: Header =
+        serde_json::from_slice(&bytes[..nl]).map_err(|e| bad(format!("header: {e}")))?;
     let want = header(settings, width, height, h.tiles);
     if h.format != FORMAT {
         return Err(bad(format!("unknown format {:?}", h.format)));
@@ -94,14 +105,19 @@ pub fn load(
             .and_then(|s| s.try_into().ok())
             .ok_or_else(|| bad("truncated".into()))?;
         let idx = u64::from_le_bytes(idx_bytes) as usize;
-        let t = all.get(idx).ok_or_else(|| bad(format!("tile index {idx} out of range")))?;
+        let t = all
+            .get(idx)
+            .ok_or_else(|| bad(format!("tile index {idx} out of range")))?;
         at += 8;
         let n = t.w * t.h;
-        let data = bytes.get(at..at + n * 12).ok_or_else(|| bad("truncated".into()))?;
+        let data = bytes
+            .get(at..at + n * 12)
+            .ok_or_else(|| bad("truncated".into()))?;
         let px = data
             .chunks_exact(12)
             .map(|c| {
-                let f = |k: usize| f32::from_le_bytes(c[4 * k..4 * k + 4].try_into().expect("4 bytes"));
+                let f =
+                    |k: usize| f32::from_le_bytes(c[4 * k..4 * k + 4].try_into().expect("4 bytes"));
                 [f(0), f(1), f(2)]
             })
             .collect();

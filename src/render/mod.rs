@@ -135,13 +135,21 @@ pub fn scene_from_lens(sensor_z_mm: f64, origin: DVec3, direction: DVec3) -> (DV
 }
 
 /// Renders the value of one pixel (mean over `spp` samples).
-pub fn render_pixel(camera: &Camera, scene: &dyn SceneRadiance, settings: &RenderSettings, col: usize, row: usize) -> [f32; 3] {
+pub fn render_pixel(
+    camera: &Camera,
+    scene: &dyn SceneRadiance,
+    settings: &RenderSettings,
+    col: usize,
+    row: usize,
+) -> [f32; 3] {
     let width = camera.sensor.width_px as usize;
     let sampler = PixelSampler::new(settings.seed, (row * width + col) as u64);
     let mut acc = [0.0f64; 3];
     for n in 0..u64::from(settings.spp) {
         let (p, a) = sampler.sample(n);
-        let (x, y) = camera.sensor.position_mm(col as f64 + p.x, row as f64 + p.y);
+        let (x, y) = camera
+            .sensor
+            .position_mm(col as f64 + p.x, row as f64 + p.y);
         if let Ok(cr) = generate(camera, DVec2::new(x, y), a) {
             let (o, d) = scene_from_lens(camera.sensor_z_mm, cr.ray.origin, cr.ray.direction);
             let l = scene.radiance(o, d);
@@ -151,7 +159,11 @@ pub fn render_pixel(camera: &Camera, scene: &dyn SceneRadiance, settings: &Rende
         }
     }
     let inv = 1.0 / f64::from(settings.spp.max(1));
-    [(acc[0] * inv) as f32, (acc[1] * inv) as f32, (acc[2] * inv) as f32]
+    [
+        (acc[0] * inv) as f32,
+        (acc[1] * inv) as f32,
+        (acc[2] * inv) as f32,
+    ]
 }
 
 /// A rectangular block of pixels.
@@ -172,7 +184,12 @@ pub fn tiles(width: usize, height: usize, tile_px: usize) -> Vec<Tile> {
     let mut out = Vec::new();
     for row0 in (0..height).step_by(tile_px) {
         for col0 in (0..width).step_by(tile_px) {
-            out.push(Tile { col0, row0, w: tile_px.min(width - col0), h: tile_px.min(height - row0) });
+            out.push(Tile {
+                col0,
+                row0,
+                w: tile_px.min(width - col0),
+                h: tile_px.min(height - row0),
+            });
         }
     }
     out
@@ -203,7 +220,10 @@ pub fn render(
     if settings.tile_px == 0 {
         return Err(RenderError::Settings("tile size must be ≥ 1".into()));
     }
-    let (width, height) = (camera.sensor.width_px as usize, camera.sensor.height_px as usize);
+    let (width, height) = (
+        camera.sensor.width_px as usize,
+        camera.sensor.height_px as usize,
+    );
     let all = tiles(width, height, settings.tile_px);
     let mut done: Vec<Option<Vec<[f32; 3]>>> = vec![None; all.len()];
     if settings.resume {
@@ -216,7 +236,11 @@ pub fn render(
     let per_px = u64::from(settings.spp);
     let samples_total = (width * height) as u64 * per_px;
     let counter = AtomicU64::new(
-        done.iter().zip(&all).filter(|(d, _)| d.is_some()).map(|(_, t)| (t.w * t.h) as u64 * per_px).sum(),
+        done.iter()
+            .zip(&all)
+            .filter(|(d, _)| d.is_some())
+            .map(|(_, t)| (t.w * t.h) as u64 * per_px)
+            .sum(),
     );
     let todo: Vec<usize> = (0..all.len()).filter(|&i| done[i].is_none()).collect();
     let batch = (rayon::current_num_threads() * 4).max(1);
@@ -235,8 +259,12 @@ pub fn render(
                         px.push(render_pixel(camera, scene, settings, col, row));
                     }
                 }
-                let n = counter.fetch_add((t.w * t.h) as u64 * per_px, Ordering::Relaxed) + (t.w * t.h) as u64 * per_px;
-                progress(Progress { samples_done: n, samples_total });
+                let n = counter.fetch_add((t.w * t.h) as u64 * per_px, Ordering::Relaxed)
+                    + (t.w * t.h) as u64 * per_px;
+                progress(Progress {
+                    samples_done: n,
+                    samples_total,
+                });
                 (ti, px)
             })
             .collect();
@@ -271,7 +299,11 @@ fn interrupted(
     let tiles_done = done.iter().filter(|d| d.is_some()).count();
     match &settings.checkpoint {
         Some(path) => match checkpoint::save(path, settings, width, height, all, done) {
-            Ok(()) => RenderError::Interrupted { tiles_done, tiles_total: all.len(), checkpoint: path.clone() },
+            Ok(()) => RenderError::Interrupted {
+                tiles_done,
+                tiles_total: all.len(),
+                checkpoint: path.clone(),
+            },
             Err(e) => e,
         },
         None => RenderError::Settings(format!(

@@ -19,7 +19,11 @@ pub struct Image {
 impl Image {
     /// A black image.
     pub fn new(width: usize, height: usize) -> Self {
-        Self { width, height, pixels: vec![[0.0; 3]; width * height] }
+        Self {
+            width,
+            height,
+            pixels: vec![[0.0; 3]; width * height],
+        }
     }
 
     /// Pixel at (col, row).
@@ -29,17 +33,26 @@ impl Image {
 
     /// Mean of the three channels of every pixel (luminance proxy), row-major.
     pub fn mono(&self) -> Vec<f32> {
-        self.pixels.iter().map(|p| (p[0] + p[1] + p[2]) / 3.0).collect()
+        self.pixels
+            .iter()
+            .map(|p| (p[0] + p[1] + p[2]) / 3.0)
+            .collect()
     }
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> RenderError + '_ {
-    move |e| RenderError::Io { path: path.to_path_buf(), source: e }
+    move |e| RenderError::Io {
+        path: path.to_path_buf(),
+        source: e,
+    }
 }
 
 /// The temporary name used while writing `path`.
 pub fn temp_path(path: &Path) -> PathBuf {
-    let mut name = path.file_name().map(|n| n.to_os_string()).unwrap_or_default();
+    let mut name = path
+        .file_name()
+        .map(|n| n.to_os_string())
+        .unwrap_or_default();
     name.push(".partial");
     path.with_file_name(name)
 }
@@ -79,7 +92,10 @@ pub fn encode_exr(image: &Image) -> Result<Vec<u8>, RenderError> {
         .write()
         .non_parallel()
         .to_buffered(&mut out)
-        .map_err(|e| RenderError::Encode { what: "EXR".into(), reason: e.to_string() })?;
+        .map_err(|e| RenderError::Encode {
+            what: "EXR".into(),
+            reason: e.to_string(),
+        })?;
     Ok(out.into_inner())
 }
 
@@ -93,7 +109,10 @@ pub fn read_exr(path: &Path) -> Result<Image, RenderError> {
             img.pixels[pos.y() * w + pos.x()] = [r, g, b];
         },
     )
-    .map_err(|e| RenderError::Decode { path: path.to_path_buf(), reason: e.to_string() })?;
+    .map_err(|e| RenderError::Decode {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    })?;
     Ok(img.layer_data.channel_data.pixels)
 }
 
@@ -101,10 +120,18 @@ pub fn read_exr(path: &Path) -> Result<Image, RenderError> {
 pub fn encode_png_preview(image: &Image) -> Result<Vec<u8>, RenderError> {
     let mut lum: Vec<f32> = image.mono().into_iter().filter(|v| v.is_finite()).collect();
     lum.sort_by(|a, b| a.total_cmp(b));
-    let white = lum.get((lum.len() as f64 * 0.995) as usize).copied().unwrap_or(1.0).max(1e-20);
+    let white = lum
+        .get((lum.len() as f64 * 0.995) as usize)
+        .copied()
+        .unwrap_or(1.0)
+        .max(1e-20);
     let to_srgb = |v: f32| {
         let x = (v / white).clamp(0.0, 1.0);
-        let s = if x <= 0.003_130_8 { 12.92 * x } else { 1.055 * x.powf(1.0 / 2.4) - 0.055 };
+        let s = if x <= 0.003_130_8 {
+            12.92 * x
+        } else {
+            1.055 * x.powf(1.0 / 2.4) - 0.055
+        };
         (s * 255.0 + 0.5) as u8
     };
     let mut buf = image::RgbImage::new(image.width as u32, image.height as u32);
@@ -113,13 +140,20 @@ pub fn encode_png_preview(image: &Image) -> Result<Vec<u8>, RenderError> {
     }
     let mut out = std::io::Cursor::new(Vec::new());
     buf.write_to(&mut out, image::ImageFormat::Png)
-        .map_err(|e| RenderError::Encode { what: "PNG".into(), reason: e.to_string() })?;
+        .map_err(|e| RenderError::Encode {
+            what: "PNG".into(),
+            reason: e.to_string(),
+        })?;
     Ok(out.into_inner())
 }
 
 /// Writes `raw.exr`, its PNG preview (`raw.png`) and metadata sidecar (`raw.exr.json`), each atomically.
 /// The EXR is renamed into place last, so its presence means the set is complete.
-pub fn write_outputs(image: &Image, exr_path: &Path, metadata: &serde_json::Value) -> Result<(), RenderError> {
+pub fn write_outputs(
+    image: &Image,
+    exr_path: &Path,
+    metadata: &serde_json::Value,
+) -> Result<(), RenderError> {
     let png = encode_png_preview(image)?;
     let exr = encode_exr(image)?;
     let json = serde_json::to_vec_pretty(metadata).expect("metadata serialises");
@@ -130,7 +164,10 @@ pub fn write_outputs(image: &Image, exr_path: &Path, metadata: &serde_json::Valu
 
 /// The metadata sidecar of an EXR: `NAME.exr.json`.
 pub fn sidecar_path(exr_path: &Path) -> PathBuf {
-    let mut name = exr_path.file_name().map(|n| n.to_os_string()).unwrap_or_default();
+    let mut name = exr_path
+        .file_name()
+        .map(|n| n.to_os_string())
+        .unwrap_or_default();
     name.push(".json");
     exr_path.with_file_name(name)
 }

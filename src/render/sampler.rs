@@ -25,7 +25,12 @@ fn unit(h: u64) -> f64 {
 const R4: [f64; 4] = {
     // g = 1.1673039782614187 (plastic-like constant for d = 4: g^5 = g + 1)
     let g = 1.167_303_978_261_418_7_f64;
-    [1.0 / g, 1.0 / (g * g), 1.0 / (g * g * g), 1.0 / (g * g * g * g)]
+    [
+        1.0 / g,
+        1.0 / (g * g),
+        1.0 / (g * g * g),
+        1.0 / (g * g * g * g),
+    ]
 };
 
 /// Sample stream of one pixel.

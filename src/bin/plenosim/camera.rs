@@ -61,8 +61,16 @@ pub fn run(cmd: CameraCommand) -> anyhow::Result<()> {
         } => {
             let lens_data = plenosim::optics::file::load_lens(&lens)?;
             let focus = focus_mm.map_or(FocusSetting::INFINITY, FocusSetting::Distance);
-            let out_dir = output.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-            let mut req = DesignRequest::new(relative_to(&lens, out_dir)?, lens_data, focus, Sensor::preset(&sensor)?);
+            let out_dir = output
+                .parent()
+                .filter(|p| !p.as_os_str().is_empty())
+                .unwrap_or(Path::new("."));
+            let mut req = DesignRequest::new(
+                relative_to(&lens, out_dir)?,
+                lens_data,
+                focus,
+                Sensor::preset(&sensor)?,
+            );
             req.zoom_mm = zoom_mm;
             req.f_number = f_number;
             req.microlenses = microlenses;
@@ -84,7 +92,13 @@ pub fn run(cmd: CameraCommand) -> anyhow::Result<()> {
             println!("{}", cam.name);
             println!("lens: {} ({})", cam.lens.name, cam.lens_path.display());
             print!("{}", cam.first_order);
-            println!("sensor: {} × {} px of {} mm, at {:.4} mm from the stop", cam.sensor.width_px, cam.sensor.height_px, cam.sensor.s_px_mm, cam.sensor_z_mm - cam.state.stop_z_mm());
+            println!(
+                "sensor: {} × {} px of {} mm, at {:.4} mm from the stop",
+                cam.sensor.width_px,
+                cam.sensor.height_px,
+                cam.sensor.s_px_mm,
+                cam.sensor_z_mm - cam.state.stop_z_mm()
+            );
             if let (Some(m), Some(d)) = (cam.mla, cam.d_mm()) {
                 let k = plenosim::camera::raygen::mic_magnification(&cam).expect("MLA present");
                 println!(

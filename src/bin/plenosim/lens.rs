@@ -148,7 +148,9 @@ pub fn run(cmd: LensCommand) -> anyhow::Result<()> {
                 println!(
                     "focus parameter {:.9}{}",
                     info.focus_parameter,
-                    info.zoom_mm.map(|z| format!(", zoom coordinate {z:.6} mm")).unwrap_or_default()
+                    info.zoom_mm
+                        .map(|z| format!(", zoom coordinate {z:.6} mm"))
+                        .unwrap_or_default()
                 );
                 print!("{}", info.first_order);
             }
@@ -168,7 +170,11 @@ pub fn run(cmd: LensCommand) -> anyhow::Result<()> {
             }
             let st = l.design_state()?;
             let ray = parse_ray(&ray)?;
-            let dir = if reverse { Direction::Reverse } else { Direction::Forward };
+            let dir = if reverse {
+                Direction::Reverse
+            } else {
+                Direction::Forward
+            };
             let (out, log) = trace_logged(&st, ray, dir);
             let last = log.last();
             if json {
@@ -179,9 +185,11 @@ pub fn run(cmd: LensCommand) -> anyhow::Result<()> {
                 }
                 if let TraceOutcome::Passed(r) = out {
                     v["position"] = serde_json::json!([r.origin.x, r.origin.y, r.origin.z]);
-                    v["direction"] = serde_json::json!([r.direction.x, r.direction.y, r.direction.z]);
+                    v["direction"] =
+                        serde_json::json!([r.direction.x, r.direction.y, r.direction.z]);
                 } else if let Some(ic) = last {
-                    v["last_position"] = serde_json::json!([ic.position.x, ic.position.y, ic.position.z]);
+                    v["last_position"] =
+                        serde_json::json!([ic.position.x, ic.position.y, ic.position.z]);
                 }
                 if verbose {
                     v["intercepts"] = serde_json::to_value(
@@ -206,7 +214,12 @@ pub fn run(cmd: LensCommand) -> anyhow::Result<()> {
                 match out {
                     TraceOutcome::Passed(r) => println!(
                         "passed: position ({:.9}, {:.9}, {:.9}) direction ({:.9}, {:.9}, {:.9})",
-                        r.origin.x, r.origin.y, r.origin.z, r.direction.x, r.direction.y, r.direction.z
+                        r.origin.x,
+                        r.origin.y,
+                        r.origin.z,
+                        r.direction.x,
+                        r.direction.y,
+                        r.direction.z
                     ),
                     o => {
                         let k = o.surface().unwrap_or(0);

@@ -47,7 +47,10 @@ pub struct RenderArgs {
 
 /// The checkpoint file of an output.
 pub fn checkpoint_path(output: &Path) -> PathBuf {
-    let mut name = output.file_name().map(|n| n.to_os_string()).unwrap_or_default();
+    let mut name = output
+        .file_name()
+        .map(|n| n.to_os_string())
+        .unwrap_or_default();
     name.push(".ckpt");
     output.with_file_name(name)
 }
@@ -59,7 +62,10 @@ fn file_bytes(path: &Path) -> anyhow::Result<Vec<u8>> {
 /// Runs the render.
 pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     if let Some(t) = args.threads {
-        rayon::ThreadPoolBuilder::new().num_threads(t).build_global().ok();
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(t)
+            .build_global()
+            .ok();
     }
     // Everything is loaded and checked before any pixel is rendered.
     let camera = Camera::load(&args.camera)?;
@@ -74,7 +80,11 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         None => &white,
     };
     if let Some(dir) = args.output.parent().filter(|p| !p.as_os_str().is_empty()) {
-        anyhow::ensure!(dir.is_dir(), "output directory {} does not exist", dir.display());
+        anyhow::ensure!(
+            dir.is_dir(),
+            "output directory {} does not exist",
+            dir.display()
+        );
     }
 
     let mut hasher = Sha256::new();
@@ -83,7 +93,13 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     if let Some(s) = &args.scene {
         hasher.update(file_bytes(s)?);
     }
-    hasher.update(format!("white={} spp={} seed={} version={}", args.white, args.spp, args.seed, env!("CARGO_PKG_VERSION")));
+    hasher.update(format!(
+        "white={} spp={} seed={} version={}",
+        args.white,
+        args.spp,
+        args.seed,
+        env!("CARGO_PKG_VERSION")
+    ));
     let inputs_hash = format!("{:x}", hasher.finalize());
 
     let ckpt = checkpoint_path(&args.output);
@@ -109,14 +125,26 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         // A second Ctrl-C while the checkpoint is written is ignored; the first one stops the render.
         let _ = ctrlc::set_handler(move || cancel.store(true, Ordering::Relaxed));
     }
-    let total = u64::from(camera.sensor.width_px) * u64::from(camera.sensor.height_px) * u64::from(args.spp);
-    let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new(total) };
+    let total = u64::from(camera.sensor.width_px)
+        * u64::from(camera.sensor.height_px)
+        * u64::from(args.spp);
+    let bar = if args.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(total)
+    };
     bar.set_style(
         ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:40} {percent}% {human_pos}/{human_len} samples, {per_sec}, ETA {eta}")
             .expect("valid template"),
     );
     let started = std::time::Instant::now();
-    let result = render::render(&camera, scene, &settings, &|p| bar.set_position(p.samples_done), &cancel);
+    let result = render::render(
+        &camera,
+        scene,
+        &settings,
+        &|p| bar.set_position(p.samples_done),
+        &cancel,
+    );
     bar.finish_and_clear();
     let image = match result {
         Ok(img) => img,
