@@ -15,6 +15,7 @@ pub mod exp3;
 pub mod exp4;
 pub mod exp5;
 pub mod fig5;
+pub mod figure6;
 pub mod paper;
 pub mod report;
 pub mod summary;
