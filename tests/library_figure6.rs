@@ -41,14 +41,20 @@ impl CostFunction for Sse<'_> {
     type Param = Vec<f64>;
     type Output = f64;
     fn cost(&self, p: &Vec<f64>) -> Result<f64, argmin::core::Error> {
-        Ok(self.xs.iter().zip(self.ys).map(|(x, y)| (y - p[0] - p[1] * x).powi(2)).sum())
+        Ok(self
+            .xs
+            .iter()
+            .zip(self.ys)
+            .map(|(x, y)| (y - p[0] - p[1] * x).powi(2))
+            .sum())
     }
 }
 
 #[test]
 fn figure6_fit_two_routes_and_outputs() {
-    let dir = find_library_dir(None)
-        .unwrap_or_else(|e| panic!("the lens library is required (../shared/lenses/library beside the crate): {e}"));
+    let dir = find_library_dir(None).unwrap_or_else(|e| {
+        panic!("the lens library is required (../shared/lenses/library beside the crate): {e}")
+    });
     let out = tempfile::tempdir().expect("tempdir");
     let rep = run(&dir, out.path()).expect("figure 6 run");
     let xs: Vec<f64> = rep.points.iter().map(|p| p.f_m_mm).collect();
@@ -59,26 +65,50 @@ fn figure6_fit_two_routes_and_outputs() {
         fit.n, fit.slope, fit.intercept, fit.pearson_r, fit.r_squared, rep.all_states.counts, rep.design_states
     );
     assert_eq!(fit.n, rep.points.len());
-    assert!(fit.n > 500, "expected most of the 612 lenses to be usable, got {} points", fit.n);
+    assert!(
+        fit.n > 500,
+        "expected most of the 612 lenses to be usable, got {} points",
+        fit.n
+    );
 
     // Route 2: QR on the design matrix.
     let (a_qr, b_qr) = qr_fit(&xs, &ys);
-    assert!((b_qr - fit.slope).abs() < 1e-9, "slope {b_qr} vs {}", fit.slope);
-    assert!((a_qr - fit.intercept).abs() < 1e-9, "intercept {a_qr} vs {}", fit.intercept);
+    assert!(
+        (b_qr - fit.slope).abs() < 1e-9,
+        "slope {b_qr} vs {}",
+        fit.slope
+    );
+    assert!(
+        (a_qr - fit.intercept).abs() < 1e-9,
+        "intercept {a_qr} vs {}",
+        fit.intercept
+    );
 
     // Route 3: Nelder–Mead on the sum of squared residuals from a crude start. The SSE is flat to
     // ~1e-16 relative at the minimum, so parameters resolve to ~1e-7 relative only.
     let p0 = vec![0.0, 0.5];
     let simplex = vec![p0.clone(), vec![10.0, 0.5], vec![0.0, 0.6]];
-    let solver = NelderMead::new(simplex).with_sd_tolerance(1e-14).expect("solver");
+    let solver = NelderMead::new(simplex)
+        .with_sd_tolerance(1e-14)
+        .expect("solver");
     let res = Executor::new(Sse { xs: &xs, ys: &ys }, solver)
         .configure(|s| s.max_iters(5000))
         .run()
         .expect("nelder-mead");
     let p = res.state().get_best_param().expect("best").clone();
     println!("Nelder–Mead: intercept {:.9}, slope {:.9}", p[0], p[1]);
-    assert!((p[1] - fit.slope).abs() < 1e-6 * fit.slope.abs(), "NM slope {} vs {}", p[1], fit.slope);
-    assert!((p[0] - fit.intercept).abs() < 1e-6 * fit.intercept.abs().max(1.0), "NM intercept {} vs {}", p[0], fit.intercept);
+    assert!(
+        (p[1] - fit.slope).abs() < 1e-6 * fit.slope.abs(),
+        "NM slope {} vs {}",
+        p[1],
+        fit.slope
+    );
+    assert!(
+        (p[0] - fit.intercept).abs() < 1e-6 * fit.intercept.abs().max(1.0),
+        "NM intercept {} vs {}",
+        p[0],
+        fit.intercept
+    );
 
     // Pearson r from raw sums, and R² = r² for a simple linear regression.
     let n = xs.len() as f64;
@@ -87,7 +117,11 @@ fn figure6_fit_two_routes_and_outputs() {
     let syy: f64 = ys.iter().map(|y| y * y).sum();
     let sxy: f64 = xs.iter().zip(&ys).map(|(x, y)| x * y).sum();
     let r = (n * sxy - sx * sy) / ((n * sxx - sx * sx).sqrt() * (n * syy - sy * sy).sqrt());
-    assert!((r - fit.pearson_r).abs() < 1e-9, "r {r} vs {}", fit.pearson_r);
+    assert!(
+        (r - fit.pearson_r).abs() < 1e-9,
+        "r {r} vs {}",
+        fit.pearson_r
+    );
     assert!((fit.r_squared - r * r).abs() < 1e-9);
 
     // Counts recomputed from the CSV text.
@@ -95,7 +129,12 @@ fn figure6_fit_two_routes_and_outputs() {
     let ratios: Vec<f64> = csv
         .lines()
         .skip(1)
-        .map(|l| l.rsplit(',').next().and_then(|v| v.parse().ok()).expect("x_over_f_m"))
+        .map(|l| {
+            l.rsplit(',')
+                .next()
+                .and_then(|v| v.parse().ok())
+                .expect("x_over_f_m")
+        })
         .collect();
     assert_eq!(ratios.len(), rep.points.len());
     let below = ratios.iter().filter(|r| r.abs() < 0.05).count();

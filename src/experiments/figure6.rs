@@ -186,7 +186,8 @@ pub fn points(lib: &crate::optics::library::Library) -> Vec<Figure6Point> {
 fn stats(points: &[&Figure6Point]) -> Result<Figure6Stats, Figure6Error> {
     let xs: Vec<f64> = points.iter().map(|p| p.f_m_mm).collect();
     let ys: Vec<f64> = points.iter().map(|p| p.x_mm).collect();
-    let fit = fit_line(&xs, &ys).ok_or_else(|| Figure6Error::Fit(format!("cannot fit a line to {} points", xs.len())))?;
+    let fit = fit_line(&xs, &ys)
+        .ok_or_else(|| Figure6Error::Fit(format!("cannot fit a line to {} points", xs.len())))?;
     Ok(Figure6Stats {
         fit,
         counts: gap_counts(points),
@@ -204,7 +205,18 @@ pub fn run(library_dir: &Path, out_dir: &Path) -> Result<Figure6Report, Figure6E
     let design_states = stats(&design)?;
     ensure_dir(out_dir)?;
 
-    let mut t = Table::new("figure6", &["name", "file", "zoom_mm", "design_state", "f_m_mm", "x_mm", "x_over_f_m"]);
+    let mut t = Table::new(
+        "figure6",
+        &[
+            "name",
+            "file",
+            "zoom_mm",
+            "design_state",
+            "f_m_mm",
+            "x_mm",
+            "x_over_f_m",
+        ],
+    );
     for p in &pts {
         t.push(vec![
             p.name.clone(),
@@ -222,7 +234,10 @@ pub fn run(library_dir: &Path, out_dir: &Path) -> Result<Figure6Report, Figure6E
     plot(&png, &pts, &all_states.fit)?;
     let md = out_dir.join("figure6.md");
     let counts = lib.counts();
-    write_atomic(&md, markdown(&counts, &all_states, &design_states)?.as_bytes())?;
+    write_atomic(
+        &md,
+        markdown(&counts, &all_states, &design_states)?.as_bytes(),
+    )?;
     Ok(Figure6Report {
         library_dir: library_dir.to_path_buf(),
         library: counts,
@@ -233,19 +248,53 @@ pub fn run(library_dir: &Path, out_dir: &Path) -> Result<Figure6Report, Figure6E
     })
 }
 
-fn markdown(c: &LibraryCounts, all: &Figure6Stats, des: &Figure6Stats) -> Result<String, ExperimentError> {
+fn markdown(
+    c: &LibraryCounts,
+    all: &Figure6Stats,
+    des: &Figure6Stats,
+) -> Result<String, ExperimentError> {
     let mut t = Table::new(
         "figure6-summary",
-        &["quantity", "paper (866 lenses)", "ours: all zoom positions", "ours: one state per lens"],
+        &[
+            "quantity",
+            "paper (866 lenses)",
+            "ours: all zoom positions",
+            "ours: one state per lens",
+        ],
     );
     let f = |v: f64| fmt_sig(v, 5);
     let pct = |k: usize, n: usize| format!("{k} ({:.1} %)", 100.0 * k as f64 / n.max(1) as f64);
     let rows: Vec<[String; 4]> = vec![
-        ["points".into(), paper::LENSES.to_string(), all.counts.n.to_string(), des.counts.n.to_string()],
-        ["slope".into(), f(paper::SLOPE), f(all.fit.slope), f(des.fit.slope)],
-        ["intercept (mm)".into(), f(paper::INTERCEPT_MM), f(all.fit.intercept), f(des.fit.intercept)],
-        ["Pearson r".into(), f(paper::PEARSON_R), f(all.fit.pearson_r), f(des.fit.pearson_r)],
-        ["R²".into(), f(paper::R_SQUARED), f(all.fit.r_squared), f(des.fit.r_squared)],
+        [
+            "points".into(),
+            paper::LENSES.to_string(),
+            all.counts.n.to_string(),
+            des.counts.n.to_string(),
+        ],
+        [
+            "slope".into(),
+            f(paper::SLOPE),
+            f(all.fit.slope),
+            f(des.fit.slope),
+        ],
+        [
+            "intercept (mm)".into(),
+            f(paper::INTERCEPT_MM),
+            f(all.fit.intercept),
+            f(des.fit.intercept),
+        ],
+        [
+            "Pearson r".into(),
+            f(paper::PEARSON_R),
+            f(all.fit.pearson_r),
+            f(des.fit.pearson_r),
+        ],
+        [
+            "R²".into(),
+            f(paper::R_SQUARED),
+            f(all.fit.r_squared),
+            f(des.fit.r_squared),
+        ],
         [
             "\\|X\\| < 0.05 f_M".into(),
             pct(paper::BELOW_5_PERCENT, paper::LENSES),
@@ -268,7 +317,11 @@ fn markdown(c: &LibraryCounts, all: &Figure6Stats, des: &Figure6Stats) -> Result
     for r in rows {
         t.push(r.to_vec())?;
     }
-    let reasons: Vec<String> = c.unusable_by_reason.iter().map(|(k, v)| format!("{k}: {v}")).collect();
+    let reasons: Vec<String> = c
+        .unusable_by_reason
+        .iter()
+        .map(|(k, v)| format!("{k}: {v}"))
+        .collect();
     Ok(format!(
         "# Figure 6: exit pupil – H_cam distance X against f_M\n\n\
          Library: {} lenses, {} usable ({} with the stop as the only sized aperture), {} unusable ({}).\n\
@@ -298,7 +351,11 @@ fn ratio_colour(r: f64) -> (u8, u8, u8) {
     let (a, b) = (STOPS[k], STOPS[k + 1]);
     let t = (r - a.0) / (b.0 - a.0);
     let mix = |p: f64, q: f64| (p + (q - p) * t).round() as u8;
-    (mix(a.1 .0, b.1 .0), mix(a.1 .1, b.1 .1), mix(a.1 .2, b.1 .2))
+    (
+        mix(a.1 .0, b.1 .0),
+        mix(a.1 .1, b.1 .1),
+        mix(a.1 .2, b.1 .2),
+    )
 }
 
 fn plot(path: &Path, pts: &[Figure6Point], fit: &LineFit) -> Result<(), ExperimentError> {
@@ -366,7 +423,10 @@ fn plot(path: &Path, pts: &[Figure6Point], fit: &LineFit) -> Result<(), Experime
         chart
             .draw_series(LineSeries::new(line, BLACK.stroke_width(2)))
             .map_err(|e| perr(&e))?
-            .label(format!("least squares X = {:.4} f_M {:+.3}", fit.slope, fit.intercept))
+            .label(format!(
+                "least squares X = {:.4} f_M {:+.3}",
+                fit.slope, fit.intercept
+            ))
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLACK.stroke_width(2)));
         chart
             .draw_series(LineSeries::new(vec![(x0, 0.0), (x1, 0.0)], BLACK.mix(0.3)))

@@ -36,6 +36,7 @@ pub mod library;
 pub mod paraxial;
 pub mod profile;
 pub mod trace;
+pub mod zmx;
 
 pub use error::{LensFileError, OpticsError};
 pub use lens::{FocusMechanism, Lens, LensState, Medium, Surface, SurfaceKind, VariableGap};
