@@ -296,19 +296,19 @@ fn markdown(
             f(des.fit.r_squared),
         ],
         [
-            "\\|X\\| < 0.05 f_M".into(),
+            "|X| < 0.05 f_M".into(),
             pct(paper::BELOW_5_PERCENT, paper::LENSES),
             pct(all.counts.below_5_percent, all.counts.n),
             pct(des.counts.below_5_percent, des.counts.n),
         ],
         [
-            "\\|X\\| > 0.25 f_M".into(),
+            "|X| > 0.25 f_M".into(),
             pct(paper::ABOVE_25_PERCENT, paper::LENSES),
             pct(all.counts.above_25_percent, all.counts.n),
             pct(des.counts.above_25_percent, des.counts.n),
         ],
         [
-            "\\|X\\| > 0.5 f_M".into(),
+            "|X| > 0.5 f_M".into(),
             pct(paper::ABOVE_50_PERCENT, paper::LENSES),
             pct(all.counts.above_50_percent, all.counts.n),
             pct(des.counts.above_50_percent, des.counts.n),
@@ -372,11 +372,21 @@ fn plot(path: &Path, pts: &[Figure6Point], fit: &LineFit) -> Result<(), Experime
         .collect();
     let fmin = fin.iter().map(|p| p.f_m_mm).fold(f64::INFINITY, f64::min);
     let fmax = fin.iter().map(|p| p.f_m_mm).fold(0.0, f64::max);
-    let ymin = fin.iter().map(|p| p.x_mm).fold(f64::INFINITY, f64::min);
-    let ymax = fin.iter().map(|p| p.x_mm).fold(f64::NEG_INFINITY, f64::max);
     let (x0, x1) = (fmin / 1.15, fmax * 1.15);
-    let pad = (ymax - ymin) * 0.05 + 1.0;
+    // y range: 0.5 %–99.5 % quantiles of X (near-telecentric designs reach |X| of metres); points
+    // beyond are drawn as triangles on the edge and counted in the caption.
+    let mut xs_sorted: Vec<f64> = fin.iter().map(|p| p.x_mm).collect();
+    xs_sorted.sort_by(f64::total_cmp);
+    let q = |f: f64| {
+        xs_sorted
+            .get(((xs_sorted.len().saturating_sub(1)) as f64 * f).round() as usize)
+            .copied()
+            .unwrap_or(0.0)
+    };
+    let (ymin, ymax) = (q(0.005).min(0.0), q(0.995).max(0.0));
+    let pad = (ymax - ymin) * 0.08 + 1.0;
     let (y0, y1) = (ymin - pad, ymax + pad);
+    let off_scale = fin.iter().filter(|p| p.x_mm < y0 || p.x_mm > y1).count();
     {
         let root = BitMapBackend::new(&tmp, (1200, 800)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| perr(&e))?;
@@ -384,8 +394,9 @@ fn plot(path: &Path, pts: &[Figure6Point], fit: &LineFit) -> Result<(), Experime
         let mut chart = ChartBuilder::on(&main)
             .caption(
                 format!(
-                    "X vs f_M, {} states of the plenosim lens collection; fit X = {:.4} f_M {:+.4} mm (r = {:.4})",
+                    "X vs f_M, {} lens states ({} off scale, on the edges); fit X = {:.4} f_M {:+.4} mm, r = {:.4}",
                     fin.len(),
+                    off_scale,
                     fit.slope,
                     fit.intercept,
                     fit.pearson_r
@@ -407,9 +418,20 @@ fn plot(path: &Path, pts: &[Figure6Point], fit: &LineFit) -> Result<(), Experime
             .draw()
             .map_err(|e| perr(&e))?;
         chart
-            .draw_series(fin.iter().map(|p| {
+            .draw_series(
+                fin.iter()
+                    .filter(|p| p.x_mm >= y0 && p.x_mm <= y1)
+                    .map(|p| {
+                        let (r, g, b) = ratio_colour(p.x_mm / p.f_m_mm);
+                        Circle::new((p.f_m_mm, p.x_mm), 3, RGBColor(r, g, b).filled())
+                    }),
+            )
+            .map_err(|e| perr(&e))?;
+        chart
+            .draw_series(fin.iter().filter(|p| p.x_mm < y0 || p.x_mm > y1).map(|p| {
                 let (r, g, b) = ratio_colour(p.x_mm / p.f_m_mm);
-                Circle::new((p.f_m_mm, p.x_mm), 3, RGBColor(r, g, b).filled())
+                let y = p.x_mm.clamp(y0, y1);
+                TriangleMarker::new((p.f_m_mm, y), 6, RGBColor(r, g, b).filled())
             }))
             .map_err(|e| perr(&e))?;
         let n = 200;
