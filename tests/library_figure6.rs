@@ -7,6 +7,7 @@ use plenosim::experiments::figure6::{fit_line, run};
 use plenosim::optics::library::find_library_dir;
 
 /// Least squares y ≈ a + b x by Householder QR of the n×2 design matrix [1, x].
+#[allow(clippy::needless_range_loop)] // index form mirrors the textbook algorithm
 fn qr_fit(xs: &[f64], ys: &[f64]) -> (f64, f64) {
     let n = xs.len();
     let mut a: Vec<[f64; 2]> = xs.iter().map(|&x| [1.0, x]).collect();

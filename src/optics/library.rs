@@ -15,6 +15,11 @@
 //! 2^20, which is exact, then scaled back) and are usable with [`UsableLens::apertures_sized`] =
 //! false. If even the axial beam cannot be sized the lens is unusable (aperture sizing).
 //!
+//! # Consistency with the source
+//! Where the source states `design_focal_length_mm`, the paraxial EFL must agree to
+//! [`DESIGN_EFL_TOLERANCE`]; diffractive (DO, PF) and catadioptric designs, which the neutral form
+//! cannot represent, fail this and are unusable ([`UnusableReason::EflMismatch`]).
+//!
 //! # Exact bundle check
 //! At every analysed state, rays parallel to the axis at heights 0.05 and 0.1 × the entrance-pupil
 //! radius (in y and x) must pass, and the sine-condition focal length `h / sin U'` of each must agree
@@ -37,6 +42,10 @@ use super::trace::{trace, Direction, Ray, TraceOutcome};
 
 /// Relative tolerance of the exact-vs-paraxial focal length check of the on-axis bundle.
 pub const BUNDLE_EFL_TOLERANCE: f64 = 0.02;
+
+/// Relative tolerance of the paraxial EFL against the source's `design_focal_length_mm` (first
+/// value at the design state; for zooms with two values, the second at the last zoom position).
+pub const DESIGN_EFL_TOLERANCE: f64 = 0.05;
 
 /// Fractions of the entrance-pupil radius at which the on-axis bundle is traced.
 pub const BUNDLE_PUPIL_FRACTIONS: [f64; 2] = [0.05, 0.1];
@@ -121,6 +130,10 @@ pub enum UnusableReason {
     /// A state cannot be resolved or its first-order data is undefined.
     #[error("paraxial failure: {0}")]
     Paraxial(String),
+    /// The paraxial EFL disagrees with the source's design focal length (typically a diffractive or
+    /// catadioptric design that the neutral form flattens into refracting surfaces).
+    #[error("EFL mismatch: {0}")]
+    EflMismatch(String),
     /// The exact on-axis bundle did not pass or disagrees with the paraxial EFL.
     #[error("exact trace failure: {0}")]
     ExactTrace(String),
@@ -128,7 +141,7 @@ pub enum UnusableReason {
 
 impl UnusableReason {
     /// Short category name (`read`, `no_stop`, `malformed`, `aperture_sizing`, `paraxial`,
-    /// `exact_trace`).
+    /// `exact_trace`, `efl_mismatch`).
     pub fn category(&self) -> &'static str {
         match self {
             UnusableReason::Read(_) => "read",
@@ -137,6 +150,7 @@ impl UnusableReason {
             UnusableReason::ApertureSizing(_) => "aperture_sizing",
             UnusableReason::Paraxial(_) => "paraxial",
             UnusableReason::ExactTrace(_) => "exact_trace",
+            UnusableReason::EflMismatch(_) => "efl_mismatch",
         }
     }
 }
@@ -352,6 +366,22 @@ pub fn analyse_json_str(text: &str, file: &Path) -> Result<UsableLens, UnusableR
             bundle_efl_rel_dev: dev,
         });
     }
+    let d = &lens.design_focal_length_mm;
+    let checks = [
+        (d.first(), points.first()),
+        (d.get(1), points.last().filter(|_| points.len() > 1)),
+    ];
+    for (want, got) in checks {
+        if let (Some(&want), Some(got)) = (want, got) {
+            let efl = got.first_order.efl_mm;
+            if want > 0.0 && (efl / want - 1.0).abs() > DESIGN_EFL_TOLERANCE {
+                return Err(UnusableReason::EflMismatch(format!(
+                    "paraxial EFL {efl:.3} mm at zoom {:?} vs design focal length {want} mm from the source",
+                    got.zoom_mm
+                )));
+            }
+        }
+    }
     Ok(UsableLens {
         lens,
         apertures_sized,
@@ -388,9 +418,9 @@ fn normalise_json(j: &mut Value) -> Result<Vec<String>, UnusableReason> {
             if let Some(a) = a.as_object_mut() {
                 let before = a.len();
                 a.retain(|k, _| {
-                    !k.strip_prefix('A')
+                    k.strip_prefix('A')
                         .and_then(|d| d.parse::<u32>().ok())
-                        .is_some_and(|p| p % 2 == 1)
+                        .is_none_or(|p| p % 2 == 0)
                 });
                 dropped += before - a.len();
                 if !a.is_empty() {
@@ -637,7 +667,7 @@ pub fn bundle_check(state: &LensState, fo: &FirstOrder) -> Result<f64, String> {
             }
             let f_exact = h / sin_u;
             let dev = (f_exact - fo.efl_mm).abs() / fo.efl_mm.abs();
-            if !(dev <= BUNDLE_EFL_TOLERANCE) {
+            if dev.is_nan() || dev > BUNDLE_EFL_TOLERANCE {
                 return Err(format!(
                     "ray at {:.0} % of the pupil: sine-condition EFL {f_exact:.4} mm vs paraxial {:.4} mm",
                     frac * 100.0,
@@ -744,8 +774,9 @@ pub fn list(library: &Library, filter: &ListFilter) -> Vec<ListEntry> {
     out
 }
 
-/// Resolves a library lens by name: exact name (case-insensitive), else file name or stem, else a
-/// unique case-insensitive substring of the name. Loads and analyses only that lens.
+/// Resolves a library lens by name: exact name, file name or file stem (case-insensitive), else a
+/// unique case-insensitive substring of the name, else the unique name containing every
+/// whitespace-separated word of `name`. Loads and analyses only that lens.
 pub fn resolve_name(dir: &Path, name: &str) -> Result<(IndexEntry, UsableLens), LibraryError> {
     let index = read_index(dir)?;
     let lc = name.to_lowercase();
@@ -756,13 +787,25 @@ pub fn resolve_name(dir: &Path, name: &str) -> Result<(IndexEntry, UsableLens), 
             e.name.to_lowercase() == lc || e.file.to_lowercase() == lc || stem(&e.file) == lc
         })
         .collect();
-    let hits = if exact.is_empty() {
-        index
+    let tokens: Vec<&str> = lc.split_whitespace().collect();
+    let hits: Vec<&IndexEntry> = if !exact.is_empty() {
+        exact
+    } else {
+        let sub: Vec<&IndexEntry> = index
             .iter()
             .filter(|e| e.name.to_lowercase().contains(&lc))
-            .collect()
-    } else {
-        exact
+            .collect();
+        if !sub.is_empty() {
+            sub
+        } else {
+            index
+                .iter()
+                .filter(|e| {
+                    let n = e.name.to_lowercase();
+                    !tokens.is_empty() && tokens.iter().all(|t| n.contains(t))
+                })
+                .collect()
+        }
     };
     match hits.as_slice() {
         [] => Err(LibraryError::Name {

@@ -1,6 +1,7 @@
 //! `plenosim lens list`, `lens from-library`, `lens zmx-import` / `lens zmx-export`, name resolution
 //! for `lens info NAME`, and `reproduce --figure6`: argument structs and `run_*` functions (the
 //! lead wires them into `lens.rs` / `main.rs`).
+use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
@@ -102,16 +103,18 @@ pub fn run_list(args: ListArgs) -> anyhow::Result<()> {
     };
     let rows = library::list(&lib, &filter);
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&rows)?);
-        return Ok(());
+        return emit(&serde_json::to_string_pretty(&rows)?);
     }
-    println!(
+    let mut o = String::new();
+    writeln!(
+        o,
         "{:<58} {:<24} {:>9} {:>6} {:>9} {:>7}",
         "name", "source", "EFL mm", "f/#", "X mm", "X/f_M"
-    );
+    )?;
     for r in &rows {
         let fo = &r.info.first_order;
-        println!(
+        writeln!(
+            o,
             "{:<58} {:<24} {:>9.3} {:>6.2} {:>9.3} {:>7.3}",
             truncate(&r.info.name, 58),
             truncate(&r.info.source, 24),
@@ -119,10 +122,11 @@ pub fn run_list(args: ListArgs) -> anyhow::Result<()> {
             fo.f_number,
             fo.x_mm,
             r.x_over_f
-        );
+        )?;
     }
     let c = lib.counts();
-    println!(
+    writeln!(
+        o,
         "{} listed; library {}: {} lenses, {} usable ({} stop-only apertures), {} unusable",
         rows.len(),
         dir.display(),
@@ -130,13 +134,23 @@ pub fn run_list(args: ListArgs) -> anyhow::Result<()> {
         c.usable,
         c.usable_stop_only,
         c.total - c.usable
-    );
+    )?;
     if args.unusable {
         for (e, why) in lib.unusable() {
-            println!("unusable: {} ({}): {why}", e.name, e.file);
+            writeln!(o, "unusable: {} ({}): {why}", e.name, e.file)?;
         }
     }
-    Ok(())
+    emit(&o)
+}
+
+/// Prints `text` (with a final newline); a closed pipe (`| head`) ends quietly.
+fn emit(text: &str) -> anyhow::Result<()> {
+    use std::io::Write as _;
+    let mut out = std::io::stdout().lock();
+    match writeln!(out, "{}", text.trim_end()).and_then(|_| out.flush()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        r => Ok(r?),
+    }
 }
 
 fn truncate(s: &str, n: usize) -> String {
