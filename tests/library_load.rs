@@ -31,6 +31,18 @@ fn every_lens_usable_or_listed_with_reason() {
         c.total - c.usable,
         c.unusable_by_reason
     );
+    let with_note = |pat: &str| {
+        lib.usable()
+            .filter(|(_, u)| u.notes.iter().any(|n| n.contains(pat)))
+            .count()
+    };
+    println!(
+        "normalisations among usable lenses: f-number from the name {}, odd aspheric terms dropped {}, flat-base aspheres {}, stop-only apertures {}",
+        with_note("taken from the name"),
+        with_note("odd aspheric"),
+        with_note("flat-base"),
+        with_note("stop only")
+    );
     for (e, r) in lib.unusable() {
         println!("UNUSABLE {} ({}): {r}", e.name, e.file);
     }

@@ -236,7 +236,7 @@ pub fn run(library_dir: &Path, out_dir: &Path) -> Result<Figure6Report, Figure6E
     let counts = lib.counts();
     write_atomic(
         &md,
-        markdown(&counts, &all_states, &design_states)?.as_bytes(),
+        markdown(&counts, &all_states, &design_states, &pts)?.as_bytes(),
     )?;
     Ok(Figure6Report {
         library_dir: library_dir.to_path_buf(),
@@ -252,7 +252,24 @@ fn markdown(
     c: &LibraryCounts,
     all: &Figure6Stats,
     des: &Figure6Stats,
+    pts: &[Figure6Point],
 ) -> Result<String, ExperimentError> {
+    let mut extreme: Vec<&Figure6Point> = pts.iter().collect();
+    extreme.sort_by(|a, b| b.x_mm.abs().total_cmp(&a.x_mm.abs()));
+    let extreme: Vec<String> = extreme
+        .iter()
+        .take(5)
+        .map(|p| {
+            format!(
+                "{}{} (f_M {:.1} mm, X {:.1} mm)",
+                p.name,
+                p.zoom_mm
+                    .map_or_else(String::new, |z| format!(" at {z} mm")),
+                p.f_m_mm,
+                p.x_mm
+            )
+        })
+        .collect();
     let mut t = Table::new(
         "figure6-summary",
         &[
@@ -327,13 +344,15 @@ fn markdown(
          Library: {} lenses, {} usable ({} with the stop as the only sized aperture), {} unusable ({}).\n\
          Points at infinity focus; zooms at every tabulated zoom position (column 3) or at the design\n\
          position only (column 4). Fit X(f_M) = slope · f_M + intercept by ordinary least squares.\n\n{}\n\
+         Largest |X| (a few near-telecentric zoom states with |X| ≫ f_M pull the all-positions fit): {}.\n\n\
          ![Figure 6](figure6.png)\n",
         c.total,
         c.usable,
         c.usable_stop_only,
         c.total - c.usable,
         if reasons.is_empty() { "none".to_string() } else { reasons.join(", ") },
-        t.to_markdown()
+        t.to_markdown(),
+        extreme.join("; ")
     ))
 }
 
