@@ -164,3 +164,53 @@ fn names_resolve_and_f_numbers_parse() {
     );
     assert_eq!(f_number_from_name("FUJINON XF 16mm"), None);
 }
+
+/// The stop-only fallback (importer run on the lens scaled by 2^20, then scaled back) must give the
+/// same first-order data as the ordinary import, for the six shared lenses that import normally.
+#[test]
+fn stop_only_import_matches_ordinary_import() {
+    use plenosim::optics::import::import_json_file;
+    use plenosim::optics::library::import_json_stop_only;
+    use plenosim::optics::paraxial::Conjugate;
+    use plenosim::optics::FirstOrder;
+    let dir = library_dir().join("..");
+    let mut n = 0;
+    for e in std::fs::read_dir(&dir).expect("shared lenses") {
+        let p = e.expect("entry").path();
+        if p.extension().is_none_or(|x| x != "json") {
+            continue;
+        }
+        let a = import_json_file(&p).unwrap_or_else(|e| panic!("{e}"));
+        let b = import_json_stop_only(&std::fs::read_to_string(&p).unwrap(), &p)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let zooms: Vec<Option<f64>> = if a.is_zoom() {
+            a.zoom_positions_mm.iter().map(|&z| Some(z)).collect()
+        } else {
+            vec![None]
+        };
+        for z in zooms {
+            let fa = FirstOrder::compute(&a.state(0.0, z).unwrap(), Conjugate::Infinity).unwrap();
+            let fb = FirstOrder::compute(&b.state(0.0, z).unwrap(), Conjugate::Infinity).unwrap();
+            for (x, y, what) in [
+                (fa.efl_mm, fb.efl_mm, "efl"),
+                (fa.x_mm, fb.x_mm, "x"),
+                (fa.h_cam_mm, fb.h_cam_mm, "h_cam"),
+                (fa.exit_pupil_mm, fb.exit_pupil_mm, "exit pupil"),
+                (
+                    fa.entrance_pupil_radius_mm,
+                    fb.entrance_pupil_radius_mm,
+                    "EP radius",
+                ),
+                (fa.f_number, fb.f_number, "f-number"),
+            ] {
+                assert!(
+                    (x - y).abs() <= 1e-12 * x.abs().max(1.0),
+                    "{}: {what} {x} vs {y}",
+                    p.display()
+                );
+            }
+        }
+        n += 1;
+    }
+    assert!(n >= 6, "expected the six shared JSON lenses, found {n}");
+}

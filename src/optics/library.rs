@@ -500,6 +500,15 @@ fn import_with_policy(
     }
 }
 
+/// The stop-only import of neutral-JSON text (after the normalisations of [`analyse_json_str`]):
+/// stop sized for the nominal f-number, every other clear aperture open. See the module docs.
+pub fn import_json_stop_only(text: &str, file: &Path) -> Result<Lens, UnusableReason> {
+    let mut j: Value = serde_json::from_str(text)
+        .map_err(|e| UnusableReason::Read(format!("{}: {e}", file.display())))?;
+    normalise_json(&mut j)?;
+    import_stop_only(&j, file)
+}
+
 /// Imports a prescription with the stop sized for the nominal f-number and every other clear
 /// aperture open (at its surface's domain limit), by the importer itself applied to the lens
 /// scaled up by 2^20 (a power of two, so scaling is exact in floating point) at an f-number 2^10
