@@ -25,8 +25,11 @@ pub enum FocusFrom {
 pub enum LensCommand {
     /// Print first-order data of a lens (EFL, principal planes, pupils, X, f-number).
     Info {
-        /// Lens file (TOML, or neutral JSON).
+        /// Lens file (TOML, neutral JSON, .zmx) or a library lens name.
         lens: PathBuf,
+        /// Library directory for names (default: ../shared/lenses/library).
+        #[arg(long)]
+        library: Option<PathBuf>,
         /// Focus at this object distance (mm).
         #[arg(long)]
         focus_mm: Option<f64>,
@@ -91,6 +94,14 @@ pub enum LensCommand {
         #[arg(long)]
         json: bool,
     },
+    /// List the lens collection (name, source, EFL, f-number, X, X/f_M).
+    List(crate::lens_library::ListArgs),
+    /// Write a library lens (by name) as a TOML lens file.
+    FromLibrary(crate::lens_library::FromLibraryArgs),
+    /// Export a lens (file or library name) as a Zemax .zmx file (design state).
+    ZmxExport(crate::lens_library::ZmxArgs),
+    /// Import a Zemax .zmx sequential file to the TOML lens format.
+    ZmxImport(crate::lens_library::ZmxArgs),
     /// Convert neutral JSON prescriptions to the TOML lens format.
     Import {
         /// Input JSON files.
@@ -127,8 +138,9 @@ pub fn run(cmd: LensCommand) -> anyhow::Result<()> {
             zoom_mm,
             f_number,
             json,
+            library,
         } => {
-            let l = load_lens_any(&lens)?;
+            let l = crate::lens_library::load_lens_or_name(&lens, library.as_deref())?;
             let focus = focus_mm.map(|o| match focus_from {
                 FocusFrom::HScene => FocusTarget::FromHScene(o),
                 FocusFrom::ImagePlane => FocusTarget::FromImagePlane(o),
@@ -260,6 +272,10 @@ pub fn run(cmd: LensCommand) -> anyhow::Result<()> {
                 );
             }
         }
+        LensCommand::List(a) => crate::lens_library::run_list(a)?,
+        LensCommand::FromLibrary(a) => crate::lens_library::run_from_library(a)?,
+        LensCommand::ZmxExport(a) => crate::lens_library::run_zmx_export(a)?,
+        LensCommand::ZmxImport(a) => crate::lens_library::run_zmx_import(a)?,
         LensCommand::Import { inputs, out_dir } => {
             for input in inputs {
                 let l = import_json_file(&input)?;

@@ -4,6 +4,7 @@
 
 mod camera;
 mod lens;
+mod lens_library;
 mod lightfield;
 mod render;
 mod scene;
@@ -35,6 +36,14 @@ enum Command {
     Render(render::RenderArgs),
     #[command(flatten)]
     LightField(lightfield::LightFieldCommand),
+    /// Reproduce the paper's figures.
+    Reproduce {
+        /// Figure 6: X vs f_M over the lens collection.
+        #[arg(long)]
+        figure6: bool,
+        #[command(flatten)]
+        fig6: lens_library::Figure6Args,
+    },
 }
 
 fn main() -> anyhow::Result<()> {
@@ -46,5 +55,11 @@ fn main() -> anyhow::Result<()> {
         Some(Command::Camera(cmd)) => camera::run(cmd),
         Some(Command::Render(args)) => render::run(args),
         Some(Command::LightField(cmd)) => lightfield::run(cmd),
+        Some(Command::Reproduce { figure6, fig6 }) => {
+            if !figure6 {
+                anyhow::bail!("reproduce: only --figure6 is wired in this branch");
+            }
+            lens_library::run_figure6(fig6)
+        }
     }
 }
