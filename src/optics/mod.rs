@@ -32,9 +32,11 @@ pub mod focus;
 pub mod import;
 pub mod info;
 pub mod lens;
+pub mod library;
 pub mod paraxial;
 pub mod profile;
 pub mod trace;
+pub mod zmx;
 
 pub use error::{LensFileError, OpticsError};
 pub use lens::{FocusMechanism, Lens, LensState, Medium, Surface, SurfaceKind, VariableGap};
