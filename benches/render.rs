@@ -3,7 +3,8 @@
 //! - `white`: pixel → MLA → main lens (block trace) → uniform emitter;
 //! - `star`: the same into an Embree scene (a textured Siemens-star quad);
 //! - `lens_only`: the baseline, the main-lens block trace alone of as many rays (from the MLA);
-//! each with 1 thread and with all threads. After the run, a stage breakdown of one star render
+//!
+//! Each runs with 1 thread and with all threads. After the run, a stage breakdown of one star render
 //! (MLA, main lens, Embree + shading, accumulation) is printed.
 //! Quick run: `cargo bench --bench render -- --warm-up-time 1 --measurement-time 3`.
 use std::path::{Path, PathBuf};
@@ -17,14 +18,21 @@ use plenosim::optics::batch::f64x::{trace_block, Block, FlatLens};
 use plenosim::optics::batch::{ALIVE, BLOCK};
 use plenosim::optics::Direction;
 use plenosim::render::sampler::PixelSampler;
-use plenosim::render::{render, render_with_stats, RenderSettings, RenderStats, SceneRadiance, UniformEmitter};
+use plenosim::render::{
+    render, render_with_stats, RenderSettings, RenderStats, SceneRadiance, UniformEmitter,
+};
 use plenosim::scene::SceneFile;
 
 fn demo_camera() -> Camera {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let stem = PathBuf::from("lenses/rodenstock-sironar-n-100mm-f5.6.toml");
     let lens = plenosim::optics::file::load_lens(&root.join(&stem)).expect("lens");
-    let mut req = DesignRequest::new(stem, lens, FocusSetting::Distance(500.0), Sensor::preset("paper-small").unwrap());
+    let mut req = DesignRequest::new(
+        stem,
+        lens,
+        FocusSetting::Distance(500.0),
+        Sensor::preset("paper-small").unwrap(),
+    );
     req.f_number = Some(5.6);
     req.microlenses = 43;
     Camera::from_file(design_spc(&req).expect("design").file, &root).expect("camera")
@@ -33,7 +41,9 @@ fn demo_camera() -> Camera {
 fn star_scene(camera: &Camera) -> plenosim::scene::World {
     let z = camera.sensor_z_mm - (camera.first_order.h_scene_z_mm - 500.0);
     SceneFile::parse(
-        &format!("[[object]]\ntarget = \"siemens-star\"\nsize_mm = 40\ntranslate = [0.0, 0.0, {z}]\n"),
+        &format!(
+            "[[object]]\ntarget = \"siemens-star\"\nsize_mm = 40\ntranslate = [0.0, 0.0, {z}]\n"
+        ),
         Path::new("<bench>"),
     )
     .unwrap()
@@ -44,7 +54,11 @@ fn star_scene(camera: &Camera) -> plenosim::scene::World {
 fn bench(c: &mut Criterion) {
     let camera = demo_camera();
     let world = star_scene(&camera);
-    let settings = RenderSettings { spp: 1, seed: 3, ..RenderSettings::default() };
+    let settings = RenderSettings {
+        spp: 1,
+        seed: 3,
+        ..RenderSettings::default()
+    };
     let samples = u64::from(camera.sensor.width_px) * u64::from(camera.sensor.height_px);
     let never = AtomicBool::new(false);
 
@@ -55,11 +69,16 @@ fn bench(c: &mut Criterion) {
     let mut fill = 0;
     for row in 0..camera.sensor.height_px as usize {
         for col in 0..camera.sensor.width_px as usize {
-            let (p, a) = PixelSampler::new(3, (row * camera.sensor.width_px as usize + col) as u64).sample(0);
-            let (x, y) = camera.sensor.position_mm(col as f64 + p.x, row as f64 + p.y);
+            let (p, a) = PixelSampler::new(3, (row * camera.sensor.width_px as usize + col) as u64)
+                .sample(0);
+            let (x, y) = camera
+                .sensor
+                .position_mm(col as f64 + p.x, row as f64 + p.y);
             if let Ok(cr) = generator.to_main_lens(DVec2::new(x, y), a) {
-                (b.ox[fill], b.oy[fill], b.oz[fill]) = (cr.ray.origin.x, cr.ray.origin.y, cr.ray.origin.z);
-                (b.dx[fill], b.dy[fill], b.dz[fill]) = (cr.ray.direction.x, cr.ray.direction.y, cr.ray.direction.z);
+                (b.ox[fill], b.oy[fill], b.oz[fill]) =
+                    (cr.ray.origin.x, cr.ray.origin.y, cr.ray.origin.z);
+                (b.dx[fill], b.dy[fill], b.dz[fill]) =
+                    (cr.ray.direction.x, cr.ray.direction.y, cr.ray.direction.z);
                 fill += 1;
                 if fill == BLOCK {
                     blocks.push(b.clone());
@@ -74,11 +93,17 @@ fn bench(c: &mut Criterion) {
     g.sample_size(10);
     g.throughput(Throughput::Elements(samples));
     for threads in [1usize, 2] {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        let scenes: [(&str, &dyn SceneRadiance); 2] = [("white", &UniformEmitter([1.0; 3])), ("star", &world)];
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let scenes: [(&str, &dyn SceneRadiance); 2] =
+            [("white", &UniformEmitter([1.0; 3])), ("star", &world)];
         for (name, scene) in scenes {
             g.bench_function(format!("{name}/{threads}t"), |bench| {
-                bench.iter(|| pool.install(|| render(&camera, scene, &settings, &|_| {}, &never).unwrap()))
+                bench.iter(|| {
+                    pool.install(|| render(&camera, scene, &settings, &|_| {}, &never).unwrap())
+                })
             });
         }
         g.bench_function(format!("lens_only/{threads}t"), |bench| {
@@ -100,7 +125,15 @@ fn bench(c: &mut Criterion) {
     g.finish();
 
     let stats = RenderStats::default();
-    render_with_stats(&camera, &world, &RenderSettings { spp: 4, ..settings }, &|_| {}, &never, &stats).unwrap();
+    render_with_stats(
+        &camera,
+        &world,
+        &RenderSettings { spp: 4, ..settings },
+        &|_| {},
+        &never,
+        &stats,
+    )
+    .unwrap();
     println!("stage breakdown (star scene, 4 spp):\n{}", stats.report());
 }
 

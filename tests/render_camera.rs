@@ -154,7 +154,10 @@ fn conventional_camera_images_at_paraxial_magnification_and_focuses() {
 
 /// Measures MIC centroids from a white image: per microlens, the intensity centroid of a window of
 /// one MIC pitch, re-centred twice on the previous estimate.
-fn measured_mics(camera: &Camera, white: &Image) -> Vec<((u32, u32), (f64, f64))> {
+/// A microlens index and its measured MIC (continuous pixel coordinates).
+type Mic = ((u32, u32), (f64, f64));
+
+fn measured_mics(camera: &Camera, white: &Image) -> Vec<Mic> {
     let m = camera.mla.unwrap().mla;
     let k = mic_magnification(camera).unwrap();
     let pitch_px = m.d_ml_mm * k / camera.sensor.s_px_mm;
@@ -192,12 +195,7 @@ fn measured_mics(camera: &Camera, white: &Image) -> Vec<((u32, u32), (f64, f64))
 
 /// Max deviation (px) between measured MICs and the prediction c · (1 + f_m / (d − x)) over the
 /// microlenses within `fraction` of the array's half-width from the centre.
-fn mic_deviation(
-    camera: &Camera,
-    mics: &[((u32, u32), (f64, f64))],
-    x_mm: f64,
-    fraction: f64,
-) -> f64 {
+fn mic_deviation(camera: &Camera, mics: &[Mic], x_mm: f64, fraction: f64) -> f64 {
     let m = camera.mla.unwrap().mla;
     let d = camera.d_mm().unwrap();
     let k = 1.0 + m.f_m_mm / (d - x_mm);

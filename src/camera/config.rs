@@ -234,10 +234,16 @@ pub fn prepare_lens(
         let spec = ApertureSpec {
             f_number,
             field_image_height_mm: field_half_diagonal_mm,
-            ..lens.aperture_sizing.unwrap_or(ApertureSpec { vignetting: RESIZE_VIGNETTING, ..ApertureSpec::nominal(&lens) })
+            ..lens.aperture_sizing.unwrap_or(ApertureSpec {
+                vignetting: RESIZE_VIGNETTING,
+                ..ApertureSpec::nominal(&lens)
+            })
         };
         size_apertures(&mut lens, spec, &[]).map_err(|e| {
-            invalid("lens.f_number", format!("f/{f_number} cannot be set on {}: {e}", lens.name))
+            invalid(
+                "lens.f_number",
+                format!("f/{f_number} cannot be set on {}: {e}", lens.name),
+            )
         })?;
     }
     set_f_number(&mut lens, f_number, 0.0, zoom_mm)?;

@@ -179,8 +179,18 @@ impl Mla {
         }
     }
 
+    /// (sin, cos) of the lattice rotation (no trigonometry for the common unrotated array).
+    #[inline]
+    fn sin_cos(&self) -> (f64, f64) {
+        if self.rotation_rad == 0.0 {
+            (0.0, 1.0)
+        } else {
+            self.rotation_rad.sin_cos()
+        }
+    }
+
     fn rotate_and_offset(&self, lx: f64, ly: f64) -> (f64, f64) {
-        let (s, c) = self.rotation_rad.sin_cos();
+        let (s, c) = self.sin_cos();
         (
             c * lx - s * ly + self.offset_mm[0],
             s * lx + c * ly + self.offset_mm[1],
@@ -190,7 +200,7 @@ impl Mla {
     /// Index (i, j) of the microlens whose cell contains the MLA-frame point (x, y), if any.
     pub fn nearest(&self, x_mm: f64, y_mm: f64) -> Option<(u32, u32)> {
         // Undo offset and rotation.
-        let (s, c) = self.rotation_rad.sin_cos();
+        let (s, c) = self.sin_cos();
         let (dx, dy) = (x_mm - self.offset_mm[0], y_mm - self.offset_mm[1]);
         let (lx, ly) = (c * dx + s * dy, -s * dx + c * dy);
         let cx = 0.5 * (f64::from(self.count_x) - 1.0);

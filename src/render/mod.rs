@@ -194,6 +194,8 @@ struct Lanes {
 /// Renders one tile: samples in pixel order, then sample order, packed into blocks of [`BLOCK`] rays
 /// for the main-lens trace. Each pixel's sum runs over its samples in ascending order, so the result
 /// depends neither on the block packing nor on the thread.
+// Lanes index several structure-of-arrays fields at once, so index loops read best here.
+#[allow(clippy::needless_range_loop)]
 fn render_tile(
     camera: &Camera,
     lens: &FlatLens,
@@ -238,24 +240,24 @@ fn render_tile(
                 }
             }
         }
-        stats
-            .lens_ns
-            .fetch_add((t1 - t0).as_nanos() as u64, Ordering::Relaxed);
-        stats
-            .scene_ns
-            .fetch_add((t2 - t1).as_nanos() as u64, Ordering::Relaxed);
+        let t3 = Instant::now();
+        let ns = |d: std::time::Duration| d.as_nanos() as u64;
+        stats.lens_ns.fetch_add(ns(t1 - t0), Ordering::Relaxed);
+        stats.scene_ns.fetch_add(ns(t2 - t1), Ordering::Relaxed);
         stats
             .accumulate_ns
-            .fetch_add(t2.elapsed().as_nanos() as u64, Ordering::Relaxed);
+            .fetch_add(ns(t3 - t2), Ordering::Relaxed);
         stats.passed.fetch_add(passed, Ordering::Relaxed);
         lanes.fill = 0;
         lanes.block.status = [ALIVE; BLOCK];
+        ns(t3 - t0)
     };
-    let mut mla_ns = 0u64;
+    // Sampling time is the tile's time minus the block flushes (no clock reads per pixel).
+    let tile_start = Instant::now();
+    let mut flush_ns = 0u64;
     for r in 0..t.h {
         for c in 0..t.w {
             let (row, col) = (t.row0 + r, t.col0 + c);
-            let t0 = Instant::now();
             let sampler = PixelSampler::new(settings.seed, (row * width + col) as u64);
             let local = (r * t.w + c) as u32;
             for n in 0..u64::from(settings.spp) {
@@ -274,18 +276,19 @@ fn render_tile(
                     lanes.weight[l] = cr.weight;
                     lanes.fill += 1;
                     if lanes.fill == BLOCK {
-                        mla_ns += t0.elapsed().as_nanos() as u64;
-                        flush(&mut lanes, &mut acc);
+                        flush_ns += flush(&mut lanes, &mut acc);
                     }
                 }
             }
-            mla_ns += t0.elapsed().as_nanos() as u64;
         }
     }
     if lanes.fill > 0 {
-        flush(&mut lanes, &mut acc);
+        flush_ns += flush(&mut lanes, &mut acc);
     }
-    stats.mla_ns.fetch_add(mla_ns, Ordering::Relaxed);
+    let tile_ns = tile_start.elapsed().as_nanos() as u64;
+    stats
+        .mla_ns
+        .fetch_add(tile_ns.saturating_sub(flush_ns), Ordering::Relaxed);
     stats.samples.fetch_add(
         (t.w * t.h) as u64 * u64::from(settings.spp),
         Ordering::Relaxed,
