@@ -20,6 +20,7 @@
 
 pub mod camera;
 pub mod experiments;
+pub mod fsutil;
 pub mod lightfield;
 pub mod model;
 pub mod optics;

@@ -358,12 +358,9 @@ impl Camera {
             path: path.to_path_buf(),
             reason: e.to_string(),
         })?;
-        let tmp = path.with_extension("toml.tmp");
-        std::fs::write(&tmp, text)
-            .and_then(|_| std::fs::rename(&tmp, path))
-            .map_err(|e| CameraError::Io {
-                path: path.to_path_buf(),
-                source: e,
-            })
+        crate::fsutil::write_atomic(path, text.as_bytes()).map_err(|e| CameraError::Io {
+            path: path.to_path_buf(),
+            source: e,
+        })
     }
 }

@@ -126,13 +126,10 @@ pub fn ensure_dir(dir: &Path) -> Result<(), ExperimentError> {
 /// Writes `bytes` to `path` through a temporary sibling file and a rename, so `path` is either the
 /// complete new content or untouched.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ExperimentError> {
-    let tmp = tmp_path(path);
-    let io = |p: &Path| {
-        let p = p.to_path_buf();
-        move |source| ExperimentError::Io { path: p, source }
-    };
-    fs::write(&tmp, bytes).map_err(io(&tmp))?;
-    fs::rename(&tmp, path).map_err(io(path))
+    crate::fsutil::write_atomic(path, bytes).map_err(|source| ExperimentError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
 /// The temporary name [`write_atomic`] uses for `path` (`.NAME.tmp` beside it); plotters can draw

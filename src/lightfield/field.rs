@@ -12,7 +12,7 @@
 //! `f32` samples in the layout above.
 use super::image::PlanarImage;
 use super::LightFieldError;
-use std::io::{Read, Write};
+use std::io::Read;
 use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"PLENOLF1";
@@ -277,9 +277,7 @@ impl LightField {
         for v in &self.data {
             bytes.extend_from_slice(&v.to_le_bytes());
         }
-        let mut f = std::fs::File::create(path).map_err(|e| LightFieldError::file(path, e))?;
-        f.write_all(&bytes)
-            .map_err(|e| LightFieldError::file(path, e))
+        crate::fsutil::write_atomic(path, &bytes).map_err(|e| LightFieldError::file(path, e))
     }
 
     fn load_binary(path: &Path) -> Result<Self, LightFieldError> {

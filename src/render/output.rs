@@ -47,30 +47,9 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> RenderError + '_ {
     }
 }
 
-/// The temporary name used while writing `path`.
-pub fn temp_path(path: &Path) -> PathBuf {
-    let mut name = path
-        .file_name()
-        .map(|n| n.to_os_string())
-        .unwrap_or_default();
-    name.push(".partial");
-    path.with_file_name(name)
-}
-
-/// Writes `bytes` to `path` atomically (temp file, fsync, rename).
+/// Writes `bytes` to `path` atomically (see [`crate::fsutil::write_atomic`]).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), RenderError> {
-    use std::io::Write;
-    let tmp = temp_path(path);
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result.map_err(io_err(path))
+    crate::fsutil::write_atomic(path, bytes).map_err(io_err(path))
 }
 
 /// Encodes an image as an uncompressed-free (ZIP) f32 RGB EXR in memory.
@@ -164,10 +143,5 @@ pub fn write_outputs(
 
 /// The metadata sidecar of an EXR: `NAME.exr.json`.
 pub fn sidecar_path(exr_path: &Path) -> PathBuf {
-    let mut name = exr_path
-        .file_name()
-        .map(|n| n.to_os_string())
-        .unwrap_or_default();
-    name.push(".json");
-    exr_path.with_file_name(name)
+    crate::fsutil::with_suffix(exr_path, ".json")
 }

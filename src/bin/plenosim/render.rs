@@ -48,14 +48,9 @@ pub struct RenderArgs {
     pub stats: bool,
 }
 
-/// The checkpoint file of an output.
+/// The checkpoint file of an output: `OUTPUT.ckpt`.
 pub fn checkpoint_path(output: &Path) -> PathBuf {
-    let mut name = output
-        .file_name()
-        .map(|n| n.to_os_string())
-        .unwrap_or_default();
-    name.push(".ckpt");
-    output.with_file_name(name)
+    plenosim::fsutil::with_suffix(output, ".ckpt")
 }
 
 fn file_bytes(path: &Path) -> anyhow::Result<Vec<u8>> {
