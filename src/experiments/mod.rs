@@ -1,6 +1,10 @@
 //! The paper's experiments and the report harness. Each experiment is a library function that
 //! writes CSV, PNG and a Markdown summary into an output directory and returns a report struct.
 //!
+//! - [`setups`]: the evaluation setups (Sec. 5.2, Tables A10/A11).
+//! - [`exp1`]: Experiment I, MICs and the exit pupil (ray tracing).
+//! - [`measure`]: rendering + decoding + shift searches feeding Experiments II–V.
+//! - [`reproduce`]: `plenosim reproduce`, all of it with caching and `REPORT.md`.
 //! - [`fig5`]: the error-model curves of the paper's Fig. 5 (Eqs. 12, 14, 16).
 //! - [`exp2`]: Experiment II, measured S vs Eq. 6 and measured o vs Eq. 7.
 //! - [`exp3`], [`exp4`]: Experiments III and IV, measured ERR_õ / ERR_S̃ vs Eqs. 13 / 15.
@@ -10,13 +14,17 @@
 //! - [`summary`]: `REPORT.md` with the paper's published figures beside ours.
 
 pub mod error;
+pub mod exp1;
 pub mod exp2;
 pub mod exp3;
 pub mod exp4;
 pub mod exp5;
 pub mod fig5;
+pub mod measure;
 pub mod paper;
 pub mod report;
+pub mod reproduce;
+pub mod setups;
 pub mod summary;
 
 pub use error::ExperimentError;

@@ -6,6 +6,7 @@ mod camera;
 mod lens;
 mod lightfield;
 mod render;
+mod reproduce;
 mod scene;
 
 use clap::{Parser, Subcommand};
@@ -33,6 +34,8 @@ enum Command {
     Camera(camera::CameraCommand),
     /// Render a raw sensor image of a scene (or a white image) through a camera.
     Render(render::RenderArgs),
+    /// Reproduce the paper's Experiments I–V and Fig. 5 (writes DIR/REPORT.md).
+    Reproduce(reproduce::ReproduceArgs),
     #[command(flatten)]
     LightField(lightfield::LightFieldCommand),
 }
@@ -45,6 +48,7 @@ fn main() -> anyhow::Result<()> {
         Some(Command::Scene(cmd)) => scene::run(cmd),
         Some(Command::Camera(cmd)) => camera::run(cmd),
         Some(Command::Render(args)) => render::run(args),
+        Some(Command::Reproduce(args)) => reproduce::run(args),
         Some(Command::LightField(cmd)) => lightfield::run(cmd),
     }
 }

@@ -1,0 +1,330 @@
+//! Experiment II–IV measurements by rendering (paper Sec. 5.2): a white image and Siemens-star
+//! images at a range of distances are rendered through a setup, decoded, and
+//! - **S for known o** (Exp. II, III, V): for every distance, the sharpest shift by line search
+//!   ([`search_shift`], variance of the Laplacian by default);
+//! - **o for preset S** (Exp. II, Eq. 7): every light field of the distance stack is refocused at
+//!   the preset shift and the sharpest picked ([`sharpest_of_stack`]); the parabola-refined stack
+//!   index is turned into a distance by linear interpolation of 1/o between neighbouring stack
+//!   distances (S is close to linear in 1/o);
+//! - **o(S̃) for known o** (Exp. IV): as before, at the X = 0 shift S̃(o) of Eq. 9.
+//!
+//! ## Sign
+//! [`crate::lightfield`] samples view `(k, l)` at `+S·(k − kc, l − lc)`; the paper's S (and
+//! [`crate::model`]) is positive for objects nearer than o_f. Under a microlens the pixel at +x sees
+//! the −x side of the exit pupil (the microlens images the pupil inverted), so the two conventions
+//! differ in sign: `S_paper = PAPER_FROM_LIGHTFIELD · S_lightfield` with
+//! [`PAPER_FROM_LIGHTFIELD`] = −1. This was verified by rendering (a star nearer than o_f is sharp
+//! at a negative light-field shift; see `tests/experiments_quick.rs`).
+//!
+//! ## Choice of distances
+//! The ground-truth distances are chosen so the expected shifts are spread evenly over
+//! `[−max_abs_shift_px, +max_abs_shift_px]` (finite focus; limited to beyond-infinity shifts) or
+//! `(0, max_abs_shift_px]` (infinite focus): o_q = o(S_q) by Eq. 7. The model only picks where
+//! the targets stand; every measured value comes from the images.
+
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use super::exp4::TildeMeasurement;
+use super::setups::{invalid, BuiltSetup, HarnessError};
+use crate::lightfield::{
+    search_shift, sharpest_of_stack, DecodeOptions, Decoder, FocusMeasure, LightField,
+    PlanarImage, RefocusMethod, SearchOptions, ShiftRange,
+};
+use crate::model::pertuz::ShiftDistance;
+use crate::model::{refocus, SpcParams};
+use crate::render::{render, Image, RenderSettings, SceneRadiance, UniformEmitter};
+use crate::scene::{SceneFile, World};
+
+/// `S_paper = PAPER_FROM_LIGHTFIELD · S_lightfield` (see the module docs).
+pub const PAPER_FROM_LIGHTFIELD: f64 = -1.0;
+
+/// Measurement settings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct MeasureConfig {
+    /// Samples per pixel of the star images.
+    pub spp: u32,
+    /// Samples per pixel of the white image.
+    pub white_spp: u32,
+    /// Number of target distances.
+    pub n_distances: usize,
+    /// Number of preset shifts for the o(S) search.
+    pub n_preset_shifts: usize,
+    /// Largest |S| (px, paper sign) the distances are chosen for.
+    pub max_abs_shift_px: f64,
+    /// Render seed.
+    pub seed: u64,
+    /// Refocusing method.
+    pub method: RefocusMethod,
+    /// Focus measure.
+    pub measure: FocusMeasure,
+    /// Views per axis decoded (odd); `None`: all pixels under a microlens. Fewer views drop the
+    /// partially lit pixels at the rim of the microlens images, whose effective pupil position lies
+    /// inside the nominal one (a baseline bias).
+    pub views: Option<usize>,
+}
+
+impl MeasureConfig {
+    /// Quick settings: 7 distances, 16 spp, white at 32 spp.
+    pub fn quick() -> Self {
+        Self {
+            spp: 16,
+            white_spp: 32,
+            n_distances: 7,
+            n_preset_shifts: 5,
+            max_abs_shift_px: 0.6,
+            seed: 1,
+            method: RefocusMethod::PhaseShift,
+            measure: FocusMeasure::default(),
+            views: Some(5),
+        }
+    }
+
+    /// Paper-scale settings: 15 distances, 64 spp.
+    pub fn full() -> Self {
+        Self {
+            spp: 64,
+            white_spp: 128,
+            n_distances: 15,
+            n_preset_shifts: 11,
+            max_abs_shift_px: 0.8,
+            ..Self::quick()
+        }
+    }
+}
+
+/// One setup's measurements (all shifts in the paper's sign).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SetupMeasurement {
+    /// Setup name.
+    pub name: String,
+    /// The camera's model parameters.
+    pub params: SpcParams,
+    /// The settings used.
+    pub config: MeasureConfig,
+    /// Ground-truth distances, ascending (mm from H_scene).
+    pub distances_mm: Vec<f64>,
+    /// Measured shift for each distance (Exp. II/III/V input).
+    pub measured_shifts: Vec<ShiftDistance>,
+    /// Searches whose optimum lay at the edge of the searched range (unreliable), by distance index.
+    pub shift_at_range_edge: Vec<bool>,
+    /// Measured distance for each preset shift (Exp. II, Eq. 7).
+    pub measured_distances: Vec<ShiftDistance>,
+    /// Preset shifts whose sharpest light field was an end of the stack (no distance measured).
+    pub preset_shifts_excluded: Vec<f64>,
+    /// Exp. IV: distance found sharpest at S̃(o), for each o with an interior pick.
+    pub tilde: Vec<TildeMeasurement>,
+    /// Exp. IV distances whose pick was an end of the stack (excluded).
+    pub tilde_excluded_mm: Vec<f64>,
+    /// Wall time spent rendering (s).
+    pub render_s: f64,
+    /// Wall time spent decoding and searching (s).
+    pub search_s: f64,
+}
+
+/// Mono planar image of a rendered RGB image (channel mean).
+pub fn to_planar_mono(img: &Image) -> PlanarImage {
+    PlanarImage {
+        width: img.width,
+        height: img.height,
+        channels: 1,
+        data: img.mono(),
+    }
+}
+
+/// Scene-frame z (from the sensor, +z toward the scene) of an object `o_mm` in front of H_scene.
+pub fn scene_z_mm(setup: &BuiltSetup, o_mm: f64) -> f64 {
+    let c = &setup.camera;
+    c.sensor_z_mm - (c.first_order.h_scene_z_mm - o_mm)
+}
+
+/// A Siemens star (4 spokes) at `o_mm`, large enough for its disc to cover the field of view.
+pub fn star_world(setup: &BuiltSetup, o_mm: f64) -> Result<World, HarnessError> {
+    let p = &setup.params;
+    // Image distance of o from H_cam (thin lens) → object-side field width.
+    let i_mm = p.f_main_mm * o_mm / (o_mm - p.f_main_mm);
+    if !(i_mm.is_finite() && i_mm > 0.0) {
+        return Err(invalid(
+            format!("{}: star at {o_mm} mm", setup.spec.name),
+            "no real image (o ≤ f_M)",
+        ));
+    }
+    let field_mm = setup.camera.sensor.width_mm() * o_mm / i_mm.min(p.d_mm);
+    let size = 1.2 * field_mm * std::f64::consts::SQRT_2;
+    let z = scene_z_mm(setup, o_mm);
+    let text = format!(
+        "[[object]]\ntarget = \"siemens-star\"\nspokes = 4\nsize_mm = {size}\ntranslate = [0.0, 0.0, {z}]\n"
+    );
+    let path = std::path::Path::new("<experiment star>");
+    Ok(SceneFile::parse(&text, path)?.build(std::path::Path::new("."), path)?)
+}
+
+fn render_mono(
+    setup: &BuiltSetup,
+    scene: &dyn SceneRadiance,
+    spp: u32,
+    seed: u64,
+) -> Result<PlanarImage, HarnessError> {
+    let settings = RenderSettings {
+        spp,
+        seed,
+        tile_px: 32,
+        ..RenderSettings::default()
+    };
+    let img = render(&setup.camera, scene, &settings, &|_| {}, &AtomicBool::new(false))?;
+    Ok(to_planar_mono(&img))
+}
+
+/// The ground-truth distances (ascending) for `setup` (see the module docs).
+pub fn target_distances_mm(p: &SpcParams, cfg: &MeasureConfig) -> Result<Vec<f64>, HarnessError> {
+    let n = cfg.n_distances;
+    if n < 3 {
+        return Err(invalid("n_distances", format!("{n}: need at least 3")));
+    }
+    let smax = cfg.max_abs_shift_px;
+    let (s_lo, s_hi) = if p.is_focused_at_infinity() {
+        (smax / n as f64, smax)
+    } else {
+        // Beyond infinity there is no object: keep shifts above 90 % of S(∞).
+        let s_inf = refocus::shift_at_infinity_px(p)?;
+        ((-smax).max(0.9 * s_inf), smax)
+    };
+    let mut o: Vec<f64> = (0..n)
+        .map(|q| {
+            let s = s_lo + (s_hi - s_lo) * q as f64 / (n - 1) as f64;
+            refocus::distance_mm(p, s)
+        })
+        .collect::<Result<_, _>>()?;
+    o.sort_by(f64::total_cmp);
+    Ok(o)
+}
+
+/// Distance of a refined stack index (linear in 1/o between neighbours), `None` at the ends.
+fn distance_of_pick(distances_mm: &[f64], index: usize, refined: f64) -> Option<f64> {
+    let n = distances_mm.len();
+    if index == 0 || index + 1 >= n {
+        return None;
+    }
+    let lo = refined.floor().clamp(0.0, (n - 2) as f64) as usize;
+    let t = refined - lo as f64;
+    let inv = (1.0 - t) / distances_mm[lo] + t / distances_mm[lo + 1];
+    Some(1.0 / inv)
+}
+
+/// Renders, decodes and measures one setup. `progress` receives short status lines.
+pub fn measure_setup(
+    setup: &BuiltSetup,
+    cfg: &MeasureConfig,
+    progress: &dyn Fn(&str),
+) -> Result<SetupMeasurement, HarnessError> {
+    let p = setup.params;
+    let name = setup.spec.name;
+    let distances_mm = target_distances_mm(&p, cfg)?;
+    let t0 = Instant::now();
+    progress(&format!("{name}: white image ({} spp)", cfg.white_spp));
+    let white = render_mono(setup, &UniformEmitter([1.0; 3]), cfg.white_spp, cfg.seed)?;
+    let opts = DecodeOptions {
+        pitch_hint_px: Some(f64::from(setup.design.pixels_per_microlens)),
+        views: cfg.views,
+        ..DecodeOptions::default()
+    };
+    let decoder = Decoder::from_white(&white, &opts)?;
+    let mut render_s = t0.elapsed().as_secs_f64();
+    let mut search_s = 0.0;
+
+    // Searched range (light-field sign), common to all distances.
+    let s_model: Vec<f64> = distances_mm
+        .iter()
+        .map(|&o| refocus::shift_px(&p, o))
+        .collect::<Result<_, _>>()?;
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for s in &s_model {
+        lo = lo.min(*s);
+        hi = hi.max(*s);
+    }
+    let margin = 0.25 + 0.1 * (hi - lo);
+    let (a, b) = (
+        PAPER_FROM_LIGHTFIELD * (lo - margin),
+        PAPER_FROM_LIGHTFIELD * (hi + margin),
+    );
+    let range = ShiftRange::new(a.min(b), a.max(b))?;
+    let search = SearchOptions {
+        method: cfg.method,
+        measure: cfg.measure,
+        ..SearchOptions::new(range)
+    };
+
+    let mut stack: Vec<LightField> = Vec::with_capacity(distances_mm.len());
+    let mut measured_shifts = Vec::new();
+    let mut shift_at_range_edge = Vec::new();
+    for (q, &o) in distances_mm.iter().enumerate() {
+        progress(&format!(
+            "{name}: star {}/{} at {o:.1} mm ({} spp)",
+            q + 1,
+            distances_mm.len(),
+            cfg.spp
+        ));
+        let t = Instant::now();
+        let world = star_world(setup, o)?;
+        let raw = render_mono(setup, &world, cfg.spp, cfg.seed + 1 + q as u64)?;
+        render_s += t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let lf = decoder.decode(&raw)?.luminance();
+        let est = search_shift(&lf, &search)?;
+        search_s += t.elapsed().as_secs_f64();
+        measured_shifts.push(ShiftDistance {
+            s_px: PAPER_FROM_LIGHTFIELD * est.shift_px,
+            o_mm: o,
+        });
+        shift_at_range_edge.push(est.at_range_edge);
+        stack.push(lf);
+    }
+
+    let t = Instant::now();
+    progress(&format!("{name}: inverse search (o for preset S, Exp. IV)"));
+    // Preset shifts: evenly inside the second-smallest … second-largest measured shift.
+    let mut ms: Vec<f64> = measured_shifts.iter().map(|m| m.s_px).collect();
+    ms.sort_by(f64::total_cmp);
+    let (p_lo, p_hi) = (ms[1], ms[ms.len() - 2]);
+    let np = cfg.n_preset_shifts.max(2);
+    let mut measured_distances = Vec::new();
+    let mut preset_shifts_excluded = Vec::new();
+    for q in 0..np {
+        let s = p_lo + (p_hi - p_lo) * q as f64 / (np - 1) as f64;
+        let pick = sharpest_of_stack(&stack, PAPER_FROM_LIGHTFIELD * s, cfg.method, cfg.measure)?;
+        match distance_of_pick(&distances_mm, pick.index, pick.refined_index) {
+            Some(o) => measured_distances.push(ShiftDistance { s_px: s, o_mm: o }),
+            None => preset_shifts_excluded.push(s),
+        }
+    }
+    let mut tilde = Vec::new();
+    let mut tilde_excluded_mm = Vec::new();
+    for &o in &distances_mm {
+        let s_t = refocus::shift_x0_px(&p, o)?;
+        let pick = sharpest_of_stack(&stack, PAPER_FROM_LIGHTFIELD * s_t, cfg.method, cfg.measure)?;
+        match distance_of_pick(&distances_mm, pick.index, pick.refined_index) {
+            Some(om) => tilde.push(TildeMeasurement {
+                o_true_mm: o,
+                o_measured_mm: om,
+            }),
+            None => tilde_excluded_mm.push(o),
+        }
+    }
+    search_s += t.elapsed().as_secs_f64();
+    Ok(SetupMeasurement {
+        name: name.to_string(),
+        params: p,
+        config: *cfg,
+        distances_mm,
+        measured_shifts,
+        shift_at_range_edge,
+        measured_distances,
+        preset_shifts_excluded,
+        tilde,
+        tilde_excluded_mm,
+        render_s,
+        search_s,
+    })
+}

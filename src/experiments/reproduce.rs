@@ -1,0 +1,454 @@
+//! `plenosim reproduce`: the paper's Experiments I–V and Fig. 5 end to end.
+//!
+//! 1. Build the setups ([`super::setups`]) and write their tables (`setups.md`).
+//! 2. Experiment I per setup ([`super::exp1`], ray tracing).
+//! 3. Render + decode + search per setup ([`super::measure`]).
+//! 4. Evaluate Experiments II–V ([`super::exp2`] … [`super::exp5`]) and Fig. 5 ([`super::fig5`]) on
+//!    the measurements, and write `REPORT.md` ([`super::summary`]).
+//!
+//! **Restart.** The expensive results (Experiment I per setup, the measurement per setup) are cached
+//! as JSON under `DIR/cache/`, keyed by a SHA-256 of everything they depend on (setup, sensor,
+//! microlens count, settings, a format version): a restarted run loads them instead of
+//! recomputing; the evaluation of II–V and the report take well under a second and are rewritten.
+//! A setup that cannot be built or measured is reported and skipped; the others still run.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use serde::Serialize;
+use sha2::{Digest, Sha256};
+
+use super::exp1::{self, Exp1Report, Exp1Setup};
+use super::exp2::{self, Exp2Report, Exp2Setup};
+use super::exp3::{self, ErrReport, Exp3Setup};
+use super::exp4::{self, Exp4Setup};
+use super::exp5::{self, Exp5Report, Exp5Setup};
+use super::fig5::{self, Fig5Report};
+use super::measure::{measure_setup, MeasureConfig, SetupMeasurement};
+use super::report::{self, fmt_opt, fmt_sig, Table};
+use super::setups::{build_setup, find_setup, invalid, setup_table_md, HarnessError, SETUPS};
+use super::summary::{write_report_md, ReproduceSummary};
+use crate::camera::Sensor;
+use crate::model::pertuz::FitOptions;
+use crate::model::refocus;
+
+/// Version of the cached formats; bump when a cached result's meaning changes.
+const CACHE_VERSION: u32 = 1;
+
+/// Run scale.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Scale {
+    /// `paper-small` sensor (43 microlenses), low spp, two setups (Sironar and Batis, finite).
+    Quick,
+    /// Paper scale: `paper` sensor (129 microlenses), all setups.
+    Full,
+}
+
+/// What to run.
+#[derive(Debug, Clone, Serialize)]
+pub struct ReproduceOptions {
+    /// Scale (defaults below).
+    pub scale: Scale,
+    /// Setup names; empty: the scale's default set.
+    pub setups: Vec<String>,
+    /// Output directory.
+    pub out_dir: PathBuf,
+    /// Directory of the lens files.
+    pub lenses_dir: PathBuf,
+    /// Sensor preset name.
+    pub sensor: String,
+    /// Microlenses across.
+    pub microlenses: u32,
+    /// Measurement settings.
+    pub measure: MeasureConfig,
+    /// Experiment I rays per microlens along each axis.
+    pub exp1_rays_per_lens: u32,
+}
+
+impl ReproduceOptions {
+    /// The defaults of `scale`.
+    pub fn new(scale: Scale, out_dir: PathBuf, lenses_dir: PathBuf) -> Self {
+        match scale {
+            Scale::Quick => Self {
+                scale,
+                setups: vec!["sironar".into(), "batis".into()],
+                out_dir,
+                lenses_dir,
+                sensor: "paper-small".into(),
+                microlenses: 43,
+                measure: MeasureConfig::quick(),
+                exp1_rays_per_lens: 4,
+            },
+            Scale::Full => Self {
+                scale,
+                setups: SETUPS.iter().map(|s| s.name.to_string()).collect(),
+                out_dir,
+                lenses_dir,
+                sensor: "paper".into(),
+                microlenses: 129,
+                measure: MeasureConfig::full(),
+                exp1_rays_per_lens: 4,
+            },
+        }
+    }
+}
+
+/// A setup that was skipped, and why.
+#[derive(Debug, Clone, Serialize)]
+pub struct SkippedSetup {
+    /// Setup name.
+    pub name: String,
+    /// The error.
+    pub reason: String,
+}
+
+/// What a run produced.
+#[derive(Debug, Clone, Serialize)]
+pub struct ReproduceResult {
+    /// `DIR/REPORT.md`.
+    pub report_md: PathBuf,
+    /// Measurements per setup (paper sign).
+    pub measurements: Vec<SetupMeasurement>,
+    /// Experiment I.
+    pub exp1: Option<Exp1Report>,
+    /// Experiment II.
+    pub exp2: Option<Exp2Report>,
+    /// Experiment III.
+    pub exp3: Option<ErrReport>,
+    /// Experiment IV.
+    pub exp4: Option<ErrReport>,
+    /// Experiment V.
+    pub exp5: Option<Exp5Report>,
+    /// Fig. 5.
+    pub fig5: Option<Fig5Report>,
+    /// Setups skipped.
+    pub skipped: Vec<SkippedSetup>,
+    /// Results loaded from the cache (e.g. `measure:sironar`).
+    pub cached: Vec<String>,
+    /// Wall time of the run (s).
+    pub wall_s: f64,
+}
+
+fn hash_key(parts: &impl Serialize) -> Result<String, HarnessError> {
+    let json = serde_json::to_string(parts)
+        .map_err(|e| invalid("cache key", e.to_string()))?;
+    let digest = Sha256::digest(json.as_bytes());
+    Ok(digest.iter().take(8).map(|b| format!("{b:02x}")).collect())
+}
+
+fn load_cached<T: serde::de::DeserializeOwned>(path: &Path) -> Option<T> {
+    let text = std::fs::read_to_string(path).ok()?;
+    serde_json::from_str(&text).ok()
+}
+
+fn store_cached<T: Serialize>(path: &Path, v: &T) -> Result<(), HarnessError> {
+    let json = serde_json::to_vec_pretty(v).map_err(|e| invalid(path.display().to_string(), e.to_string()))?;
+    report::write_atomic(path, &json)?;
+    Ok(())
+}
+
+/// Runs everything; `progress` receives one line per step.
+pub fn reproduce(
+    opts: &ReproduceOptions,
+    progress: &dyn Fn(&str),
+) -> Result<ReproduceResult, HarnessError> {
+    let t0 = Instant::now();
+    let out = &opts.out_dir;
+    let cache = out.join("cache");
+    report::ensure_dir(&cache)?;
+    let sensor = Sensor::preset(&opts.sensor).map_err(|source| HarnessError::Camera {
+        setup: "(sensor)".into(),
+        source,
+    })?;
+    if opts.setups.is_empty() {
+        return Err(invalid("--setup", "no setups selected"));
+    }
+    let specs = opts
+        .setups
+        .iter()
+        .map(|n| find_setup(n))
+        .collect::<Result<Vec<_>, _>>()?;
+
+    // 1. Setups.
+    progress("[setups] designing cameras");
+    let mut built = Vec::new();
+    let mut skipped = Vec::new();
+    let mut setups_md = String::from("# Setups\n\nDesigned by the SPC design assistant (layout of the paper's Tables A10/A11).\n\n");
+    for spec in &specs {
+        match build_setup(spec, &opts.lenses_dir, sensor, opts.microlenses) {
+            Ok(b) => {
+                setups_md.push_str(&setup_table_md(&b));
+                built.push(b);
+            }
+            Err(e) => {
+                progress(&format!("[setups] {}: skipped: {e}", spec.name));
+                skipped.push(SkippedSetup {
+                    name: spec.name.to_string(),
+                    reason: e.to_string(),
+                });
+            }
+        }
+    }
+    let setups_md_path = out.join("setups.md");
+    report::write_atomic(&setups_md_path, setups_md.as_bytes())?;
+
+    // 2. Experiment I.
+    let mut cached = Vec::new();
+    let mut e1 = Vec::new();
+    for b in &built {
+        let key = hash_key(&(CACHE_VERSION, "exp1", &b.spec, sensor, opts.microlenses, opts.exp1_rays_per_lens))?;
+        let path = cache.join(format!("exp1-{}-{key}.json", b.spec.name));
+        if let Some(r) = load_cached::<Exp1Setup>(&path) {
+            progress(&format!("[exp I] {}: cached", b.spec.name));
+            cached.push(format!("exp1:{}", b.spec.name));
+            e1.push(r);
+            continue;
+        }
+        progress(&format!("[exp I] {}: tracing", b.spec.name));
+        match exp1::analyse(b, opts.exp1_rays_per_lens) {
+            Ok(r) => {
+                store_cached(&path, &r)?;
+                e1.push(r);
+            }
+            Err(e) => progress(&format!("[exp I] {}: failed: {e}", b.spec.name)),
+        }
+    }
+    let exp1 = if e1.is_empty() {
+        None
+    } else {
+        Some(exp1::run(out, &e1)?)
+    };
+
+    // 3. Measurements.
+    let mut measurements = Vec::new();
+    for (q, b) in built.iter().enumerate() {
+        let key = hash_key(&(CACHE_VERSION, "measure", &b.spec, sensor, opts.microlenses, &opts.measure))?;
+        let path = cache.join(format!("measure-{}-{key}.json", b.spec.name));
+        if let Some(m) = load_cached::<SetupMeasurement>(&path) {
+            progress(&format!("[exp II] {}: cached", b.spec.name));
+            cached.push(format!("measure:{}", b.spec.name));
+            measurements.push(m);
+            continue;
+        }
+        let tag = format!("[exp II {}/{}]", q + 1, built.len());
+        let t = Instant::now();
+        match measure_setup(b, &opts.measure, &|line| progress(&format!("{tag} {line}"))) {
+            Ok(m) => {
+                progress(&format!("{tag} {}: done in {:.1} s", b.spec.name, t.elapsed().as_secs_f64()));
+                store_cached(&path, &m)?;
+                measurements.push(m);
+            }
+            Err(e) => {
+                progress(&format!("{tag} {}: failed: {e}", b.spec.name));
+                skipped.push(SkippedSetup {
+                    name: b.spec.name.to_string(),
+                    reason: format!("measurement: {e}"),
+                });
+            }
+        }
+    }
+
+    // 4. Evaluation.
+    progress("[exp II–V, Fig. 5] evaluating and writing the report");
+    let fig5 = Some(fig5::run(&out.join("fig5"))?);
+    let (mut exp2, mut exp3, mut exp4, mut exp5) = (None, None, None, None);
+    if !measurements.is_empty() {
+        let s2: Vec<Exp2Setup> = measurements
+            .iter()
+            .map(|m| Exp2Setup {
+                name: m.name.clone(),
+                camera: m.params,
+                measured_shifts: m.measured_shifts.clone(),
+                measured_distances: m.measured_distances.clone(),
+            })
+            .collect();
+        exp2 = Some(exp2::run(&out.join("exp2"), &s2)?);
+        let s3: Vec<Exp3Setup> = measurements
+            .iter()
+            .map(|m| Exp3Setup {
+                name: m.name.clone(),
+                camera: m.params,
+                measured_shifts: m.measured_shifts.clone(),
+            })
+            .collect();
+        exp3 = Some(exp3::run(&out.join("exp3"), &s3)?);
+        let s4: Vec<Exp4Setup> = measurements
+            .iter()
+            .map(|m| Exp4Setup {
+                name: m.name.clone(),
+                camera: m.params,
+                measurements: m.tilde.clone(),
+            })
+            .collect();
+        exp4 = Some(exp4::run(&out.join("exp4"), &s4)?);
+        let s5: Vec<Exp5Setup> = measurements
+            .iter()
+            .map(|m| Exp5Setup {
+                name: m.name.clone(),
+                camera: m.params,
+                data: m.measured_shifts.clone(),
+            })
+            .collect();
+        exp5 = Some(exp5::run(&out.join("exp5"), &s5, &FitOptions::default())?);
+    }
+
+    let mut extra = Vec::new();
+    extra.push((
+        "Setups".to_string(),
+        format!(
+            "[Camera tables]({}) (sensor `{}`, {} microlenses across).{}",
+            report::rel_link(&setups_md_path, out),
+            opts.sensor,
+            opts.microlenses,
+            if skipped.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    "\n\nSkipped: {}",
+                    skipped
+                        .iter()
+                        .map(|s| format!("`{}` ({})", s.name, s.reason))
+                        .collect::<Vec<_>>()
+                        .join("; ")
+                )
+            }
+        ),
+    ));
+    if let Some(r) = &exp1 {
+        extra.push(("Experiment I: MICs and the exit pupil".to_string(), exp1_section(r, out)?));
+    }
+    if !measurements.is_empty() {
+        extra.push((
+            "Measurement details".to_string(),
+            measurement_section(&measurements, opts)?,
+        ));
+    }
+    let wall_s = t0.elapsed().as_secs_f64();
+    extra.push((
+        "Run".to_string(),
+        format!(
+            "Wall time {wall_s:.1} s; loaded from cache: {}.",
+            if cached.is_empty() {
+                "nothing".to_string()
+            } else {
+                cached.join(", ")
+            }
+        ),
+    ));
+    let summary = ReproduceSummary {
+        title: format!(
+            "plenosim reproduce --{}",
+            match opts.scale {
+                Scale::Quick => "quick",
+                Scale::Full => "full",
+            }
+        ),
+        fig5: fig5.as_ref(),
+        exp2: exp2.as_ref(),
+        exp3: exp3.as_ref(),
+        exp4: exp4.as_ref(),
+        exp5: exp5.as_ref(),
+        extra_sections: extra,
+    };
+    let report_md = write_report_md(out, &summary)?;
+    Ok(ReproduceResult {
+        report_md,
+        measurements,
+        exp1,
+        exp2,
+        exp3,
+        exp4,
+        exp5,
+        fig5,
+        skipped,
+        cached,
+        wall_s,
+    })
+}
+
+fn exp1_section(r: &Exp1Report, out: &Path) -> Result<String, HarnessError> {
+    let mut t = Table::new(
+        "exp1_summary",
+        &[
+            "setup",
+            "X paraxial (mm)",
+            "min blur 25% / 50% / 100% (mm)",
+            "mean crossing 100% (mm)",
+            "var crossing 100% (mm²)",
+        ],
+    );
+    for s in &r.setups {
+        let mb: Vec<String> = s.subsets.iter().map(|c| fmt_sig(c.min_blur_z_mm, 4)).collect();
+        let all = s.subsets.last();
+        t.push(vec![
+            s.name.clone(),
+            fmt_sig(s.x_paraxial_mm, 4),
+            mb.join(" / "),
+            fmt_opt(all.map(|c| c.mean_crossing_z_mm), 4),
+            fmt_opt(all.map(|c| c.var_crossing_mm2), 3),
+        ])?;
+    }
+    Ok(format!(
+        "Positions from H_cam (+ toward the sensor); H_cam itself is at 0. The paper shows the same \
+         quantities in Fig. 11 (no numbers published): the rays converge near the exit pupil, the \
+         closer the nearer the microlenses are to the axis.\n\n[summary]({}) · [data]({})\n\n![Exp. I]({})\n\n{}",
+        report::rel_link(&r.md_path, out),
+        report::rel_link(&r.csv_path, out),
+        report::rel_link(&r.png_path, out),
+        t.to_markdown()
+    ))
+}
+
+fn measurement_section(
+    ms: &[SetupMeasurement],
+    opts: &ReproduceOptions,
+) -> Result<String, HarnessError> {
+    let mut t = Table::new(
+        "measurement",
+        &[
+            "setup",
+            "distances (mm)",
+            "max |S_meas − S(o)| (px)",
+            "searches at range edge",
+            "preset shifts excluded",
+            "Exp. IV points excluded",
+            "render (s)",
+            "search (s)",
+        ],
+    );
+    for m in ms {
+        let max_ds = m
+            .measured_shifts
+            .iter()
+            .filter_map(|p| refocus::shift_px(&m.params, p.o_mm).ok().map(|s| (p.s_px - s).abs()))
+            .fold(0.0, f64::max);
+        t.push(vec![
+            m.name.clone(),
+            format!(
+                "{:.1} … {:.1} ({})",
+                m.distances_mm.first().copied().unwrap_or(f64::NAN),
+                m.distances_mm.last().copied().unwrap_or(f64::NAN),
+                m.distances_mm.len()
+            ),
+            fmt_sig(max_ds, 3),
+            m.shift_at_range_edge.iter().filter(|e| **e).count().to_string(),
+            m.preset_shifts_excluded.len().to_string(),
+            m.tilde_excluded_mm.len().to_string(),
+            format!("{:.1}", m.render_s),
+            format!("{:.1}", m.search_s),
+        ])?;
+    }
+    let c = &opts.measure;
+    Ok(format!(
+        "Star images at {} spp (white image {} spp), {} distances chosen for |S| ≤ {} px, {} preset \
+         shifts; refocusing `{}`, focus measure `{}`. Shifts in the paper's sign.\n\n{}",
+        c.spp,
+        c.white_spp,
+        c.n_distances,
+        c.max_abs_shift_px,
+        c.n_preset_shifts,
+        c.method,
+        c.measure.name(),
+        t.to_markdown()
+    ))
+}
