@@ -10,7 +10,13 @@ use plenosim::experiments::setups::{build_setup, find_setup};
 fn back_projected_mic_rays_converge_at_the_exit_pupil() {
     let lenses = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("lenses");
     for name in ["batis", "sironar-inf", "pentax"] {
-        let s = build_setup(find_setup(name).unwrap(), &lenses, Sensor::preset("paper-small").unwrap(), 43).unwrap();
+        let s = build_setup(
+            find_setup(name).unwrap(),
+            &lenses,
+            Sensor::preset("paper-small").unwrap(),
+            43,
+        )
+        .unwrap();
         let r = analyse(&s, 4).unwrap();
         let inner = r.subsets[0];
         println!(
@@ -18,11 +24,28 @@ fn back_projected_mic_rays_converge_at_the_exit_pupil() {
             r.x_paraxial_mm, inner.min_blur_z_mm, inner.mean_crossing_z_mm, inner.var_crossing_mm2,
             r.subsets[2].min_blur_z_mm, r.subsets[2].mean_crossing_z_mm, r.n_mics, r.n_microlenses, r.mean_mic_spread_px
         );
-        assert_eq!(r.n_mics, r.n_microlenses, "{name}: every microlens gets a MIC");
+        assert_eq!(
+            r.n_mics, r.n_microlenses,
+            "{name}: every microlens gets a MIC"
+        );
         // Within 2 % of f_M of the paraxial exit pupil.
         let tol = 0.02 * r.f_main_mm;
-        assert!((inner.min_blur_z_mm - r.x_paraxial_mm).abs() < tol, "{name}: min blur {} vs X {}", inner.min_blur_z_mm, r.x_paraxial_mm);
-        assert!((inner.mean_crossing_z_mm - r.x_paraxial_mm).abs() < tol, "{name}: mean crossing {} vs X {}", inner.mean_crossing_z_mm, r.x_paraxial_mm);
-        assert!(r.mean_mic_spread_px < 0.5, "{name}: MIC spread {} px", r.mean_mic_spread_px);
+        assert!(
+            (inner.min_blur_z_mm - r.x_paraxial_mm).abs() < tol,
+            "{name}: min blur {} vs X {}",
+            inner.min_blur_z_mm,
+            r.x_paraxial_mm
+        );
+        assert!(
+            (inner.mean_crossing_z_mm - r.x_paraxial_mm).abs() < tol,
+            "{name}: mean crossing {} vs X {}",
+            inner.mean_crossing_z_mm,
+            r.x_paraxial_mm
+        );
+        assert!(
+            r.mean_mic_spread_px < 0.5,
+            "{name}: MIC spread {} px",
+            r.mean_mic_spread_px
+        );
     }
 }

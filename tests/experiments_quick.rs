@@ -17,32 +17,84 @@ fn quick_run_measures_the_models() {
 
     // Sign: the nearest target (o < o_f) has S > 0, the farthest S < 0 (paper convention).
     for m in &r.measurements {
-        let first = m.measured_shifts.iter().min_by(|a, b| a.o_mm.total_cmp(&b.o_mm)).unwrap();
-        let last = m.measured_shifts.iter().max_by(|a, b| a.o_mm.total_cmp(&b.o_mm)).unwrap();
-        assert!(first.s_px > 0.2 && last.s_px < -0.2, "{}: {first:?} {last:?}", m.name);
+        let first = m
+            .measured_shifts
+            .iter()
+            .min_by(|a, b| a.o_mm.total_cmp(&b.o_mm))
+            .unwrap();
+        let last = m
+            .measured_shifts
+            .iter()
+            .max_by(|a, b| a.o_mm.total_cmp(&b.o_mm))
+            .unwrap();
+        assert!(
+            first.s_px > 0.2 && last.s_px < -0.2,
+            "{}: {first:?} {last:?}",
+            m.name
+        );
         for p in &m.measured_shifts {
             let s = refocus::shift_px(&m.params, p.o_mm).unwrap();
-            println!("{}: o {:.1} mm S_meas {:+.4} S(o) {:+.4} diff {:+.4}", m.name, p.o_mm, p.s_px, s, p.s_px - s);
+            println!(
+                "{}: o {:.1} mm S_meas {:+.4} S(o) {:+.4} diff {:+.4}",
+                m.name,
+                p.o_mm,
+                p.s_px,
+                s,
+                p.s_px - s
+            );
         }
     }
+    // Every check is evaluated and printed before the test fails, so one run shows all numbers.
+    let mut failures = Vec::new();
     let e2 = r.exp2.as_ref().unwrap();
     for row in &e2.rows {
         let mean = row.shift.mean.unwrap();
-        println!("{}: mean |ΔS| {mean:.4} px, max {:.4}; mean |Δo|/o {:.4} %", row.name, row.shift.max.unwrap(), row.distance_rel.mean.unwrap_or(f64::NAN) * 100.0);
-        assert!(mean < 0.05, "{}: mean |S_meas − S(o)| = {mean} px", row.name);
+        println!(
+            "{}: mean |ΔS| {mean:.4} px, max {:.4}; mean |Δo|/o {:.4} %",
+            row.name,
+            row.shift.max.unwrap(),
+            row.distance_rel.mean.unwrap_or(f64::NAN) * 100.0
+        );
+        if mean >= 0.05 {
+            failures.push(format!("{}: mean |S_meas − S(o)| = {mean} px", row.name));
+        }
     }
-    for (label, rep) in [("III", r.exp3.as_ref().unwrap()), ("IV", r.exp4.as_ref().unwrap())] {
+    for (label, rep) in [
+        ("III", r.exp3.as_ref().unwrap()),
+        ("IV", r.exp4.as_ref().unwrap()),
+    ] {
         for row in &rep.rows {
-            println!("Exp. {label} {}: n {} excl {} mean |ΔERR| {:?}", row.name, row.stats.n, row.stats.n_excluded, row.stats.mean);
-            assert!(row.stats.n >= 3, "Exp. {label} {}: only {} points", row.name, row.stats.n);
+            println!(
+                "Exp. {label} {}: n {} excl {} mean |ΔERR| {:?}",
+                row.name, row.stats.n, row.stats.n_excluded, row.stats.mean
+            );
+            assert!(
+                row.stats.n >= 3,
+                "Exp. {label} {}: only {} points",
+                row.name,
+                row.stats.n
+            );
             let mean = row.stats.mean.unwrap();
-            assert!(mean < 0.01, "Exp. {label} {}: mean |ERR_meas − ERR_model| = {mean}", row.name);
+            if mean >= 0.01 {
+                failures.push(format!(
+                    "Exp. {label} {}: mean |ERR_meas − ERR_model| = {mean}",
+                    row.name
+                ));
+            }
         }
     }
     for row in &r.exp5.as_ref().unwrap().rows {
         let (p, o) = (row.pertuz_rmse_mm, row.ours_rmse_mm.unwrap());
-        println!("Exp. V {}: RMSE Pertuz {p:?} Eq. 32 {o:.3} fitted {:.3}", row.name, row.fitted.rmse_mm);
-        assert!(p.is_none_or(|p| o < p), "{}: Eq. 32 RMSE {o} not below Pertuz {p:?}", row.name);
+        println!(
+            "Exp. V {}: RMSE Pertuz {p:?} Eq. 32 {o:.3} fitted {:.3}",
+            row.name, row.fitted.rmse_mm
+        );
+        if !p.is_none_or(|p| o < p) {
+            failures.push(format!(
+                "{}: Eq. 32 RMSE {o} not below Pertuz {p:?}",
+                row.name
+            ));
+        }
     }
     let report = std::fs::read_to_string(&r.report_md).unwrap();
     assert!(report.contains("Experiment I") && report.contains("Table 2"));
@@ -50,7 +102,20 @@ fn quick_run_measures_the_models() {
 
     // Restart: everything expensive comes from the cache.
     let again = reproduce(&opts, &|_| {}).unwrap();
-    assert!(again.cached.contains(&"measure:sironar".to_string()), "{:?}", again.cached);
-    assert!(again.cached.contains(&"exp1:batis".to_string()), "{:?}", again.cached);
+    assert!(
+        again.cached.contains(&"measure:sironar".to_string()),
+        "{:?}",
+        again.cached
+    );
+    assert!(
+        again.cached.contains(&"exp1:batis".to_string()),
+        "{:?}",
+        again.cached
+    );
     assert_eq!(again.measurements, r.measurements);
+    assert!(
+        failures.is_empty(),
+        "model checks failed:\n{}",
+        failures.join("\n")
+    );
 }

@@ -158,7 +158,12 @@ pub fn analyse(setup: &BuiltSetup, rays_per_lens: u32) -> Result<Exp1Setup, Harn
         .and_then(|r| r.t_at_z(placed.front_z_mm).map(|t| r.at(t).x))
         .map(|x| x / u_small)
         .filter(|k| k.is_finite() && k.abs() > 1e-9)
-        .ok_or_else(|| invalid(format!("{name}: experiment I"), "axial ray from the stop centre does not reach the MLA"))?;
+        .ok_or_else(|| {
+            invalid(
+                format!("{name}: experiment I"),
+                "axial ray from the stop centre does not reach the MLA",
+            )
+        })?;
     let u_max = 1.05 * half_w / k.abs();
     let n = (rays_per_lens.max(1) * mla.count_x) as usize;
     let nl = mla.len();
@@ -204,7 +209,10 @@ pub fn analyse(setup: &BuiltSetup, rays_per_lens: u32) -> Result<Exp1Setup, Harn
     if rays.len() < 4 {
         return Err(invalid(
             format!("{name}: experiment I"),
-            format!("only {} microlenses received rays from the stop centre", rays.len()),
+            format!(
+                "only {} microlenses received rays from the stop centre",
+                rays.len()
+            ),
         ));
     }
     rays.sort_by(|a, b| a.0.total_cmp(&b.0));

@@ -3,8 +3,9 @@
 //! - **S for known o** (Exp. II, III, V): for every distance, the sharpest shift by line search
 //!   ([`search_shift`], variance of the Laplacian by default);
 //! - **o for preset S** (Exp. II, Eq. 7): every light field of the distance stack is refocused at
-//!   the preset shift and the sharpest picked ([`sharpest_of_stack`]); the parabola-refined stack
-//!   index is turned into a distance by linear interpolation of 1/o between neighbouring stack
+//!   the preset shift ([`sharpest_of_stack`]); each image's score is divided by its own best score
+//!   from the forward search, the best normalised score and its neighbours give a parabola-refined
+//!   stack index, turned into a distance by linear interpolation of 1/o between neighbouring stack
 //!   distances (S is close to linear in 1/o);
 //! - **o(S̃) for known o** (Exp. IV): as before, at the X = 0 shift S̃(o) of Eq. 9.
 //!
@@ -30,8 +31,8 @@ use serde::{Deserialize, Serialize};
 use super::exp4::TildeMeasurement;
 use super::setups::{invalid, BuiltSetup, HarnessError};
 use crate::lightfield::{
-    search_shift, sharpest_of_stack, DecodeOptions, Decoder, FocusMeasure, LightField,
-    PlanarImage, RefocusMethod, SearchOptions, ShiftRange,
+    search_shift, sharpest_of_stack, DecodeOptions, Decoder, FocusMeasure, LightField, PlanarImage,
+    RefocusMethod, SearchOptions, ShiftRange,
 };
 use crate::model::pertuz::ShiftDistance;
 use crate::model::{refocus, SpcParams};
@@ -143,15 +144,15 @@ pub fn scene_z_mm(setup: &BuiltSetup, o_mm: f64) -> f64 {
 /// A Siemens star (4 spokes) at `o_mm`, large enough for its disc to cover the field of view.
 pub fn star_world(setup: &BuiltSetup, o_mm: f64) -> Result<World, HarnessError> {
     let p = &setup.params;
-    // Image distance of o from H_cam (thin lens) → object-side field width.
-    let i_mm = p.f_main_mm * o_mm / (o_mm - p.f_main_mm);
-    if !(i_mm.is_finite() && i_mm > 0.0) {
+    if !(o_mm.is_finite() && o_mm > p.f_main_mm) {
         return Err(invalid(
             format!("{}: star at {o_mm} mm", setup.spec.name),
             "no real image (o ≤ f_M)",
         ));
     }
-    let field_mm = setup.camera.sensor.width_mm() * o_mm / i_mm.min(p.d_mm);
+    // Same apparent size at every distance (projection through H onto the MLA at scale d/o), so
+    // the focus scores of different images are comparable.
+    let field_mm = setup.camera.sensor.width_mm() * o_mm / p.d_mm;
     let size = 1.2 * field_mm * std::f64::consts::SQRT_2;
     let z = scene_z_mm(setup, o_mm);
     let text = format!(
@@ -173,7 +174,13 @@ fn render_mono(
         tile_px: 32,
         ..RenderSettings::default()
     };
-    let img = render(&setup.camera, scene, &settings, &|_| {}, &AtomicBool::new(false))?;
+    let img = render(
+        &setup.camera,
+        scene,
+        &settings,
+        &|_| {},
+        &AtomicBool::new(false),
+    )?;
     Ok(to_planar_mono(&img))
 }
 
@@ -201,10 +208,45 @@ pub fn target_distances_mm(p: &SpcParams, cfg: &MeasureConfig) -> Result<Vec<f64
     Ok(o)
 }
 
-/// Distance of a refined stack index (linear in 1/o between neighbours), `None` at the ends.
-fn distance_of_pick(distances_mm: &[f64], index: usize, refined: f64) -> Option<f64> {
-    let n = distances_mm.len();
+/// The distance whose image is sharpest at light-field shift `shift_lf`. Each image's score is
+/// divided by its own best score (from the forward search), so images whose content scores higher
+/// at any focus do not win; the best normalised score and its neighbours give a parabola vertex
+/// (sub-index), turned into a distance linearly in 1/o. `None` when the best is an end of the stack.
+fn pick_distance(
+    stack: &[LightField],
+    best_scores: &[f64],
+    distances_mm: &[f64],
+    shift_lf: f64,
+    cfg: &MeasureConfig,
+) -> Result<Option<f64>, HarnessError> {
+    let pick = sharpest_of_stack(stack, shift_lf, cfg.method, cfg.measure)?;
+    let norm: Vec<f64> = pick
+        .scores
+        .iter()
+        .zip(best_scores)
+        .map(|(s, b)| if *b > 0.0 { s / b } else { 0.0 })
+        .collect();
+    let n = norm.len();
+    let index = (0..n)
+        .max_by(|&a, &b| norm[a].total_cmp(&norm[b]))
+        .unwrap_or(0);
     if index == 0 || index + 1 >= n {
+        return Ok(None);
+    }
+    let (fm, f0, fp) = (norm[index - 1], norm[index], norm[index + 1]);
+    let den = fm - 2.0 * f0 + fp;
+    let refined = if den < 0.0 {
+        index as f64 + (0.5 * (fm - fp) / den).clamp(-0.5, 0.5)
+    } else {
+        index as f64
+    };
+    Ok(distance_of_index(distances_mm, refined))
+}
+
+/// Distance of a fractional stack index (linear in 1/o between neighbours).
+fn distance_of_index(distances_mm: &[f64], refined: f64) -> Option<f64> {
+    let n = distances_mm.len();
+    if n < 2 {
         return None;
     }
     let lo = refined.floor().clamp(0.0, (n - 2) as f64) as usize;
@@ -259,6 +301,7 @@ pub fn measure_setup(
     let mut stack: Vec<LightField> = Vec::with_capacity(distances_mm.len());
     let mut measured_shifts = Vec::new();
     let mut shift_at_range_edge = Vec::new();
+    let mut best_scores = Vec::new();
     for (q, &o) in distances_mm.iter().enumerate() {
         progress(&format!(
             "{name}: star {}/{} at {o:.1} mm ({} spp)",
@@ -279,6 +322,7 @@ pub fn measure_setup(
             o_mm: o,
         });
         shift_at_range_edge.push(est.at_range_edge);
+        best_scores.push(est.score);
         stack.push(lf);
     }
 
@@ -293,8 +337,13 @@ pub fn measure_setup(
     let mut preset_shifts_excluded = Vec::new();
     for q in 0..np {
         let s = p_lo + (p_hi - p_lo) * q as f64 / (np - 1) as f64;
-        let pick = sharpest_of_stack(&stack, PAPER_FROM_LIGHTFIELD * s, cfg.method, cfg.measure)?;
-        match distance_of_pick(&distances_mm, pick.index, pick.refined_index) {
+        match pick_distance(
+            &stack,
+            &best_scores,
+            &distances_mm,
+            PAPER_FROM_LIGHTFIELD * s,
+            cfg,
+        )? {
             Some(o) => measured_distances.push(ShiftDistance { s_px: s, o_mm: o }),
             None => preset_shifts_excluded.push(s),
         }
@@ -303,8 +352,13 @@ pub fn measure_setup(
     let mut tilde_excluded_mm = Vec::new();
     for &o in &distances_mm {
         let s_t = refocus::shift_x0_px(&p, o)?;
-        let pick = sharpest_of_stack(&stack, PAPER_FROM_LIGHTFIELD * s_t, cfg.method, cfg.measure)?;
-        match distance_of_pick(&distances_mm, pick.index, pick.refined_index) {
+        match pick_distance(
+            &stack,
+            &best_scores,
+            &distances_mm,
+            PAPER_FROM_LIGHTFIELD * s_t,
+            cfg,
+        )? {
             Some(om) => tilde.push(TildeMeasurement {
                 o_true_mm: o,
                 o_measured_mm: om,

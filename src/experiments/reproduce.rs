@@ -33,7 +33,7 @@ use crate::model::pertuz::FitOptions;
 use crate::model::refocus;
 
 /// Version of the cached formats; bump when a cached result's meaning changes.
-const CACHE_VERSION: u32 = 1;
+const CACHE_VERSION: u32 = 2;
 
 /// Run scale.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -130,8 +130,7 @@ pub struct ReproduceResult {
 }
 
 fn hash_key(parts: &impl Serialize) -> Result<String, HarnessError> {
-    let json = serde_json::to_string(parts)
-        .map_err(|e| invalid("cache key", e.to_string()))?;
+    let json = serde_json::to_string(parts).map_err(|e| invalid("cache key", e.to_string()))?;
     let digest = Sha256::digest(json.as_bytes());
     Ok(digest.iter().take(8).map(|b| format!("{b:02x}")).collect())
 }
@@ -142,7 +141,8 @@ fn load_cached<T: serde::de::DeserializeOwned>(path: &Path) -> Option<T> {
 }
 
 fn store_cached<T: Serialize>(path: &Path, v: &T) -> Result<(), HarnessError> {
-    let json = serde_json::to_vec_pretty(v).map_err(|e| invalid(path.display().to_string(), e.to_string()))?;
+    let json = serde_json::to_vec_pretty(v)
+        .map_err(|e| invalid(path.display().to_string(), e.to_string()))?;
     report::write_atomic(path, &json)?;
     Ok(())
 }
@@ -196,7 +196,14 @@ pub fn reproduce(
     let mut cached = Vec::new();
     let mut e1 = Vec::new();
     for b in &built {
-        let key = hash_key(&(CACHE_VERSION, "exp1", &b.spec, sensor, opts.microlenses, opts.exp1_rays_per_lens))?;
+        let key = hash_key(&(
+            CACHE_VERSION,
+            "exp1",
+            &b.spec,
+            sensor,
+            opts.microlenses,
+            opts.exp1_rays_per_lens,
+        ))?;
         let path = cache.join(format!("exp1-{}-{key}.json", b.spec.name));
         if let Some(r) = load_cached::<Exp1Setup>(&path) {
             progress(&format!("[exp I] {}: cached", b.spec.name));
@@ -222,7 +229,14 @@ pub fn reproduce(
     // 3. Measurements.
     let mut measurements = Vec::new();
     for (q, b) in built.iter().enumerate() {
-        let key = hash_key(&(CACHE_VERSION, "measure", &b.spec, sensor, opts.microlenses, &opts.measure))?;
+        let key = hash_key(&(
+            CACHE_VERSION,
+            "measure",
+            &b.spec,
+            sensor,
+            opts.microlenses,
+            &opts.measure,
+        ))?;
         let path = cache.join(format!("measure-{}-{key}.json", b.spec.name));
         if let Some(m) = load_cached::<SetupMeasurement>(&path) {
             progress(&format!("[exp II] {}: cached", b.spec.name));
@@ -234,7 +248,11 @@ pub fn reproduce(
         let t = Instant::now();
         match measure_setup(b, &opts.measure, &|line| progress(&format!("{tag} {line}"))) {
             Ok(m) => {
-                progress(&format!("{tag} {}: done in {:.1} s", b.spec.name, t.elapsed().as_secs_f64()));
+                progress(&format!(
+                    "{tag} {}: done in {:.1} s",
+                    b.spec.name,
+                    t.elapsed().as_secs_f64()
+                ));
                 store_cached(&path, &m)?;
                 measurements.push(m);
             }
@@ -315,7 +333,10 @@ pub fn reproduce(
         ),
     ));
     if let Some(r) = &exp1 {
-        extra.push(("Experiment I: MICs and the exit pupil".to_string(), exp1_section(r, out)?));
+        extra.push((
+            "Experiment I: MICs and the exit pupil".to_string(),
+            exp1_section(r, out)?,
+        ));
     }
     if !measurements.is_empty() {
         extra.push((
@@ -378,7 +399,11 @@ fn exp1_section(r: &Exp1Report, out: &Path) -> Result<String, HarnessError> {
         ],
     );
     for s in &r.setups {
-        let mb: Vec<String> = s.subsets.iter().map(|c| fmt_sig(c.min_blur_z_mm, 4)).collect();
+        let mb: Vec<String> = s
+            .subsets
+            .iter()
+            .map(|c| fmt_sig(c.min_blur_z_mm, 4))
+            .collect();
         let all = s.subsets.last();
         t.push(vec![
             s.name.clone(),
@@ -420,7 +445,11 @@ fn measurement_section(
         let max_ds = m
             .measured_shifts
             .iter()
-            .filter_map(|p| refocus::shift_px(&m.params, p.o_mm).ok().map(|s| (p.s_px - s).abs()))
+            .filter_map(|p| {
+                refocus::shift_px(&m.params, p.o_mm)
+                    .ok()
+                    .map(|s| (p.s_px - s).abs())
+            })
             .fold(0.0, f64::max);
         t.push(vec![
             m.name.clone(),
@@ -431,7 +460,11 @@ fn measurement_section(
                 m.distances_mm.len()
             ),
             fmt_sig(max_ds, 3),
-            m.shift_at_range_edge.iter().filter(|e| **e).count().to_string(),
+            m.shift_at_range_edge
+                .iter()
+                .filter(|e| **e)
+                .count()
+                .to_string(),
             m.preset_shifts_excluded.len().to_string(),
             m.tilde_excluded_mm.len().to_string(),
             format!("{:.1}", m.render_s),

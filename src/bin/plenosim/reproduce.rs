@@ -36,7 +36,11 @@ pub struct ReproduceArgs {
 
 /// Runs the harness and prints a summary.
 pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
-    let scale = if args.quick { Scale::Quick } else { Scale::Full };
+    let scale = if args.quick {
+        Scale::Quick
+    } else {
+        Scale::Full
+    };
     let mut opts = ReproduceOptions::new(scale, args.out.clone(), args.lenses.clone());
     if !args.setups.is_empty() {
         opts.setups = args.setups.clone();
@@ -56,7 +60,10 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
     }
     if let Some(e2) = &r.exp2 {
         let f = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{v:.4}"));
-        println!("Exp. II   mean |S_meas − S(o)| = {} px (paper 0.008)", f(e2.shift_all.mean));
+        println!(
+            "Exp. II   mean |S_meas − S(o)| = {} px (paper 0.008)",
+            f(e2.shift_all.mean)
+        );
         println!(
             "Exp. II   mean |Δo|/o finite = {} %, infinite = {} % (paper 0.13 / 0.72)",
             f(e2.distance_rel_finite.mean.map(|v| v * 100.0)),
@@ -64,18 +71,26 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
         );
     }
     if let Some(e3) = &r.exp3 {
-        println!("Exp. III  mean |ΔERR_õ| = {} (paper 0.003)", e3.all.mean.map_or("–".into(), |v| format!("{v:.4}")));
+        println!(
+            "Exp. III  mean |ΔERR_õ| = {} (paper 0.003)",
+            e3.all.mean.map_or("–".into(), |v| format!("{v:.4}"))
+        );
     }
     if let Some(e4) = &r.exp4 {
-        println!("Exp. IV   mean |ΔERR_S̃| = {} (paper 0.004)", e4.all.mean.map_or("–".into(), |v| format!("{v:.4}")));
+        println!(
+            "Exp. IV   mean |ΔERR_S̃| = {} (paper 0.004)",
+            e4.all.mean.map_or("–".into(), |v| format!("{v:.4}"))
+        );
     }
     if let Some(e5) = &r.exp5 {
         for row in &e5.rows {
             println!(
                 "Exp. V    {:<14} RMSE Pertuz {} mm, Eq. 32 {} mm, fitted {:.3} mm",
                 row.name,
-                row.pertuz_rmse_mm.map_or("pole".into(), |v| format!("{v:.3}")),
-                row.ours_rmse_mm.map_or("pole".into(), |v| format!("{v:.3}")),
+                row.pertuz_rmse_mm
+                    .map_or("pole".into(), |v| format!("{v:.3}")),
+                row.ours_rmse_mm
+                    .map_or("pole".into(), |v| format!("{v:.3}")),
                 row.fitted.rmse_mm
             );
         }
