@@ -6,25 +6,11 @@
 use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use plenosim::lightfield::decode::{DecodeOptions, Decoder, Interpolation};
 use plenosim::lightfield::synthetic::{light_field_with_disparity, Texture};
-use plenosim::lightfield::{
-    search_shift, PlanarImage, RefocusMethod, Refocuser, SearchOptions, ShiftRange,
-};
+use plenosim::lightfield::{search_shift, PlanarImage, RefocusMethod, Refocuser, SearchOptions, ShiftRange};
 use rayon::prelude::*;
 
 fn star_lf(channels: usize) -> plenosim::lightfield::LightField {
-    light_field_with_disparity(
-        129,
-        9,
-        channels,
-        0.37,
-        Texture::Star {
-            spokes: 16,
-            r0_px: 12.0,
-        },
-        0.0,
-        1,
-    )
-    .unwrap()
+    light_field_with_disparity(129, 9, channels, 0.37, Texture::Star { spokes: 16, r0_px: 12.0 }, 0.0, 1).unwrap()
 }
 
 fn copy_baseline(c: &mut Criterion) {
@@ -33,9 +19,7 @@ fn copy_baseline(c: &mut Criterion) {
     let mut dst = vec![0.0f32; n];
     let mut g = c.benchmark_group("copy");
     g.throughput(Throughput::Bytes((n * 4) as u64));
-    g.bench_function("1 thread", |b| {
-        b.iter(|| dst.copy_from_slice(black_box(&src)))
-    });
+    g.bench_function("1 thread", |b| b.iter(|| dst.copy_from_slice(black_box(&src))));
     g.bench_function("rayon", |b| {
         b.iter(|| {
             dst.par_chunks_mut(1 << 16)
@@ -68,15 +52,10 @@ fn search(c: &mut Criterion) {
     let mut g = c.benchmark_group("shift search -1..1 RGB");
     g.sample_size(10);
     for method in RefocusMethod::ALL {
-        let opts = SearchOptions {
-            method,
-            ..SearchOptions::new(ShiftRange::new(-1.0, 1.0).unwrap())
-        };
+        let opts = SearchOptions { method, ..SearchOptions::new(ShiftRange::new(-1.0, 1.0).unwrap()) };
         let n = search_shift(&lf, &opts).unwrap().evaluations;
         println!("search with {method}: {n} evaluations");
-        g.bench_function(method.name(), |b| {
-            b.iter(|| search_shift(black_box(&lf), &opts).unwrap())
-        });
+        g.bench_function(method.name(), |b| b.iter(|| search_shift(black_box(&lf), &opts).unwrap()));
     }
     g.finish();
 }
@@ -93,56 +72,28 @@ fn raw_and_white(rotation_rad: f64) -> (PlanarImage, PlanarImage) {
             let (u, v) = ((co * dx + s * dy) / p, (-s * dx + co * dy) / p);
             let (fu, fv) = ((u - u.round()) * p, (v - v.round()) * p);
             let r = fu.hypot(fv);
-            white[y * w + x] = (0.05
-                + if r < 4.4 {
-                    0.5 + 0.5 * (std::f64::consts::PI * r / 4.4).cos()
-                } else {
-                    0.0
-                }) as f32;
+            white[y * w + x] = (0.05 + if r < 4.4 { 0.5 + 0.5 * (std::f64::consts::PI * r / 4.4).cos() } else { 0.0 }) as f32;
         }
     }
-    let raw: Vec<f32> = (0..3)
-        .flat_map(|ch| white.iter().map(move |v| v * (0.3 + 0.2 * ch as f32)))
-        .collect();
-    (
-        PlanarImage::new(w, w, 3, raw).unwrap(),
-        PlanarImage::new(w, w, 1, white).unwrap(),
-    )
+    let raw: Vec<f32> = (0..3).flat_map(|ch| white.iter().map(move |v| v * (0.3 + 0.2 * ch as f32))).collect();
+    (PlanarImage::new(w, w, 3, raw).unwrap(), PlanarImage::new(w, w, 1, white).unwrap())
 }
 
 fn decode(c: &mut Criterion) {
     let mut g = c.benchmark_group("decode 1161x1161 RGB");
-    for (name, rot, interp) in [
-        ("exact", 0.0, Interpolation::Auto),
-        (
-            "bilinear (rotated 0.5°)",
-            0.5f64.to_radians(),
-            Interpolation::Auto,
-        ),
-    ] {
+    for (name, rot, interp) in
+        [("exact", 0.0, Interpolation::Auto), ("bilinear (rotated 0.5°)", 0.5f64.to_radians(), Interpolation::Auto)]
+    {
         let (raw, white) = raw_and_white(rot);
-        let dec = Decoder::from_white(
-            &white,
-            &DecodeOptions {
-                interpolation: interp,
-                ..Default::default()
-            },
-        )
-        .unwrap();
+        let dec = Decoder::from_white(&white, &DecodeOptions { interpolation: interp, ..Default::default() }).unwrap();
         let lf = dec.decode(&raw).unwrap();
-        println!(
-            "decode {name}: mode {:?}, light field {:?}",
-            dec.mode(),
-            dec.shape()
-        );
+        println!("decode {name}: mode {:?}, light field {:?}", dec.mode(), dec.shape());
         g.throughput(Throughput::Bytes(lf.bytes() as u64));
         g.bench_function(name, |b| b.iter(|| dec.decode(black_box(&raw)).unwrap()));
         if rot == 0.0 {
             g.sample_size(10);
             g.bench_function("calibrate from white (MIC detection)", |b| {
-                b.iter(|| {
-                    Decoder::from_white(black_box(&white), &DecodeOptions::default()).unwrap()
-                })
+                b.iter(|| Decoder::from_white(black_box(&white), &DecodeOptions::default()).unwrap())
             });
             g.sample_size(100);
         }

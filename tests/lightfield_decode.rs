@@ -35,11 +35,7 @@ fn g(a: i64, b: i64, du: f64, dv: f64) -> f64 {
 
 fn white_at(du: f64, dv: f64) -> f64 {
     let r = du.hypot(dv);
-    0.1 + if r < 4.4 {
-        0.5 + 0.5 * (std::f64::consts::PI * r / 4.4).cos()
-    } else {
-        0.0
-    }
+    0.1 + if r < 4.4 { 0.5 + 0.5 * (std::f64::consts::PI * r / 4.4).cos() } else { 0.0 }
 }
 
 fn images(t: &Truth) -> (PlanarImage, PlanarImage) {
@@ -53,10 +49,7 @@ fn images(t: &Truth) -> (PlanarImage, PlanarImage) {
             raw.push(w * g(a, b, du, dv) as f32);
         }
     }
-    (
-        PlanarImage::new(SIZE, SIZE, 1, raw).unwrap(),
-        PlanarImage::new(SIZE, SIZE, 1, white).unwrap(),
-    )
+    (PlanarImage::new(SIZE, SIZE, 1, raw).unwrap(), PlanarImage::new(SIZE, SIZE, 1, white).unwrap())
 }
 
 /// Max MIC error and the lattice index of light-field lens (0, 0).
@@ -77,17 +70,11 @@ fn check_mics(dec: &Decoder, t: &Truth) -> (f64, i64, i64) {
 
 #[test]
 fn regular_grid_on_pixel_centres_decodes_exactly() {
-    let t = Truth {
-        c0: [202.0, 202.0],
-        theta: 0.0,
-    };
+    let t = Truth { c0: [202.0, 202.0], theta: 0.0 };
     let (raw, white) = images(&t);
     let (lf, dec) = decode_raw(&raw, &white, &DecodeOptions::default()).unwrap();
     let g_ = dec.grid();
-    println!(
-        "grid: pitch {:.6} px, rotation {:.3e} rad, rms {:.2e} px",
-        g_.pitch_px, g_.rotation_rad, g_.rms_residual_px
-    );
+    println!("grid: pitch {:.6} px, rotation {:.3e} rad, rms {:.2e} px", g_.pitch_px, g_.rotation_rad, g_.rms_residual_px);
     assert_eq!(dec.mode(), ExtractionMode::Exact);
     assert_eq!((lf.n_k(), lf.n_l()), (9, 9));
     assert_eq!((lf.n_i(), lf.n_j()), (45, 45));
@@ -112,33 +99,17 @@ fn regular_grid_on_pixel_centres_decodes_exactly() {
 
 #[test]
 fn rotated_grid_recovers_mics_and_light_field_to_interpolation_accuracy() {
-    let t = Truth {
-        c0: [202.3, 201.6],
-        theta: 0.5f64.to_radians(),
-    };
+    let t = Truth { c0: [202.3, 201.6], theta: 0.5f64.to_radians() };
     let (raw, white) = images(&t);
-    for (interp, reach, tol) in [
-        (Interpolation::Auto, 3usize, 1e-3),
-        (Interpolation::Bicubic, 2, 1e-4),
-    ] {
-        let opts = DecodeOptions {
-            interpolation: interp,
-            ..Default::default()
-        };
+    for (interp, reach, tol) in [(Interpolation::Auto, 3usize, 1e-3), (Interpolation::Bicubic, 2, 1e-4)] {
+        let opts = DecodeOptions { interpolation: interp, ..Default::default() };
         let (lf, dec) = decode_raw(&raw, &white, &opts).unwrap();
         let g_ = dec.grid();
-        assert!(
-            (g_.rotation_rad - t.theta).abs() < 1e-4,
-            "rotation {}",
-            g_.rotation_rad
-        );
+        assert!((g_.rotation_rad - t.theta).abs() < 1e-4, "rotation {}", g_.rotation_rad);
         assert!((g_.pitch_px - PITCH).abs() < 1e-3, "pitch {}", g_.pitch_px);
         assert_ne!(dec.mode(), ExtractionMode::Exact);
         let (mic_err, a0, b0) = check_mics(&dec, &t);
-        println!(
-            "rotated grid ({interp:?}): max MIC error {mic_err:.2e} px, {} lenses",
-            g_.lenses_used
-        );
+        println!("rotated grid ({interp:?}): max MIC error {mic_err:.2e} px, {} lenses", g_.lenses_used);
         assert!(mic_err < 0.01, "{mic_err}");
         // Compare the views whose interpolation taps stay inside one microlens image.
         let mut worst: f64 = 0.0;
@@ -159,43 +130,23 @@ fn rotated_grid_recovers_mics_and_light_field_to_interpolation_accuracy() {
 
 #[test]
 fn mismatched_or_bad_inputs_fail_clearly() {
-    let t = Truth {
-        c0: [202.0, 202.0],
-        theta: 0.0,
-    };
+    let t = Truth { c0: [202.0, 202.0], theta: 0.0 };
     let (raw, white) = images(&t);
     let small = PlanarImage::new(200, 200, 1, vec![0.5; 40_000]).unwrap();
-    let e = decode_raw(&small, &white, &DecodeOptions::default())
-        .unwrap_err()
-        .to_string();
-    assert!(
-        e.contains("white image is 405×405") && e.contains("200×200"),
-        "{e}"
-    );
+    let e = decode_raw(&small, &white, &DecodeOptions::default()).unwrap_err().to_string();
+    assert!(e.contains("white image is 405×405") && e.contains("200×200"), "{e}");
     let dec = Decoder::from_white(&white, &DecodeOptions::default()).unwrap();
-    assert!(dec
-        .decode(&small)
-        .unwrap_err()
-        .to_string()
-        .contains("white image is"));
+    assert!(dec.decode(&small).unwrap_err().to_string().contains("white image is"));
     let mut nan = raw.clone();
     nan.data[1000] = f32::NAN;
     let e = dec.decode(&nan).unwrap_err().to_string();
     assert!(e.contains("raw image") && e.contains("not finite"), "{e}");
     let flat = PlanarImage::new(405, 405, 1, vec![1.0; 405 * 405]).unwrap();
-    let e = Decoder::from_white(&flat, &DecodeOptions::default())
+    let e = Decoder::from_white(&flat, &DecodeOptions::default()).unwrap_err().to_string();
+    assert!(e.contains("MIC"), "{e}");
+    let e = Decoder::from_white(&white, &DecodeOptions { views: Some(8), ..Default::default() })
         .unwrap_err()
         .to_string();
-    assert!(e.contains("MIC"), "{e}");
-    let e = Decoder::from_white(
-        &white,
-        &DecodeOptions {
-            views: Some(8),
-            ..Default::default()
-        },
-    )
-    .unwrap_err()
-    .to_string();
     assert!(e.contains("views"), "{e}");
     assert!(PlanarImage::new(10, 10, 1, vec![0.0; 99]).is_err());
 }

@@ -6,9 +6,7 @@ use plenosim::lightfield::{LightField, RefocusMethod, Refocuser};
 fn noise_lf(n_i: usize, n_j: usize, nv: usize, ch: usize, seed: u64) -> LightField {
     let mut s = seed;
     LightField::from_fn(n_i, n_j, nv, nv, ch, |_, _, _, _, _| {
-        s = s
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
+        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         (s >> 40) as f32 / (1u64 << 24) as f32
     })
     .unwrap()
@@ -42,16 +40,8 @@ fn refocus_at_zero_is_the_mean_of_the_views_exactly() {
     // The phase method is continuous at 0: a tiny shift differs from the mean only by round-off.
     let tiny = refocus(&lf, 1e-9, RefocusMethod::PhaseShift).unwrap();
     let zero = refocus(&lf, 0.0, RefocusMethod::PhaseShift).unwrap();
-    let d = tiny
-        .data
-        .iter()
-        .zip(&zero.data)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0f32, f32::max);
-    assert!(
-        d < 2e-5,
-        "phase refocus at 1e-9 px differs from the mean by {d}"
-    );
+    let d = tiny.data.iter().zip(&zero.data).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
+    assert!(d < 2e-5, "phase refocus at 1e-9 px differs from the mean by {d}");
 }
 
 #[test]
@@ -65,11 +55,7 @@ fn refocus_is_linear() {
         7,
         7,
         1,
-        a.data()
-            .iter()
-            .zip(b.data())
-            .map(|(x, y)| alpha * x + beta * y)
-            .collect(),
+        a.data().iter().zip(b.data()).map(|(x, y)| alpha * x + beta * y).collect(),
     )
     .unwrap();
     for method in RefocusMethod::ALL {
@@ -92,23 +78,15 @@ fn refocus_is_linear() {
 /// bilinear method only to its interpolation error. A wrong sign would blur instead.
 #[test]
 fn refocus_at_the_disparity_reproduces_the_texture() {
-    let t = |x: f64, y: f64| {
-        0.5 + 0.2 * (0.9 * x + 0.3 * y).sin() + 0.15 * (0.4 * x - 1.1 * y + 1.0).cos()
-    };
+    let t = |x: f64, y: f64| 0.5 + 0.2 * (0.9 * x + 0.3 * y).sin() + 0.15 * (0.4 * x - 1.1 * y + 1.0).cos();
     let (n, nv, d) = (64usize, 7usize, 0.43f64);
     let vc = 3.0;
     let lf = LightField::from_fn(n, n, nv, nv, 1, |_, i, j, k, l| {
-        t(
-            i as f64 - d * (k as f64 - vc),
-            j as f64 - d * (l as f64 - vc),
-        ) as f32
+        t(i as f64 - d * (k as f64 - vc), j as f64 - d * (l as f64 - vc)) as f32
     })
     .unwrap();
     let b = valid_border_px(&lf, d) + 2;
-    for (method, tol) in [
-        (RefocusMethod::PhaseShift, 2e-3),
-        (RefocusMethod::Bilinear, 5e-2),
-    ] {
+    for (method, tol) in [(RefocusMethod::PhaseShift, 2e-3), (RefocusMethod::Bilinear, 5e-2)] {
         let img = refocus(&lf, d, method).unwrap();
         let mut worst = 0.0f64;
         for j in b..n - b {
@@ -142,28 +120,15 @@ fn bilinear_edges_are_weight_normalised() {
 
 #[test]
 fn bad_shapes_and_shifts_fail_clearly() {
-    let e = LightField::new(10, 10, 4, 5, 1, vec![0.0; 10 * 10 * 20])
-        .unwrap_err()
-        .to_string();
+    let e = LightField::new(10, 10, 4, 5, 1, vec![0.0; 10 * 10 * 20]).unwrap_err().to_string();
     assert!(e.contains("odd"), "{e}");
-    let e = LightField::new(10, 10, 5, 5, 3, vec![0.0; 100])
-        .unwrap_err()
-        .to_string();
-    assert!(
-        e.contains("needs 7500 samples") && e.contains("buffer has 100"),
-        "{e}"
-    );
-    let e = LightField::new(0, 10, 5, 5, 1, vec![])
-        .unwrap_err()
-        .to_string();
+    let e = LightField::new(10, 10, 5, 5, 3, vec![0.0; 100]).unwrap_err().to_string();
+    assert!(e.contains("needs 7500 samples") && e.contains("buffer has 100"), "{e}");
+    let e = LightField::new(0, 10, 5, 5, 1, vec![]).unwrap_err().to_string();
     assert!(e.contains("zero"), "{e}");
     let lf = noise_lf(16, 16, 5, 1, 4);
     let r = Refocuser::new(&lf, RefocusMethod::PhaseShift);
-    assert!(r
-        .refocus(f64::NAN)
-        .unwrap_err()
-        .to_string()
-        .contains("not finite"));
+    assert!(r.refocus(f64::NAN).unwrap_err().to_string().contains("not finite"));
     assert!(r.refocus(9.0).unwrap_err().to_string().contains("shift"));
 }
 

@@ -2,8 +2,7 @@
 //! band-limited textures sampled at the exact shifted positions (independent of the library's
 //! own synthetic module).
 use plenosim::lightfield::{
-    search_shift, sharpest_of_stack, FocusMeasure, LightField, RefocusMethod, SearchOptions,
-    ShiftRange,
+    search_shift, sharpest_of_stack, FocusMeasure, LightField, RefocusMethod, SearchOptions, ShiftRange,
 };
 
 /// Sum of plane waves (frequencies ≤ 0.3 cycles/px), plus a smooth 16-spoke star near the centre.
@@ -29,10 +28,7 @@ fn texture(x: f64, y: f64) -> f64 {
 struct Lcg(u64);
 impl Lcg {
     fn uniform(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
+        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         ((self.0 >> 11) as f64 + 0.5) / (1u64 << 53) as f64
     }
     fn gauss(&mut self) -> f64 {
@@ -53,36 +49,15 @@ fn make_lf(n: usize, nv: usize, d: f64, sigma: f64, seed: u64) -> LightField {
     .unwrap()
 }
 
-const DISPARITIES: [f64; 13] = [
-    -1.0,
-    -0.8,
-    -2.0 / 3.0,
-    -0.45,
-    -1.0 / 3.0,
-    -0.12,
-    0.0,
-    0.0037,
-    0.21,
-    1.0 / 3.0 + 0.004,
-    0.55,
-    2.0 / 3.0,
-    0.93,
-];
+const DISPARITIES: [f64; 13] =
+    [-1.0, -0.8, -2.0 / 3.0, -0.45, -1.0 / 3.0, -0.12, 0.0, 0.0037, 0.21, 1.0 / 3.0 + 0.004, 0.55, 2.0 / 3.0, 0.93];
 
 fn max_error(method: RefocusMethod, measure: FocusMeasure, sigma: f64) -> f64 {
     let range = ShiftRange::new(-1.2, 1.2).unwrap();
     let mut worst: f64 = 0.0;
     for (n, &d) in DISPARITIES.iter().enumerate() {
         let lf = make_lf(129, 9, d, sigma, 17 + n as u64);
-        let est = search_shift(
-            &lf,
-            &SearchOptions {
-                method,
-                measure,
-                ..SearchOptions::new(range)
-            },
-        )
-        .unwrap();
+        let est = search_shift(&lf, &SearchOptions { method, measure, ..SearchOptions::new(range) }).unwrap();
         let err = est.shift_px - d;
         println!(
             "{method:>11} {measure:>19} σ={sigma:.2} D={d:+.4} → {:+.5} ± {:.5} (error {err:+.5}, {} evaluations)",
@@ -107,10 +82,7 @@ fn default_search_recovers_disparity_without_noise() {
 fn default_search_recovers_disparity_with_one_percent_noise() {
     let o = SearchOptions::new(ShiftRange::new(-1.0, 1.0).unwrap());
     let e = max_error(o.method, o.measure, 0.01);
-    assert!(
-        e <= 0.005,
-        "default search max error {e} px > 0.005 px at 1 % noise"
-    );
+    assert!(e <= 0.005, "default search max error {e} px > 0.005 px at 1 % noise");
 }
 
 /// Reports (not hides) the bilinear method's bias, and checks it is what makes the default better.
@@ -119,10 +91,7 @@ fn bilinear_bias_is_reported() {
     let e_bil = max_error(RefocusMethod::Bilinear, FocusMeasure::Laplacian, 0.0);
     println!("BILINEAR + variance of Laplacian: max |error| = {e_bil:.4} px over −1..1 px");
     let e_def = max_error(RefocusMethod::PhaseShift, FocusMeasure::Laplacian, 0.0);
-    assert!(
-        e_bil > e_def,
-        "bilinear error {e_bil} should exceed phase-shift error {e_def}"
-    );
+    assert!(e_bil > e_def, "bilinear error {e_bil} should exceed phase-shift error {e_def}");
 }
 
 #[test]
@@ -130,19 +99,11 @@ fn inverse_stack_search_picks_the_light_field_focused_at_the_shift() {
     let ds = [-0.3, -0.15, 0.0, 0.15, 0.3, 0.45];
     let stack: Vec<LightField> = ds.iter().map(|&d| make_lf(65, 7, d, 0.0, 3)).collect();
     for (want, &s) in ds.iter().enumerate() {
-        let pick = sharpest_of_stack(
-            &stack,
-            s,
-            RefocusMethod::PhaseShift,
-            FocusMeasure::Laplacian,
-        )
-        .unwrap();
+        let pick = sharpest_of_stack(&stack, s, RefocusMethod::PhaseShift, FocusMeasure::Laplacian).unwrap();
         assert_eq!(pick.index, want, "shift {s}: scores {:?}", pick.scores);
         assert!((pick.refined_index - want as f64).abs() < 0.5);
     }
-    assert!(
-        sharpest_of_stack(&[], 0.0, RefocusMethod::PhaseShift, FocusMeasure::Laplacian).is_err()
-    );
+    assert!(sharpest_of_stack(&[], 0.0, RefocusMethod::PhaseShift, FocusMeasure::Laplacian).is_err());
 }
 
 #[test]
@@ -157,8 +118,5 @@ fn empty_or_bad_ranges_fail_clearly() {
     let lf = make_lf(33, 5, 0.0, 0.0, 1);
     let mut o = SearchOptions::new(ShiftRange::new(-1.0, 1.0).unwrap());
     o.range.max_px = -2.0; // bypass the constructor: search_shift re-validates
-    assert!(search_shift(&lf, &o)
-        .unwrap_err()
-        .to_string()
-        .contains("empty"));
+    assert!(search_shift(&lf, &o).unwrap_err().to_string().contains("empty"));
 }

@@ -48,11 +48,7 @@ pub fn bias_study(
     for &method in methods {
         for &measure in measures {
             for (d, lf) in cases {
-                let opts = SearchOptions {
-                    method,
-                    measure,
-                    ..SearchOptions::new(range)
-                };
+                let opts = SearchOptions { method, measure, ..SearchOptions::new(range) };
                 let est = search_shift(lf, &opts)?;
                 rows.push(BiasRow {
                     method,
@@ -110,28 +106,16 @@ pub fn write_csv(rows: &[BiasRow], path: &Path) -> Result<(), LightFieldError> {
 pub fn write_chart(rows: &[BiasRow], path: &Path) -> Result<(), LightFieldError> {
     use plotters::prelude::*;
     let err = |e: &dyn std::fmt::Display| LightFieldError::file(path, e.to_string());
-    let xmin = rows
-        .iter()
-        .map(|r| r.disparity_px)
-        .fold(f64::INFINITY, f64::min);
-    let xmax = rows
-        .iter()
-        .map(|r| r.disparity_px)
-        .fold(f64::NEG_INFINITY, f64::max);
+    let xmin = rows.iter().map(|r| r.disparity_px).fold(f64::INFINITY, f64::min);
+    let xmax = rows.iter().map(|r| r.disparity_px).fold(f64::NEG_INFINITY, f64::max);
     let ymax = rows.iter().map(|r| r.error_px.abs()).fold(1e-3, f64::max) * 1.1;
     if !(xmin < xmax) {
-        return Err(LightFieldError::param(
-            "rows",
-            "need at least two disparities to chart",
-        ));
+        return Err(LightFieldError::param("rows", "need at least two disparities to chart"));
     }
     let root = BitMapBackend::new(path, (900, 560)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
     let mut chart = ChartBuilder::on(&root)
-        .caption(
-            "Shift-search error vs disparity (method × focus measure)",
-            ("sans-serif", 20),
-        )
+        .caption("Shift-search error vs disparity (method × focus measure)", ("sans-serif", 20))
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(60)
@@ -154,13 +138,8 @@ pub fn write_chart(rows: &[BiasRow], path: &Path) -> Result<(), LightFieldError>
         chart
             .draw_series(LineSeries::new(pts, color.stroke_width(2)))
             .map_err(|e| err(&e))?
-            .label(format!(
-                "{} / {} (max {:.4} px)",
-                s.method, s.measure, s.max_abs_error_px
-            ))
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
-            });
+            .label(format!("{} / {} (max {:.4} px)", s.method, s.measure, s.max_abs_error_px))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
     }
     chart
         .configure_series_labels()

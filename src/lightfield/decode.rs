@@ -16,8 +16,8 @@
 //!    and the rotation moves the outer samples by less than that, samples are copied exactly
 //!    (no interpolation); otherwise bilinear (or bicubic, Keys a = −0.5) interpolation of the
 //!    normalised raw image, with tap indices clamped to the image.
-use super::field::LightField;
 use super::image::PlanarImage;
+use super::field::LightField;
 use super::LightFieldError;
 use rayon::prelude::*;
 use rustfft::{num_complex::Complex, FftPlanner};
@@ -42,10 +42,7 @@ impl std::str::FromStr for Interpolation {
             "auto" => Ok(Self::Auto),
             "bilinear" => Ok(Self::Bilinear),
             "bicubic" => Ok(Self::Bicubic),
-            _ => Err(LightFieldError::param(
-                "interpolation",
-                format!("`{s}` is not one of auto, bilinear, bicubic"),
-            )),
+            _ => Err(LightFieldError::param("interpolation", format!("`{s}` is not one of auto, bilinear, bicubic"))),
         }
     }
 }
@@ -67,13 +64,7 @@ pub struct DecodeOptions {
 
 impl Default for DecodeOptions {
     fn default() -> Self {
-        Self {
-            white_floor: 0.05,
-            views: None,
-            interpolation: Interpolation::Auto,
-            snap_tolerance_px: 0.01,
-            pitch_hint_px: None,
-        }
+        Self { white_floor: 0.05, views: None, interpolation: Interpolation::Auto, snap_tolerance_px: 0.01, pitch_hint_px: None }
     }
 }
 
@@ -118,12 +109,7 @@ fn check_finite(img: &PlanarImage, what: &str) -> Result<(), LightFieldError> {
         let n = img.width * img.height;
         return Err(LightFieldError::shape(
             what,
-            format!(
-                "sample at x={}, y={}, channel {} is not finite",
-                (p % n) % img.width,
-                (p % n) / img.width,
-                p / n
-            ),
+            format!("sample at x={}, y={}, channel {} is not finite", (p % n) % img.width, (p % n) / img.width, p / n),
         ));
     }
     Ok(())
@@ -177,20 +163,13 @@ fn centroid(m: &[f32], w: usize, h: usize, start: [f64; 2], radius: f64) -> Opti
 }
 
 /// Estimates the first lattice vector from the autocorrelation of a central patch.
-fn lattice_vector(
-    m: &[f32],
-    w: usize,
-    h: usize,
-    hint: Option<f64>,
-) -> Result<[f64; 2], LightFieldError> {
+fn lattice_vector(m: &[f32], w: usize, h: usize, hint: Option<f64>) -> Result<[f64; 2], LightFieldError> {
     let mut p = 16usize;
     while p * 2 <= w.min(h) && p < 256 {
         p *= 2;
     }
     if p > w.min(h) {
-        return Err(LightFieldError::MicDetection(format!(
-            "white image {w}×{h} is too small (need ≥ 16×16)"
-        )));
+        return Err(LightFieldError::MicDetection(format!("white image {w}×{h} is too small (need ≥ 16×16)")));
     }
     let (ox, oy) = ((w - p) / 2, (h - p) / 2);
     let mut mean = 0.0f64;
@@ -200,16 +179,11 @@ fn lattice_vector(
         }
     }
     mean /= (p * p) as f64;
-    let hann: Vec<f64> = (0..p)
-        .map(|q| 0.5 - 0.5 * (std::f64::consts::TAU * q as f64 / p as f64).cos())
-        .collect();
+    let hann: Vec<f64> = (0..p).map(|q| 0.5 - 0.5 * (std::f64::consts::TAU * q as f64 / p as f64).cos()).collect();
     let mut buf: Vec<Complex<f64>> = (0..p * p)
         .map(|q| {
             let (x, y) = (q % p, q / p);
-            Complex::new(
-                (m[(oy + y) * w + ox + x] as f64 - mean) * hann[x] * hann[y],
-                0.0,
-            )
+            Complex::new((m[(oy + y) * w + ox + x] as f64 - mean) * hann[x] * hann[y], 0.0)
         })
         .collect();
     let mut planner = FftPlanner::<f64>::new();
@@ -227,18 +201,13 @@ fn lattice_vector(
         *b = t; // transposed; a second application restores the orientation
     };
     fft2(&mut buf, &fwd);
-    buf.iter_mut()
-        .for_each(|z| *z = Complex::new(z.norm_sqr(), 0.0));
+    buf.iter_mut().for_each(|z| *z = Complex::new(z.norm_sqr(), 0.0));
     fft2(&mut buf, &inv);
     let a0 = buf[0].re;
     if a0 <= 0.0 {
-        return Err(LightFieldError::MicDetection(
-            "white image centre patch is flat (no microlens images)".into(),
-        ));
+        return Err(LightFieldError::MicDetection("white image centre patch is flat (no microlens images)".into()));
     }
-    let at = |dx: i64, dy: i64| {
-        buf[(dy.rem_euclid(p as i64) as usize) * p + dx.rem_euclid(p as i64) as usize].re / a0
-    };
+    let at = |dx: i64, dy: i64| buf[(dy.rem_euclid(p as i64) as usize) * p + dx.rem_euclid(p as i64) as usize].re / a0;
     let lim = (p / 4) as i64;
     let mut best: Option<(f64, f64, i64, i64)> = None; // (radius, |angle|, dx, dy)
     for dy in -lim..=lim {
@@ -256,8 +225,7 @@ fn lattice_vector(
             if v < 0.2 {
                 continue;
             }
-            let is_max = (-1..=1)
-                .all(|ey| (-1..=1).all(|ex| (ex == 0 && ey == 0) || at(dx + ex, dy + ey) <= v));
+            let is_max = (-1..=1).all(|ey| (-1..=1).all(|ex| (ex == 0 && ey == 0) || at(dx + ex, dy + ey) <= v));
             if !is_max {
                 continue;
             }
@@ -273,23 +241,15 @@ fn lattice_vector(
     }
     let Some((_, _, dx, dy)) = best else {
         return Err(LightFieldError::MicDetection(
-            "no periodic microlens pattern found in the white image (autocorrelation has no peak)"
-                .into(),
+            "no periodic microlens pattern found in the white image (autocorrelation has no peak)".into(),
         ));
     };
     let sub = |m1: f64, c0: f64, p1: f64| {
         let den = m1 - 2.0 * c0 + p1;
-        if den < 0.0 {
-            0.5 * (m1 - p1) / den
-        } else {
-            0.0
-        }
+        if den < 0.0 { 0.5 * (m1 - p1) / den } else { 0.0 }
     };
     let c0 = at(dx, dy);
-    Ok([
-        dx as f64 + sub(at(dx - 1, dy), c0, at(dx + 1, dy)),
-        dy as f64 + sub(at(dx, dy - 1), c0, at(dx, dy + 1)),
-    ])
+    Ok([dx as f64 + sub(at(dx - 1, dy), c0, at(dx + 1, dy)), dy as f64 + sub(at(dx, dy - 1), c0, at(dx, dy + 1))])
 }
 
 /// Least-squares similarity lattice through `(a, b, centre)` samples; returns `(o, α, β)` with
@@ -351,9 +311,7 @@ pub fn detect_mics(white: &PlanarImage, opts: &DecodeOptions) -> Result<MicGrid,
     }
     let pitch0 = u[0].hypot(u[1]);
     if pitch0 < 3.0 {
-        return Err(LightFieldError::MicDetection(format!(
-            "estimated pitch {pitch0:.2} px is below 3 px"
-        )));
+        return Err(LightFieldError::MicDetection(format!("estimated pitch {pitch0:.2} px is below 3 px")));
     }
     let radius = 0.5 * pitch0;
     // Seed: brightest box-smoothed pixel within one pitch of the image centre, then its centroid.
@@ -378,35 +336,26 @@ pub fn detect_mics(white: &PlanarImage, opts: &DecodeOptions) -> Result<MicGrid,
             }
         }
     }
-    let seed = centroid(m, w, h, best.1, radius).ok_or_else(|| {
-        LightFieldError::MicDetection("no microlens image found near the image centre".into())
-    })?;
+    let seed = centroid(m, w, h, best.1, radius)
+        .ok_or_else(|| LightFieldError::MicDetection("no microlens image found near the image centre".into()))?;
     let (mut o, mut al, mut be) = (seed, u[0], u[1]);
     let max_index = ((w.max(h) as f64) / pitch0).ceil() as i64 + 2;
     let mut reach = 2i64;
     let mut samples: Vec<(i64, i64, [f64; 2])>;
     loop {
-        let preds: Vec<(i64, i64)> = (-reach..=reach)
-            .flat_map(|b| (-reach..=reach).map(move |a| (a, b)))
-            .collect();
+        let preds: Vec<(i64, i64)> = (-reach..=reach).flat_map(|b| (-reach..=reach).map(move |a| (a, b))).collect();
         samples = preds
             .par_iter()
             .filter_map(|&(a, b)| {
-                let p = [
-                    o[0] + a as f64 * al - b as f64 * be,
-                    o[1] + a as f64 * be + b as f64 * al,
-                ];
+                let p = [o[0] + a as f64 * al - b as f64 * be, o[1] + a as f64 * be + b as f64 * al];
                 centroid(m, w, h, p, radius).map(|c| (a, b, c))
             })
             .collect();
         if samples.len() < 4 {
-            return Err(LightFieldError::MicDetection(format!(
-                "only {} microlens images found",
-                samples.len()
-            )));
+            return Err(LightFieldError::MicDetection(format!("only {} microlens images found", samples.len())));
         }
-        let (no, na, nb) = fit_lattice(&samples)
-            .ok_or_else(|| LightFieldError::MicDetection("lattice fit is singular".into()))?;
+        let (no, na, nb) =
+            fit_lattice(&samples).ok_or_else(|| LightFieldError::MicDetection("lattice fit is singular".into()))?;
         o = no;
         al = na;
         be = nb;
@@ -419,31 +368,17 @@ pub fn detect_mics(white: &PlanarImage, opts: &DecodeOptions) -> Result<MicGrid,
         let (a, b) = (s.0 as f64, s.1 as f64);
         (s.2[0] - (o[0] + a * al - b * be)).hypot(s.2[1] - (o[1] + a * be + b * al))
     };
-    let rms = (samples
-        .iter()
-        .map(|s| resid(s, o, al, be).powi(2))
-        .sum::<f64>()
-        / samples.len() as f64)
-        .sqrt();
-    let keep: Vec<_> = samples
-        .iter()
-        .filter(|s| resid(s, o, al, be) <= 4.0 * rms + 1e-9)
-        .cloned()
-        .collect();
+    let rms = (samples.iter().map(|s| resid(s, o, al, be).powi(2)).sum::<f64>() / samples.len() as f64).sqrt();
+    let keep: Vec<_> = samples.iter().filter(|s| resid(s, o, al, be) <= 4.0 * rms + 1e-9).cloned().collect();
     if keep.len() >= 4 && keep.len() < samples.len() {
         samples = keep;
-        let (no, na, nb) = fit_lattice(&samples)
-            .ok_or_else(|| LightFieldError::MicDetection("lattice fit is singular".into()))?;
+        let (no, na, nb) =
+            fit_lattice(&samples).ok_or_else(|| LightFieldError::MicDetection("lattice fit is singular".into()))?;
         o = no;
         al = na;
         be = nb;
     }
-    let rms = (samples
-        .iter()
-        .map(|s| resid(s, o, al, be).powi(2))
-        .sum::<f64>()
-        / samples.len() as f64)
-        .sqrt();
+    let rms = (samples.iter().map(|s| resid(s, o, al, be).powi(2)).sum::<f64>() / samples.len() as f64).sqrt();
     let amin = samples.iter().map(|s| s.0).min().unwrap_or(0);
     let amax = samples.iter().map(|s| s.0).max().unwrap_or(0);
     let bmin = samples.iter().map(|s| s.1).min().unwrap_or(0);
@@ -499,10 +434,7 @@ impl Decoder {
     /// Calibrates from a white image: MIC lattice, light-field extent, extraction mode, `1/white`.
     pub fn from_white(white: &PlanarImage, opts: &DecodeOptions) -> Result<Self, LightFieldError> {
         if !(opts.white_floor > 0.0 && opts.white_floor < 1.0) {
-            return Err(LightFieldError::param(
-                "white_floor",
-                format!("{} must be in (0, 1)", opts.white_floor),
-            ));
+            return Err(LightFieldError::param("white_floor", format!("{} must be in (0, 1)", opts.white_floor)));
         }
         if !(opts.snap_tolerance_px >= 0.0) {
             return Err(LightFieldError::param("snap_tolerance_px", "must be ≥ 0"));
@@ -518,22 +450,13 @@ impl Decoder {
             }
             None => {
                 let f = (grid.pitch_px + 0.01).floor() as usize;
-                if f % 2 == 1 {
-                    f
-                } else {
-                    f - 1
-                }
+                if f % 2 == 1 { f } else { f - 1 }
             }
         };
         let (w, h) = (white.width, white.height);
         let half = (n_views as f64 - 1.0) / 2.0;
         let (s, c) = grid.rotation_rad.sin_cos();
-        let (mut a0, mut a1, mut b0, mut b1) = (
-            grid.index_min[0],
-            grid.index_max[0],
-            grid.index_min[1],
-            grid.index_max[1],
-        );
+        let (mut a0, mut a1, mut b0, mut b1) = (grid.index_min[0], grid.index_max[0], grid.index_min[1], grid.index_max[1]);
         // Extreme sample offsets of one microlens.
         let offs: Vec<[f64; 2]> = [(-half, -half), (half, -half), (-half, half), (half, half)]
             .iter()
@@ -543,20 +466,8 @@ impl Decoder {
             let p = grid.centre_px(a, b);
             offs.iter().map(move |o| [p[0] + o[0], p[1] + o[1]])
         };
-        let bad_x = |v: [f64; 2], lo: bool| {
-            if lo {
-                v[0] < 0.0
-            } else {
-                v[0] > (w - 1) as f64
-            }
-        };
-        let bad_y = |v: [f64; 2], lo: bool| {
-            if lo {
-                v[1] < 0.0
-            } else {
-                v[1] > (h - 1) as f64
-            }
-        };
+        let bad_x = |v: [f64; 2], lo: bool| if lo { v[0] < 0.0 } else { v[0] > (w - 1) as f64 };
+        let bad_y = |v: [f64; 2], lo: bool| if lo { v[1] < 0.0 } else { v[1] > (h - 1) as f64 };
         for _ in 0..10_000 {
             if a0 > a1 || b0 > b1 {
                 break;
@@ -574,9 +485,7 @@ impl Decoder {
             b1 -= bo as i64;
         }
         if a0 > a1 || b0 > b1 {
-            return Err(LightFieldError::MicDetection(
-                "no microlens image lies fully inside the sensor".into(),
-            ));
+            return Err(LightFieldError::MicDetection("no microlens image lies fully inside the sensor".into()));
         }
         let (n_i, n_j) = ((a1 - a0 + 1) as usize, (b1 - b0 + 1) as usize);
         let mode = match opts.interpolation {
@@ -597,29 +506,13 @@ impl Decoder {
                         table.push((r[0] as usize, r[1] as usize));
                     }
                 }
-                if ok {
-                    Mode::Exact(table)
-                } else {
-                    Mode::Bilinear
-                }
+                if ok { Mode::Exact(table) } else { Mode::Bilinear }
             }
         };
         let wmax = white.data.iter().cloned().fold(0.0f32, f32::max);
         let floor = opts.white_floor * wmax;
         let inv_white = white.data.iter().map(|v| 1.0 / v.max(floor)).collect();
-        Ok(Self {
-            grid,
-            width: w,
-            height: h,
-            white_channels: white.channels,
-            inv_white,
-            n_i,
-            n_j,
-            n_views,
-            a0,
-            b0,
-            mode,
-        })
+        Ok(Self { grid, width: w, height: h, white_channels: white.channels, inv_white, n_i, n_j, n_views, a0, b0, mode })
     }
 
     /// The fitted lattice.
@@ -657,10 +550,7 @@ impl Decoder {
         if self.white_channels != 1 && self.white_channels != raw.channels {
             return Err(LightFieldError::shape(
                 "white image",
-                format!(
-                    "white image has {} channels, raw image {} (need 1 or equal)",
-                    self.white_channels, raw.channels
-                ),
+                format!("white image has {} channels, raw image {} (need 1 or equal)", self.white_channels, raw.channels),
             ));
         }
         check_finite(raw, "raw image")?;
@@ -671,70 +561,67 @@ impl Decoder {
         let mut out = vec![0.0f32; nc * nv * nv * nj * ni];
         let (s, c) = self.grid.rotation_rad.sin_cos();
         let (u, v) = self.grid.basis();
-        out.par_chunks_mut(nv * nj * ni)
-            .enumerate()
-            .for_each(|(cl, block)| {
-                let ch = cl / nv;
-                let l = cl % nv;
-                let rawp = &raw.data[ch * plane..(ch + 1) * plane];
-                let wc = if self.white_channels == 1 { 0 } else { ch };
-                let invw = &self.inv_white[wc * plane..(wc + 1) * plane];
-                let val = |x: usize, y: usize| rawp[y * w + x] * invw[y * w + x];
-                match &self.mode {
-                    Mode::Exact(table) => {
-                        for j in 0..nj {
-                            let tj = &table[j * ni..(j + 1) * ni];
-                            for k in 0..nv {
-                                let dst = &mut block[(k * nj + j) * ni..(k * nj + j + 1) * ni];
-                                for (d, &(mx, my)) in dst.iter_mut().zip(tj) {
-                                    let idx = (my + l - half) * w + mx + k - half;
-                                    *d = rawp[idx] * invw[idx];
-                                }
-                            }
-                        }
-                    }
-                    mode => {
-                        let dl = l as f64 - half as f64;
-                        let clampx = |x: i64| x.clamp(0, w as i64 - 1) as usize;
-                        let clampy = |y: i64| y.clamp(0, h as i64 - 1) as usize;
-                        for j in 0..nj {
-                            for i in 0..ni {
-                                let (a, b) =
-                                    ((self.a0 + i as i64) as f64, (self.b0 + j as i64) as f64);
-                                let cx = self.grid.origin_px[0] + a * u[0] + b * v[0] - dl * s;
-                                let cy = self.grid.origin_px[1] + a * u[1] + b * v[1] + dl * c;
-                                for k in 0..nv {
-                                    let dk = k as f64 - half as f64;
-                                    let (px, py) = (cx + dk * c, cy + dk * s);
-                                    let (fx0, fy0) = (px.floor(), py.floor());
-                                    let (tx, ty) = ((px - fx0) as f32, (py - fy0) as f32);
-                                    let (x0, y0) = (fx0 as i64, fy0 as i64);
-                                    let value = if matches!(mode, Mode::Bicubic) {
-                                        let wx = keys(tx);
-                                        let wy = keys(ty);
-                                        let mut acc = 0.0f32;
-                                        for (n, wyn) in wy.iter().enumerate() {
-                                            let yy = clampy(y0 - 1 + n as i64);
-                                            let mut r = 0.0f32;
-                                            for (q, wxq) in wx.iter().enumerate() {
-                                                r += wxq * val(clampx(x0 - 1 + q as i64), yy);
-                                            }
-                                            acc += wyn * r;
-                                        }
-                                        acc
-                                    } else {
-                                        let (xa, xb) = (clampx(x0), clampx(x0 + 1));
-                                        let (ya, yb) = (clampy(y0), clampy(y0 + 1));
-                                        (1.0 - ty) * ((1.0 - tx) * val(xa, ya) + tx * val(xb, ya))
-                                            + ty * ((1.0 - tx) * val(xa, yb) + tx * val(xb, yb))
-                                    };
-                                    block[(k * nj + j) * ni + i] = value;
-                                }
+        out.par_chunks_mut(nv * nj * ni).enumerate().for_each(|(cl, block)| {
+            let ch = cl / nv;
+            let l = cl % nv;
+            let rawp = &raw.data[ch * plane..(ch + 1) * plane];
+            let wc = if self.white_channels == 1 { 0 } else { ch };
+            let invw = &self.inv_white[wc * plane..(wc + 1) * plane];
+            let val = |x: usize, y: usize| rawp[y * w + x] * invw[y * w + x];
+            match &self.mode {
+                Mode::Exact(table) => {
+                    for j in 0..nj {
+                        let tj = &table[j * ni..(j + 1) * ni];
+                        for k in 0..nv {
+                            let dst = &mut block[(k * nj + j) * ni..(k * nj + j + 1) * ni];
+                            for (d, &(mx, my)) in dst.iter_mut().zip(tj) {
+                                let idx = (my + l - half) * w + mx + k - half;
+                                *d = rawp[idx] * invw[idx];
                             }
                         }
                     }
                 }
-            });
+                mode => {
+                    let dl = l as f64 - half as f64;
+                    let clampx = |x: i64| x.clamp(0, w as i64 - 1) as usize;
+                    let clampy = |y: i64| y.clamp(0, h as i64 - 1) as usize;
+                    for j in 0..nj {
+                        for i in 0..ni {
+                            let (a, b) = ((self.a0 + i as i64) as f64, (self.b0 + j as i64) as f64);
+                            let cx = self.grid.origin_px[0] + a * u[0] + b * v[0] - dl * s;
+                            let cy = self.grid.origin_px[1] + a * u[1] + b * v[1] + dl * c;
+                            for k in 0..nv {
+                                let dk = k as f64 - half as f64;
+                                let (px, py) = (cx + dk * c, cy + dk * s);
+                                let (fx0, fy0) = (px.floor(), py.floor());
+                                let (tx, ty) = ((px - fx0) as f32, (py - fy0) as f32);
+                                let (x0, y0) = (fx0 as i64, fy0 as i64);
+                                let value = if matches!(mode, Mode::Bicubic) {
+                                    let wx = keys(tx);
+                                    let wy = keys(ty);
+                                    let mut acc = 0.0f32;
+                                    for (n, wyn) in wy.iter().enumerate() {
+                                        let yy = clampy(y0 - 1 + n as i64);
+                                        let mut r = 0.0f32;
+                                        for (q, wxq) in wx.iter().enumerate() {
+                                            r += wxq * val(clampx(x0 - 1 + q as i64), yy);
+                                        }
+                                        acc += wyn * r;
+                                    }
+                                    acc
+                                } else {
+                                    let (xa, xb) = (clampx(x0), clampx(x0 + 1));
+                                    let (ya, yb) = (clampy(y0), clampy(y0 + 1));
+                                    (1.0 - ty) * ((1.0 - tx) * val(xa, ya) + tx * val(xb, ya))
+                                        + ty * ((1.0 - tx) * val(xa, yb) + tx * val(xb, yb))
+                                };
+                                block[(k * nj + j) * ni + i] = value;
+                            }
+                        }
+                    }
+                }
+            }
+        });
         LightField::new(ni, nj, nv, nv, nc, out)
     }
 }
@@ -755,18 +642,11 @@ fn keys(t: f32) -> [f32; 4] {
 }
 
 /// One-call decode: calibrate from `white`, decode `raw`.
-pub fn decode_raw(
-    raw: &PlanarImage,
-    white: &PlanarImage,
-    opts: &DecodeOptions,
-) -> Result<(LightField, Decoder), LightFieldError> {
+pub fn decode_raw(raw: &PlanarImage, white: &PlanarImage, opts: &DecodeOptions) -> Result<(LightField, Decoder), LightFieldError> {
     if raw.width != white.width || raw.height != white.height {
         return Err(LightFieldError::shape(
             "white image",
-            format!(
-                "white image is {}×{} px but the raw image is {}×{} px",
-                white.width, white.height, raw.width, raw.height
-            ),
+            format!("white image is {}×{} px but the raw image is {}×{} px", white.width, white.height, raw.width, raw.height),
         ));
     }
     let dec = Decoder::from_white(white, opts)?;

@@ -48,13 +48,9 @@ impl LightField {
         channels: usize,
         data: Vec<f32>,
     ) -> Result<Self, LightFieldError> {
-        let shape =
-            format!("(n_i, n_j, n_k, n_l, channels) = ({n_i}, {n_j}, {n_k}, {n_l}, {channels})");
+        let shape = format!("(n_i, n_j, n_k, n_l, channels) = ({n_i}, {n_j}, {n_k}, {n_l}, {channels})");
         if n_i == 0 || n_j == 0 || n_k == 0 || n_l == 0 || channels == 0 {
-            return Err(LightFieldError::shape(
-                "light field",
-                format!("{shape}: a dimension is zero"),
-            ));
+            return Err(LightFieldError::shape("light field", format!("{shape}: a dimension is zero")));
         }
         if n_k % 2 == 0 || n_l % 2 == 0 {
             return Err(LightFieldError::shape(
@@ -74,14 +70,7 @@ impl LightField {
                 format!("{shape} needs {n} samples, buffer has {}", data.len()),
             ));
         }
-        Ok(Self {
-            n_i,
-            n_j,
-            n_k,
-            n_l,
-            channels,
-            data,
-        })
+        Ok(Self { n_i, n_j, n_k, n_l, channels, data })
     }
 
     /// A light field filled by `f(c, i, j, k, l)`.
@@ -166,12 +155,7 @@ impl LightField {
         for c in 0..self.channels {
             data.extend_from_slice(self.view(c, k, l));
         }
-        PlanarImage {
-            width: self.n_i,
-            height: self.n_j,
-            channels: self.channels,
-            data,
-        }
+        PlanarImage { width: self.n_i, height: self.n_j, channels: self.channels, data }
     }
 
     /// The channel mean as a mono light field (refocusing is linear, so refocusing this equals the
@@ -189,11 +173,7 @@ impl LightField {
         }
         let inv = 1.0 / self.channels as f32;
         out.iter_mut().for_each(|v| *v *= inv);
-        LightField {
-            channels: 1,
-            data: out,
-            ..*self
-        }
+        LightField { channels: 1, data: out, ..*self }
     }
 
     /// Sub-aperture mosaic: view `(k, l)` placed at tile column `k`, tile row `l`
@@ -208,8 +188,7 @@ impl LightField {
                     for j in 0..self.n_j {
                         let y = l * self.n_j + j;
                         let dst = (c * h + y) * w + k * self.n_i;
-                        img.data[dst..dst + self.n_i]
-                            .copy_from_slice(&v[j * self.n_i..(j + 1) * self.n_i]);
+                        img.data[dst..dst + self.n_i].copy_from_slice(&v[j * self.n_i..(j + 1) * self.n_i]);
                     }
                 }
             }
@@ -222,10 +201,7 @@ impl LightField {
         if n_k == 0 || n_l == 0 || img.width % n_k != 0 || img.height % n_l != 0 {
             return Err(LightFieldError::shape(
                 "sub-aperture mosaic",
-                format!(
-                    "{}×{} px is not divisible into {n_k}×{n_l} views",
-                    img.width, img.height
-                ),
+                format!("{}×{} px is not divisible into {n_k}×{n_l} views", img.width, img.height),
             ));
         }
         let (n_i, n_j) = (img.width / n_k, img.height / n_l);
@@ -278,8 +254,7 @@ impl LightField {
             bytes.extend_from_slice(&v.to_le_bytes());
         }
         let mut f = std::fs::File::create(path).map_err(|e| LightFieldError::file(path, e))?;
-        f.write_all(&bytes)
-            .map_err(|e| LightFieldError::file(path, e))
+        f.write_all(&bytes).map_err(|e| LightFieldError::file(path, e))
     }
 
     fn load_binary(path: &Path) -> Result<Self, LightFieldError> {
@@ -288,30 +263,22 @@ impl LightField {
             .and_then(|mut f| f.read_to_end(&mut bytes))
             .map_err(|e| LightFieldError::file(path, e))?;
         if bytes.len() < 12 || &bytes[..8] != MAGIC {
-            return Err(LightFieldError::file(
-                path,
-                "not a plenosim light field (magic PLENOLF1 missing)",
-            ));
+            return Err(LightFieldError::file(path, "not a plenosim light field (magic PLENOLF1 missing)"));
         }
         let hlen = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize;
         let body = bytes
             .get(12..12 + hlen)
             .ok_or_else(|| LightFieldError::file(path, "truncated header"))?;
-        let h: Header = serde_json::from_slice(body)
-            .map_err(|e| LightFieldError::file(path, format!("header: {e}")))?;
+        let h: Header = serde_json::from_slice(body).map_err(|e| LightFieldError::file(path, format!("header: {e}")))?;
         let payload = &bytes[12 + hlen..];
         if payload.len() % 4 != 0 {
-            return Err(LightFieldError::file(
-                path,
-                "payload length is not a multiple of 4 bytes",
-            ));
+            return Err(LightFieldError::file(path, "payload length is not a multiple of 4 bytes"));
         }
         let data: Vec<f32> = payload
             .chunks_exact(4)
             .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
             .collect();
-        Self::new(h.n_i, h.n_j, h.n_k, h.n_l, h.channels, data)
-            .map_err(|e| LightFieldError::file(path, e))
+        Self::new(h.n_i, h.n_j, h.n_k, h.n_l, h.channels, data).map_err(|e| LightFieldError::file(path, e))
     }
 
     fn save_exr_mosaic(&self, path: &Path) -> Result<(), LightFieldError> {
@@ -333,16 +300,12 @@ impl LightField {
             Encoding::FAST_LOSSLESS,
             AnyChannels::sort(SmallVec::from_vec(list)),
         );
-        Image::from_layer(layer)
-            .write()
-            .to_file(path)
-            .map_err(|e| LightFieldError::file(path, e))
+        Image::from_layer(layer).write().to_file(path).map_err(|e| LightFieldError::file(path, e))
     }
 
     fn load_exr_mosaic(path: &Path) -> Result<Self, LightFieldError> {
         use exr::prelude::*;
-        let meta =
-            MetaData::read_from_file(path, false).map_err(|e| LightFieldError::file(path, e))?;
+        let meta = MetaData::read_from_file(path, false).map_err(|e| LightFieldError::file(path, e))?;
         let name = meta
             .headers
             .first()

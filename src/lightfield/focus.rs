@@ -19,11 +19,8 @@ pub enum FocusMeasure {
 
 impl FocusMeasure {
     /// All measures, for studies.
-    pub const ALL: [FocusMeasure; 3] = [
-        FocusMeasure::Laplacian,
-        FocusMeasure::Tenengrad,
-        FocusMeasure::NormalizedVariance,
-    ];
+    pub const ALL: [FocusMeasure; 3] =
+        [FocusMeasure::Laplacian, FocusMeasure::Tenengrad, FocusMeasure::NormalizedVariance];
     /// Short name (`laplacian`, `tenengrad`, `normalized-variance`).
     pub fn name(self) -> &'static str {
         match self {
@@ -40,9 +37,7 @@ impl std::str::FromStr for FocusMeasure {
         match s.to_ascii_lowercase().as_str() {
             "laplacian" | "variance-of-laplacian" | "lap" => Ok(FocusMeasure::Laplacian),
             "tenengrad" => Ok(FocusMeasure::Tenengrad),
-            "normalized-variance" | "normalised-variance" | "nvar" => {
-                Ok(FocusMeasure::NormalizedVariance)
-            }
+            "normalized-variance" | "normalised-variance" | "nvar" => Ok(FocusMeasure::NormalizedVariance),
             _ => Err(LightFieldError::param(
                 "measure",
                 format!("`{s}` is not one of laplacian, tenengrad, normalized-variance"),
@@ -59,19 +54,12 @@ impl std::fmt::Display for FocusMeasure {
 
 /// Scores `img` with `measure` over the stencil centres at least `border_px` (at least 1) from
 /// every edge. Sums are accumulated in `f64`.
-pub fn focus_score(
-    img: &PlanarImage,
-    measure: FocusMeasure,
-    border_px: usize,
-) -> Result<f64, LightFieldError> {
+pub fn focus_score(img: &PlanarImage, measure: FocusMeasure, border_px: usize) -> Result<f64, LightFieldError> {
     let b = border_px.max(1);
     if img.width < 2 * b + 1 || img.height < 2 * b + 1 {
         return Err(LightFieldError::shape(
             "focus region",
-            format!(
-                "border {b} px leaves no pixels in a {}×{} image",
-                img.width, img.height
-            ),
+            format!("border {b} px leaves no pixels in a {}×{} image", img.width, img.height),
         ));
     }
     let lum;
@@ -90,8 +78,7 @@ pub fn focus_score(
             let (mut s, mut s2) = (0.0f64, 0.0f64);
             for y in y0..y1 {
                 for x in x0..x1 {
-                    let v =
-                        at(x - 1, y) + at(x + 1, y) + at(x, y - 1) + at(x, y + 1) - 4.0 * at(x, y);
+                    let v = at(x - 1, y) + at(x + 1, y) + at(x, y - 1) + at(x, y + 1) - 4.0 * at(x, y);
                     s += v;
                     s2 += v * v;
                 }

@@ -33,9 +33,7 @@ pub use field::LightField;
 pub use focus::FocusMeasure;
 pub use image::PlanarImage;
 pub use refocus::{RefocusMethod, Refocuser};
-pub use search::{
-    search_shift, sharpest_of_stack, SearchOptions, ShiftEstimate, ShiftRange, StackPick,
-};
+pub use search::{search_shift, sharpest_of_stack, SearchOptions, ShiftEstimate, ShiftRange, StackPick};
 
 use std::path::PathBuf;
 

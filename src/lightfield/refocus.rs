@@ -16,8 +16,8 @@
 //!
 //! Both methods are linear in the light field. At `S = 0` both return the plain mean of the views,
 //! summed in storage order (`l` outer, `k` inner) and divided by the view count, bit for bit.
-use super::field::LightField;
 use super::image::PlanarImage;
+use super::field::LightField;
 use super::LightFieldError;
 use rayon::prelude::*;
 use rustfft::{num_complex::Complex, Fft, FftPlanner};
@@ -52,10 +52,7 @@ impl std::str::FromStr for RefocusMethod {
         match s.to_ascii_lowercase().as_str() {
             "bilinear" => Ok(RefocusMethod::Bilinear),
             "phase-shift" | "phase" | "fft" => Ok(RefocusMethod::PhaseShift),
-            _ => Err(LightFieldError::param(
-                "method",
-                format!("`{s}` is not one of bilinear, phase-shift"),
-            )),
+            _ => Err(LightFieldError::param("method", format!("`{s}` is not one of bilinear, phase-shift"))),
         }
     }
 }
@@ -76,11 +73,7 @@ pub fn valid_border_px(lf: &LightField, max_abs_shift_px: f64) -> usize {
 }
 
 /// Refocuses `lf` at shift `shift_px` with `method` (builds a [`Refocuser`]; reuse one for many shifts).
-pub fn refocus(
-    lf: &LightField,
-    shift_px: f64,
-    method: RefocusMethod,
-) -> Result<PlanarImage, LightFieldError> {
+pub fn refocus(lf: &LightField, shift_px: f64, method: RefocusMethod) -> Result<PlanarImage, LightFieldError> {
     Refocuser::new(lf, method).refocus(shift_px)
 }
 
@@ -98,11 +91,7 @@ impl<'a> Refocuser<'a> {
             RefocusMethod::PhaseShift => Some(Spectrum::new(lf)),
             RefocusMethod::Bilinear => None,
         };
-        Self {
-            lf,
-            method,
-            spectrum,
-        }
+        Self { lf, method, spectrum }
     }
 
     /// The method.
@@ -118,10 +107,7 @@ impl<'a> Refocuser<'a> {
     /// Refocused image (`n_i × n_j`, same channels as the light field) at shift `shift_px`.
     pub fn refocus(&self, shift_px: f64) -> Result<PlanarImage, LightFieldError> {
         if !shift_px.is_finite() {
-            return Err(LightFieldError::param(
-                "shift",
-                format!("{shift_px} is not finite"),
-            ));
+            return Err(LightFieldError::param("shift", format!("{shift_px} is not finite")));
         }
         let lf = self.lf;
         let (kc, lc) = lf.centre_view();
@@ -149,13 +135,7 @@ trait Dims {
 }
 impl Dims for LightField {
     fn dims(&self) -> (usize, usize, usize, usize, usize) {
-        (
-            self.n_i(),
-            self.n_j(),
-            self.n_k(),
-            self.n_l(),
-            self.channels(),
-        )
+        (self.n_i(), self.n_j(), self.n_k(), self.n_l(), self.channels())
     }
 }
 
@@ -188,88 +168,73 @@ fn bilinear(lf: &LightField, s: f64) -> PlanarImage {
     let cy = count(&ry, nj);
     const ROWS: usize = 16;
     let mut out = vec![0.0f32; nc * nj * ni];
-    out.par_chunks_mut(ni * nj)
-        .enumerate()
-        .for_each(|(c, plane_out)| {
-            plane_out
-                .par_chunks_mut(ni * ROWS)
-                .enumerate()
-                .for_each(|(blk, acc)| {
-                    let j0 = blk * ROWS;
-                    let rows = acc.len() / ni;
-                    for l in 0..nl {
-                        let Some((jlo, jhi)) = ry[l] else { continue };
-                        let y0 = sy[l].floor();
-                        let fy = (sy[l] - y0) as f32;
-                        let dy = y0 as isize;
-                        for k in 0..nk {
-                            let Some((ilo, ihi)) = rx[k] else { continue };
-                            let x0 = sx[k].floor();
-                            let fx = (sx[k] - x0) as f32;
-                            let dx = x0 as isize;
-                            let view = lf.view(c, k, l);
-                            let a = (ilo as isize + dx) as usize;
-                            let len = ihi + 1 - ilo;
-                            for r in 0..rows {
-                                let j = j0 + r;
-                                if j < jlo || j > jhi {
-                                    continue;
+    out.par_chunks_mut(ni * nj).enumerate().for_each(|(c, plane_out)| {
+        plane_out.par_chunks_mut(ni * ROWS).enumerate().for_each(|(blk, acc)| {
+            let j0 = blk * ROWS;
+            let rows = acc.len() / ni;
+            for l in 0..nl {
+                let Some((jlo, jhi)) = ry[l] else { continue };
+                let y0 = sy[l].floor();
+                let fy = (sy[l] - y0) as f32;
+                let dy = y0 as isize;
+                for k in 0..nk {
+                    let Some((ilo, ihi)) = rx[k] else { continue };
+                    let x0 = sx[k].floor();
+                    let fx = (sx[k] - x0) as f32;
+                    let dx = x0 as isize;
+                    let view = lf.view(c, k, l);
+                    let a = (ilo as isize + dx) as usize;
+                    let len = ihi + 1 - ilo;
+                    for r in 0..rows {
+                        let j = j0 + r;
+                        if j < jlo || j > jhi {
+                            continue;
+                        }
+                        let ys = (j as isize + dy) as usize;
+                        let dst = &mut acc[r * ni + ilo..r * ni + ilo + len];
+                        let r0 = &view[ys * ni + a..ys * ni + a + len];
+                        match (fx > 0.0, fy > 0.0) {
+                            (false, false) => dst.iter_mut().zip(r0).for_each(|(d, v)| *d += *v),
+                            (true, false) => {
+                                let r0b = &view[ys * ni + a + 1..ys * ni + a + 1 + len];
+                                let (w0, w1) = (1.0 - fx, fx);
+                                for ((d, p), q) in dst.iter_mut().zip(r0).zip(r0b) {
+                                    *d += w0 * *p + w1 * *q;
                                 }
-                                let ys = (j as isize + dy) as usize;
-                                let dst = &mut acc[r * ni + ilo..r * ni + ilo + len];
-                                let r0 = &view[ys * ni + a..ys * ni + a + len];
-                                match (fx > 0.0, fy > 0.0) {
-                                    (false, false) => {
-                                        dst.iter_mut().zip(r0).for_each(|(d, v)| *d += *v)
-                                    }
-                                    (true, false) => {
-                                        let r0b = &view[ys * ni + a + 1..ys * ni + a + 1 + len];
-                                        let (w0, w1) = (1.0 - fx, fx);
-                                        for ((d, p), q) in dst.iter_mut().zip(r0).zip(r0b) {
-                                            *d += w0 * *p + w1 * *q;
-                                        }
-                                    }
-                                    (false, true) => {
-                                        let r1 = &view[(ys + 1) * ni + a..(ys + 1) * ni + a + len];
-                                        let (w0, w1) = (1.0 - fy, fy);
-                                        for ((d, p), q) in dst.iter_mut().zip(r0).zip(r1) {
-                                            *d += w0 * *p + w1 * *q;
-                                        }
-                                    }
-                                    (true, true) => {
-                                        let r0b = &view[ys * ni + a + 1..ys * ni + a + 1 + len];
-                                        let r1 = &view[(ys + 1) * ni + a..(ys + 1) * ni + a + len];
-                                        let r1b = &view
-                                            [(ys + 1) * ni + a + 1..(ys + 1) * ni + a + 1 + len];
-                                        let w00 = (1.0 - fx) * (1.0 - fy);
-                                        let w01 = fx * (1.0 - fy);
-                                        let w10 = (1.0 - fx) * fy;
-                                        let w11 = fx * fy;
-                                        for (((d, p), q), (u, v)) in
-                                            dst.iter_mut().zip(r0).zip(r0b).zip(r1.iter().zip(r1b))
-                                        {
-                                            *d += w00 * *p + w01 * *q + w10 * *u + w11 * *v;
-                                        }
-                                    }
+                            }
+                            (false, true) => {
+                                let r1 = &view[(ys + 1) * ni + a..(ys + 1) * ni + a + len];
+                                let (w0, w1) = (1.0 - fy, fy);
+                                for ((d, p), q) in dst.iter_mut().zip(r0).zip(r1) {
+                                    *d += w0 * *p + w1 * *q;
+                                }
+                            }
+                            (true, true) => {
+                                let r0b = &view[ys * ni + a + 1..ys * ni + a + 1 + len];
+                                let r1 = &view[(ys + 1) * ni + a..(ys + 1) * ni + a + len];
+                                let r1b = &view[(ys + 1) * ni + a + 1..(ys + 1) * ni + a + 1 + len];
+                                let w00 = (1.0 - fx) * (1.0 - fy);
+                                let w01 = fx * (1.0 - fy);
+                                let w10 = (1.0 - fx) * fy;
+                                let w11 = fx * fy;
+                                for (((d, p), q), (u, v)) in dst.iter_mut().zip(r0).zip(r0b).zip(r1.iter().zip(r1b)) {
+                                    *d += w00 * *p + w01 * *q + w10 * *u + w11 * *v;
                                 }
                             }
                         }
                     }
-                    for r in 0..rows {
-                        let ny = cy[j0 + r];
-                        for (i, v) in acc[r * ni..(r + 1) * ni].iter_mut().enumerate() {
-                            let n = ny * cx[i];
-                            *v = if n > 0 { *v / n as f32 } else { 0.0 };
-                        }
-                    }
-                });
+                }
+            }
+            for r in 0..rows {
+                let ny = cy[j0 + r];
+                for (i, v) in acc[r * ni..(r + 1) * ni].iter_mut().enumerate() {
+                    let n = ny * cx[i];
+                    *v = if n > 0 { *v / n as f32 } else { 0.0 };
+                }
+            }
         });
-    PlanarImage {
-        width: ni,
-        height: nj,
-        channels: nc,
-        data: out,
-    }
+    });
+    PlanarImage { width: ni, height: nj, channels: nc, data: out }
 }
 
 /// Smallest odd 3-5-7-smooth integer ≥ `n`.
@@ -372,15 +337,7 @@ impl Spectrum {
                     im_b[idx] = z.im;
                 }
             });
-        Self {
-            w,
-            h,
-            wh,
-            re,
-            im,
-            inv_w,
-            inv_h,
-        }
+        Self { w, h, wh, re, im, inv_w, inv_h }
     }
 
     fn refocus(&self, lf: &LightField, s: f64) -> PlanarImage {
@@ -405,11 +362,7 @@ impl Spectrum {
                 let sy = s * (l as f64 - lc as f64);
                 (0..h)
                     .map(|fy| {
-                        let f = if fy <= h / 2 {
-                            fy as f64
-                        } else {
-                            fy as f64 - h as f64
-                        };
+                        let f = if fy <= h / 2 { fy as f64 } else { fy as f64 - h as f64 };
                         let ph = tau * f * sy / h as f64;
                         (ph.cos() as f32, ph.sin() as f32)
                     })
@@ -421,89 +374,79 @@ impl Spectrum {
         let scale = 1.0 / (w as f32 * h as f32 * nviews as f32);
         let mut out = vec![0.0f32; nc * nj * ni];
         const FX_ROWS: usize = 8;
-        out.chunks_mut(ni * nj)
-            .enumerate()
-            .for_each(|(c, plane_out)| {
-                let mut acc_re = vec![0.0f32; block];
-                let mut acc_im = vec![0.0f32; block];
-                acc_re
-                    .par_chunks_mut(h * FX_ROWS)
-                    .zip(acc_im.par_chunks_mut(h * FX_ROWS))
-                    .enumerate()
-                    .for_each(|(blk, (ar, ai))| {
-                        let fx0 = blk * FX_ROWS;
-                        let rows = ar.len() / h;
-                        // Σ_l ey_l[fy] · (Σ_k ex_k[fx] · S_kl[fx][fy]): the inner sum needs one complex
-                        // scalar per row, the outer one ramp multiply per l instead of per view.
-                        let mut tr = vec![0.0f32; rows * h];
-                        let mut ti = vec![0.0f32; rows * h];
-                        for l in 0..nl {
-                            tr.iter_mut().for_each(|v| *v = 0.0);
-                            ti.iter_mut().for_each(|v| *v = 0.0);
-                            for k in 0..nk {
-                                let base = ((c * nl + l) * nk + k) * block + fx0 * h;
-                                for r in 0..rows {
-                                    let (wr, wi) = ex[k][fx0 + r];
-                                    let sr = &self.re[base + r * h..base + (r + 1) * h];
-                                    let si = &self.im[base + r * h..base + (r + 1) * h];
-                                    let (ta, tb) =
-                                        (&mut tr[r * h..(r + 1) * h], &mut ti[r * h..(r + 1) * h]);
-                                    for (((a, b), x), y) in
-                                        ta.iter_mut().zip(tb.iter_mut()).zip(sr).zip(si)
-                                    {
-                                        *a += *x * wr - *y * wi;
-                                        *b += *x * wi + *y * wr;
-                                    }
-                                }
-                            }
-                            let (eyr, eyi) = (&ey[l].0[..h], &ey[l].1[..h]);
+        out.chunks_mut(ni * nj).enumerate().for_each(|(c, plane_out)| {
+            let mut acc_re = vec![0.0f32; block];
+            let mut acc_im = vec![0.0f32; block];
+            acc_re
+                .par_chunks_mut(h * FX_ROWS)
+                .zip(acc_im.par_chunks_mut(h * FX_ROWS))
+                .enumerate()
+                .for_each(|(blk, (ar, ai))| {
+                    let fx0 = blk * FX_ROWS;
+                    let rows = ar.len() / h;
+                    // Σ_l ey_l[fy] · (Σ_k ex_k[fx] · S_kl[fx][fy]): the inner sum needs one complex
+                    // scalar per row, the outer one ramp multiply per l instead of per view.
+                    let mut tr = vec![0.0f32; rows * h];
+                    let mut ti = vec![0.0f32; rows * h];
+                    for l in 0..nl {
+                        tr.iter_mut().for_each(|v| *v = 0.0);
+                        ti.iter_mut().for_each(|v| *v = 0.0);
+                        for k in 0..nk {
+                            let base = ((c * nl + l) * nk + k) * block + fx0 * h;
                             for r in 0..rows {
-                                let dr = &mut ar[r * h..(r + 1) * h];
-                                let di = &mut ai[r * h..(r + 1) * h];
-                                for ((((a, b), x), y), (er, ei)) in dr
-                                    .iter_mut()
-                                    .zip(di.iter_mut())
-                                    .zip(&tr[r * h..(r + 1) * h])
-                                    .zip(&ti[r * h..(r + 1) * h])
-                                    .zip(eyr.iter().zip(eyi))
-                                {
-                                    *a += *x * *er - *y * *ei;
-                                    *b += *x * *ei + *y * *er;
+                                let (wr, wi) = ex[k][fx0 + r];
+                                let sr = &self.re[base + r * h..base + (r + 1) * h];
+                                let si = &self.im[base + r * h..base + (r + 1) * h];
+                                let (ta, tb) = (&mut tr[r * h..(r + 1) * h], &mut ti[r * h..(r + 1) * h]);
+                                for (((a, b), x), y) in ta.iter_mut().zip(tb.iter_mut()).zip(sr).zip(si) {
+                                    *a += *x * wr - *y * wi;
+                                    *b += *x * wi + *y * wr;
                                 }
                             }
                         }
-                    });
-                // Full transposed spectrum [fx][fy] from the half by Hermitian symmetry.
-                let mut full = vec![Complex::new(0.0f32, 0.0); w * h];
-                for fx in 0..wh {
-                    for fy in 0..h {
-                        full[fx * h + fy] = Complex::new(acc_re[fx * h + fy], acc_im[fx * h + fy]);
+                        let (eyr, eyi) = (&ey[l].0[..h], &ey[l].1[..h]);
+                        for r in 0..rows {
+                            let dr = &mut ar[r * h..(r + 1) * h];
+                            let di = &mut ai[r * h..(r + 1) * h];
+                            for ((((a, b), x), y), (er, ei)) in dr
+                                .iter_mut()
+                                .zip(di.iter_mut())
+                                .zip(&tr[r * h..(r + 1) * h])
+                                .zip(&ti[r * h..(r + 1) * h])
+                                .zip(eyr.iter().zip(eyi))
+                            {
+                                *a += *x * *er - *y * *ei;
+                                *b += *x * *ei + *y * *er;
+                            }
+                        }
                     }
+                });
+            // Full transposed spectrum [fx][fy] from the half by Hermitian symmetry.
+            let mut full = vec![Complex::new(0.0f32, 0.0); w * h];
+            for fx in 0..wh {
+                for fy in 0..h {
+                    full[fx * h + fy] = Complex::new(acc_re[fx * h + fy], acc_im[fx * h + fy]);
                 }
-                for fx in wh..w {
-                    let sfx = w - fx;
-                    for fy in 0..h {
-                        let sfy = (h - fy) % h;
-                        let z = full[sfx * h + sfy];
-                        full[fx * h + fy] = z.conj();
-                    }
+            }
+            for fx in wh..w {
+                let sfx = w - fx;
+                for fy in 0..h {
+                    let sfy = (h - fy) % h;
+                    let z = full[sfx * h + sfy];
+                    full[fx * h + fy] = z.conj();
                 }
-                self.inv_h.process(&mut full);
-                let mut t = vec![Complex::new(0.0f32, 0.0); w * h];
-                transpose(&full, w, h, &mut t);
-                self.inv_w.process(&mut t);
-                for y in 0..nj {
-                    for x in 0..ni {
-                        plane_out[y * ni + x] = t[y * w + x].re * scale;
-                    }
+            }
+            self.inv_h.process(&mut full);
+            let mut t = vec![Complex::new(0.0f32, 0.0); w * h];
+            transpose(&full, w, h, &mut t);
+            self.inv_w.process(&mut t);
+            for y in 0..nj {
+                for x in 0..ni {
+                    plane_out[y * ni + x] = t[y * w + x].re * scale;
                 }
-            });
-        PlanarImage {
-            width: ni,
-            height: nj,
-            channels: nc,
-            data: out,
-        }
+            }
+        });
+        PlanarImage { width: ni, height: nj, channels: nc, data: out }
     }
 }
 

@@ -23,10 +23,7 @@ impl ShiftRange {
     /// A range; fails unless both ends are finite and `min_px < max_px`.
     pub fn new(min_px: f64, max_px: f64) -> Result<Self, LightFieldError> {
         if !min_px.is_finite() || !max_px.is_finite() {
-            return Err(LightFieldError::param(
-                "range",
-                format!("{min_px}:{max_px} has a non-finite end"),
-            ));
+            return Err(LightFieldError::param("range", format!("{min_px}:{max_px} has a non-finite end")));
         }
         if min_px >= max_px {
             return Err(LightFieldError::param(
@@ -42,9 +39,9 @@ impl std::str::FromStr for ShiftRange {
     type Err = LightFieldError;
     /// Parses `A:B`.
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        let (a, b) = s.split_once(':').ok_or_else(|| {
-            LightFieldError::param("range", format!("`{s}` is not of the form A:B"))
-        })?;
+        let (a, b) = s
+            .split_once(':')
+            .ok_or_else(|| LightFieldError::param("range", format!("`{s}` is not of the form A:B")))?;
         let p = |t: &str| {
             t.trim()
                 .parse::<f64>()
@@ -106,22 +103,13 @@ pub struct ShiftEstimate {
 }
 
 /// Searches the sharpest shift of `lf` in `opts.range`.
-pub fn search_shift(
-    lf: &LightField,
-    opts: &SearchOptions,
-) -> Result<ShiftEstimate, LightFieldError> {
+pub fn search_shift(lf: &LightField, opts: &SearchOptions) -> Result<ShiftEstimate, LightFieldError> {
     let range = ShiftRange::new(opts.range.min_px, opts.range.max_px)?;
     if !(opts.coarse_step_px > 0.0 && opts.coarse_step_px.is_finite()) {
-        return Err(LightFieldError::param(
-            "coarse_step_px",
-            format!("{} must be > 0", opts.coarse_step_px),
-        ));
+        return Err(LightFieldError::param("coarse_step_px", format!("{} must be > 0", opts.coarse_step_px)));
     }
     if !(opts.tolerance_px > 0.0 && opts.tolerance_px.is_finite()) {
-        return Err(LightFieldError::param(
-            "tolerance_px",
-            format!("{} must be > 0", opts.tolerance_px),
-        ));
+        return Err(LightFieldError::param("tolerance_px", format!("{} must be > 0", opts.tolerance_px)));
     }
     let lum = lf.luminance();
     let refocuser = Refocuser::new(&lum, opts.method);
@@ -226,11 +214,7 @@ pub fn sharpest_of_stack(
         if shape(lf) != shape(first) {
             return Err(LightFieldError::shape(
                 format!("stack light field {idx}"),
-                format!(
-                    "shape {:?} differs from light field 0 {:?}",
-                    shape(lf),
-                    shape(first)
-                ),
+                format!("shape {:?} differs from light field 0 {:?}", shape(lf), shape(first)),
             ));
         }
         let lum = lf.luminance();
@@ -251,9 +235,5 @@ pub fn sharpest_of_stack(
     } else {
         index as f64
     };
-    Ok(StackPick {
-        index,
-        refined_index,
-        scores,
-    })
+    Ok(StackPick { index, refined_index, scores })
 }

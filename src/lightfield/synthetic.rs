@@ -65,17 +65,12 @@ impl Texture {
     fn prepare(&self) -> Waves {
         match *self {
             Texture::Star { .. } => Waves(Vec::new()),
-            Texture::Sinusoids {
-                count,
-                max_cycles_per_px,
-                seed,
-            } => {
+            Texture::Sinusoids { count, max_cycles_per_px, seed } => {
                 let mut rng = SplitMix64::new(seed);
                 let w = (0..count)
                     .map(|_| {
                         let th = rng.uniform() * std::f64::consts::TAU;
-                        let f =
-                            max_cycles_per_px * (0.2 + 0.8 * rng.uniform()) * std::f64::consts::TAU;
+                        let f = max_cycles_per_px * (0.2 + 0.8 * rng.uniform()) * std::f64::consts::TAU;
                         let ph = rng.uniform() * std::f64::consts::TAU;
                         let amp = 0.4 / (count as f64).sqrt();
                         (f * th.cos(), f * th.sin(), ph, amp)
@@ -93,11 +88,7 @@ impl Texture {
                 0.5 + 0.4 * (spokes as f64 * phi).sin() * (1.0 - (-(r2 * r2) / r0_px.powi(4)).exp())
             }
             Texture::Sinusoids { .. } => {
-                0.5 + waves
-                    .0
-                    .iter()
-                    .map(|(kx, ky, ph, a)| a * (kx * x + ky * y + ph).sin())
-                    .sum::<f64>()
+                0.5 + waves.0.iter().map(|(kx, ky, ph, a)| a * (kx * x + ky * y + ph).sin()).sum::<f64>()
             }
         }
     }
@@ -133,21 +124,10 @@ pub fn light_field_with_disparity(
         }
     }
     let per = base.len();
-    LightField::from_fn(
-        n_spatial,
-        n_spatial,
-        n_angular,
-        n_angular,
-        channels,
-        |c, i, j, k, l| {
-            let idx = ((l * n_angular + k) * n_spatial + j) * n_spatial + i;
-            debug_assert!(idx < per);
-            let noise = if noise_sigma > 0.0 {
-                noise_sigma * rng.gaussian()
-            } else {
-                0.0
-            };
-            ((1.0 - 0.2 * c as f64) * base[idx] + noise) as f32
-        },
-    )
+    LightField::from_fn(n_spatial, n_spatial, n_angular, n_angular, channels, |c, i, j, k, l| {
+        let idx = ((l * n_angular + k) * n_spatial + j) * n_spatial + i;
+        debug_assert!(idx < per);
+        let noise = if noise_sigma > 0.0 { noise_sigma * rng.gaussian() } else { 0.0 };
+        ((1.0 - 0.2 * c as f64) * base[idx] + noise) as f32
+    })
 }

@@ -3,8 +3,8 @@ use anyhow::Context;
 use clap::Subcommand;
 use plenosim::lightfield::decode::decode_raw;
 use plenosim::lightfield::{
-    search_shift, sharpest_of_stack, DecodeOptions, FocusMeasure, Interpolation, LightField,
-    PlanarImage, RefocusMethod, Refocuser, SearchOptions, ShiftRange,
+    search_shift, sharpest_of_stack, DecodeOptions, FocusMeasure, Interpolation, LightField, PlanarImage,
+    RefocusMethod, Refocuser, SearchOptions, ShiftRange,
 };
 use std::path::PathBuf;
 
@@ -101,28 +101,12 @@ fn load_lf(p: &PathBuf) -> anyhow::Result<LightField> {
 /// Runs one light-field subcommand.
 pub fn run(cmd: LightFieldCommand) -> anyhow::Result<()> {
     match cmd {
-        LightFieldCommand::Decode {
-            raw,
-            white,
-            output,
-            views,
-            interpolation,
-            white_floor,
-            pitch_hint,
-            json,
-        } => {
+        LightFieldCommand::Decode { raw, white, output, views, interpolation, white_floor, pitch_hint, json } => {
             let raw_img = PlanarImage::load(&raw)?;
             let white_img = PlanarImage::load(&white)?;
-            let opts = DecodeOptions {
-                white_floor,
-                views,
-                interpolation,
-                pitch_hint_px: pitch_hint,
-                ..Default::default()
-            };
-            let (lf, dec) = decode_raw(&raw_img, &white_img, &opts).with_context(|| {
-                format!("decoding {} with white {}", raw.display(), white.display())
-            })?;
+            let opts = DecodeOptions { white_floor, views, interpolation, pitch_hint_px: pitch_hint, ..Default::default() };
+            let (lf, dec) = decode_raw(&raw_img, &white_img, &opts)
+                .with_context(|| format!("decoding {} with white {}", raw.display(), white.display()))?;
             lf.save(&output)?;
             let g = dec.grid();
             if json {
@@ -132,110 +116,47 @@ pub fn run(cmd: LightFieldCommand) -> anyhow::Result<()> {
                 });
                 println!("{}", serde_json::to_string_pretty(&v)?);
             } else {
-                println!(
-                    "light field  {} × {} × {} × {} × {} ch → {}",
-                    lf.n_i(),
-                    lf.n_j(),
-                    lf.n_k(),
-                    lf.n_l(),
-                    lf.channels(),
-                    output.display()
-                );
-                println!(
-                    "MIC grid     pitch {:.5} px, rotation {:.5}°, origin ({:.4}, {:.4}) px",
-                    g.pitch_px,
-                    g.rotation_rad.to_degrees(),
-                    g.origin_px[0],
-                    g.origin_px[1]
-                );
-                println!(
-                    "fit          {} centroids, rms residual {:.2e} px",
-                    g.lenses_used, g.rms_residual_px
-                );
+                println!("light field  {} × {} × {} × {} × {} ch → {}", lf.n_i(), lf.n_j(), lf.n_k(), lf.n_l(), lf.channels(), output.display());
+                println!("MIC grid     pitch {:.5} px, rotation {:.5}°, origin ({:.4}, {:.4}) px", g.pitch_px, g.rotation_rad.to_degrees(), g.origin_px[0], g.origin_px[1]);
+                println!("fit          {} centroids, rms residual {:.2e} px", g.lenses_used, g.rms_residual_px);
                 println!("extraction   {:?}", dec.mode());
             }
         }
-        LightFieldCommand::Refocus {
-            lf,
-            shift,
-            output,
-            method,
-            scale,
-        } => {
+        LightFieldCommand::Refocus { lf, shift, output, method, scale } => {
             let field = load_lf(&lf)?;
             let img = Refocuser::new(&field, method).refocus(shift)?;
-            let is_exr = output
-                .extension()
-                .and_then(|e| e.to_str())
-                .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
+            let is_exr = output.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("exr"));
             if is_exr {
                 img.save_exr(&output)?;
             } else {
                 img.save_png(&output, scale)?;
             }
-            println!(
-                "refocused {} at S = {shift} px ({method}) → {}",
-                lf.display(),
-                output.display()
-            );
+            println!("refocused {} at S = {shift} px ({method}) → {}", lf.display(), output.display());
         }
-        LightFieldCommand::FocusSearch {
-            lf,
-            range,
-            measure,
-            method,
-            step,
-            json,
-        } => {
+        LightFieldCommand::FocusSearch { lf, range, measure, method, step, json } => {
             let field = load_lf(&lf)?;
-            let opts = SearchOptions {
-                method,
-                measure,
-                coarse_step_px: step,
-                ..SearchOptions::new(range)
-            };
+            let opts = SearchOptions { method, measure, coarse_step_px: step, ..SearchOptions::new(range) };
             let est = search_shift(&field, &opts)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&est)?);
             } else {
-                println!(
-                    "S = {:.5} ± {:.5} px   ({method}, {measure}, {} evaluations, score {:.6e})",
-                    est.shift_px, est.uncertainty_px, est.evaluations, est.score
-                );
+                println!("S = {:.5} ± {:.5} px   ({method}, {measure}, {} evaluations, score {:.6e})", est.shift_px, est.uncertainty_px, est.evaluations, est.score);
                 if est.at_range_edge {
                     println!("warning: the best coarse point is at an end of the range; the optimum may lie outside {}:{}", range.min_px, range.max_px);
                 }
             }
         }
-        LightFieldCommand::FocusStack {
-            lfs,
-            shift,
-            measure,
-            method,
-            json,
-        } => {
-            let stack = lfs
-                .iter()
-                .map(load_lf)
-                .collect::<anyhow::Result<Vec<_>>>()?;
+        LightFieldCommand::FocusStack { lfs, shift, measure, method, json } => {
+            let stack = lfs.iter().map(load_lf).collect::<anyhow::Result<Vec<_>>>()?;
             let pick = sharpest_of_stack(&stack, shift, method, measure)?;
             if json {
                 let v = serde_json::json!({ "files": lfs, "shift_px": shift, "pick": pick });
                 println!("{}", serde_json::to_string_pretty(&v)?);
             } else {
                 for (n, (p, s)) in lfs.iter().zip(&pick.scores).enumerate() {
-                    println!(
-                        "{}{n:>3}  {s:.6e}  {}",
-                        if n == pick.index { "*" } else { " " },
-                        p.display()
-                    );
+                    println!("{}{n:>3}  {s:.6e}  {}", if n == pick.index { "*" } else { " " }, p.display());
                 }
-                println!(
-                    "sharpest at S = {shift} px: #{} ({}), refined index {:.3}",
-                    pick.index,
-                    lfs[pick.index].display(),
-                    pick.refined_index
-                );
+                println!("sharpest at S = {shift} px: #{} ({}), refined index {:.3}", pick.index, lfs[pick.index].display(), pick.refined_index);
             }
         }
     }
