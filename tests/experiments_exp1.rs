@@ -49,3 +49,32 @@ fn back_projected_mic_rays_converge_at_the_exit_pupil() {
         );
     }
 }
+
+/// Every setup builds at paper scale (129 microlenses on the `paper` sensor) and its inner MIC rays
+/// converge within 5 % of f_M of the paraxial exit pupil.
+#[test]
+fn all_setups_build_and_converge_near_the_exit_pupil() {
+    let lenses = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("lenses");
+    let sensor = Sensor::preset("paper").unwrap();
+    let mut failures = Vec::new();
+    for spec in plenosim::experiments::setups::SETUPS {
+        let s = match build_setup(spec, &lenses, sensor, 129) {
+            Ok(s) => s,
+            Err(e) => {
+                failures.push(format!("{}: {e}", spec.name));
+                continue;
+            }
+        };
+        let r = analyse(&s, 3).unwrap();
+        let (a, c) = (r.subsets[0], r.subsets[2]);
+        println!(
+            "{:<13} f_M {:8.3} X {:9.3} X/f_M {:+.3} | 25%: blur {:9.3} cross {:9.3} | 100%: blur {:9.3} cross {:9.3} var {:.3e} | MICs {}/{}",
+            spec.name, r.f_main_mm, r.x_paraxial_mm, r.x_paraxial_mm / r.f_main_mm,
+            a.min_blur_z_mm, a.mean_crossing_z_mm, c.min_blur_z_mm, c.mean_crossing_z_mm, c.var_crossing_mm2, r.n_mics, r.n_microlenses
+        );
+        if (a.min_blur_z_mm - r.x_paraxial_mm).abs() > 0.05 * r.f_main_mm {
+            failures.push(format!("{}: inner min blur {} vs X {}", spec.name, a.min_blur_z_mm, r.x_paraxial_mm));
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}

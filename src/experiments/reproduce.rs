@@ -223,7 +223,7 @@ pub fn reproduce(
     let exp1 = if e1.is_empty() {
         None
     } else {
-        Some(exp1::run(out, &e1)?)
+        Some(exp1::run(&out.join("exp1"), &e1)?)
     };
 
     // 3. Measurements.

@@ -2,7 +2,8 @@
 //! assistant ([`crate::camera::design_spc`]).
 //!
 //! For every lens in `lenses/` except the thick singlet there are two SPCs: one focused at a finite
-//! distance (500 mm; 300 mm for the Olympus zoom at 85 mm, as in Table 1) and one at infinity. The
+//! distance (500 mm as in Table 1; the Olympus zoom at 85 mm and the Canon RF cannot focus that
+//! close with our prescriptions: see [`OLYMPUS_FOCUS_MM`], [`CANON_RF_FOCUS_MM`]) and one at infinity. The
 //! f-numbers are those of Tables A10/A11 where the lens is in the paper; the Canon RF 85 mm and the
 //! Sony 24–70 mm (at 67.9 mm) are extra setups with f/8. The paper's Canon EF 85 mm has no
 //! prescription here. All setups use one sensor (the paper's 1161² px of 20 µm, or a smaller preset
@@ -111,6 +112,14 @@ const OLYMPUS: &str = "olympus-zuiko-auto-zoom-85-250mm-f5";
 const CANON_RF: &str = "canon-rf-85mm-f1.2l";
 const SONY: &str = "sony-fe-24-70mm-f2.8-gm-ii";
 
+/// Finite focus of the Olympus setup. The paper used 300 mm; our prescription's focus group runs
+/// out of travel before that (its close-focus spacings are a paraxial estimate for 2 m), so the
+/// setup focuses at 2 m.
+pub const OLYMPUS_FOCUS_MM: f64 = 2000.0;
+/// Finite focus of the Canon RF 85 mm setup: 1 m (the lens's closest focus is 0.85 m; 500 mm is out
+/// of its focus travel).
+pub const CANON_RF_FOCUS_MM: f64 = 1000.0;
+
 /// All setups, finite focus first then infinity per lens, paper lenses first.
 pub const SETUPS: &[SetupSpec] = &[
     spec("sironar", SIRONAR, Some(500.0), None, 5.6, true),
@@ -119,9 +128,9 @@ pub const SETUPS: &[SetupSpec] = &[
     spec("batis-inf", BATIS, None, None, 5.87, true),
     spec("pentax", PENTAX, Some(500.0), None, 8.0, true),
     spec("pentax-inf", PENTAX, None, None, 9.1, true),
-    spec("olympus", OLYMPUS, Some(300.0), Some(85.0), 6.59, true),
+    spec("olympus", OLYMPUS, Some(OLYMPUS_FOCUS_MM), Some(85.0), 6.59, true),
     spec("olympus-inf", OLYMPUS, None, Some(85.0), 7.66, true),
-    spec("canon-rf", CANON_RF, Some(500.0), None, 8.0, false),
+    spec("canon-rf", CANON_RF, Some(CANON_RF_FOCUS_MM), None, 8.0, false),
     spec("canon-rf-inf", CANON_RF, None, None, 8.0, false),
     spec("sony", SONY, Some(500.0), Some(67.9), 8.0, false),
     spec("sony-inf", SONY, None, Some(67.9), 8.0, false),
