@@ -73,7 +73,10 @@ fn all_setups_build_and_converge_near_the_exit_pupil() {
             a.min_blur_z_mm, a.mean_crossing_z_mm, c.min_blur_z_mm, c.mean_crossing_z_mm, c.var_crossing_mm2, r.n_mics, r.n_microlenses
         );
         if (a.min_blur_z_mm - r.x_paraxial_mm).abs() > 0.05 * r.f_main_mm {
-            failures.push(format!("{}: inner min blur {} vs X {}", spec.name, a.min_blur_z_mm, r.x_paraxial_mm));
+            failures.push(format!(
+                "{}: inner min blur {} vs X {}",
+                spec.name, a.min_blur_z_mm, r.x_paraxial_mm
+            ));
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));

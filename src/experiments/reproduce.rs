@@ -158,7 +158,7 @@ pub fn reproduce(
     report::ensure_dir(&cache)?;
     let sensor = Sensor::preset(&opts.sensor).map_err(|source| HarnessError::Camera {
         setup: "(sensor)".into(),
-        source,
+        source: Box::new(source),
     })?;
     if opts.setups.is_empty() {
         return Err(invalid("--setup", "no setups selected"));

@@ -35,7 +35,7 @@ pub enum HarnessError {
         setup: String,
         /// The camera error.
         #[source]
-        source: CameraError,
+        source: Box<CameraError>,
     },
     /// Rendering failed.
     #[error(transparent)]
@@ -128,9 +128,23 @@ pub const SETUPS: &[SetupSpec] = &[
     spec("batis-inf", BATIS, None, None, 5.87, true),
     spec("pentax", PENTAX, Some(500.0), None, 8.0, true),
     spec("pentax-inf", PENTAX, None, None, 9.1, true),
-    spec("olympus", OLYMPUS, Some(OLYMPUS_FOCUS_MM), Some(85.0), 6.59, true),
+    spec(
+        "olympus",
+        OLYMPUS,
+        Some(OLYMPUS_FOCUS_MM),
+        Some(85.0),
+        6.59,
+        true,
+    ),
     spec("olympus-inf", OLYMPUS, None, Some(85.0), 7.66, true),
-    spec("canon-rf", CANON_RF, Some(CANON_RF_FOCUS_MM), None, 8.0, false),
+    spec(
+        "canon-rf",
+        CANON_RF,
+        Some(CANON_RF_FOCUS_MM),
+        None,
+        8.0,
+        false,
+    ),
     spec("canon-rf-inf", CANON_RF, None, None, 8.0, false),
     spec("sony", SONY, Some(500.0), Some(67.9), 8.0, false),
     spec("sony-inf", SONY, None, Some(67.9), 8.0, false),
@@ -179,7 +193,7 @@ pub fn build_setup(
 ) -> Result<BuiltSetup, HarnessError> {
     let cam_err = |source| HarnessError::Camera {
         setup: spec.name.to_string(),
-        source,
+        source: Box::new(source),
     };
     let lens_file = PathBuf::from(format!("{}.toml", spec.lens_stem));
     let lens = crate::optics::file::load_lens(&lenses_dir.join(&lens_file))?;
