@@ -324,26 +324,49 @@ pub fn run(out_dir: &Path, setups: &[Exp1Setup]) -> Result<Exp1Report, HarnessEr
     let colours = [(200, 60, 20), (20, 140, 60), (20, 70, 200)];
     let panels: Vec<Panel> = setups
         .iter()
-        .map(|s| Panel {
-            title: s.name.clone(),
-            x_label: "z from H_cam (mm)".into(),
-            y_label: "RMS blur radius (mm)".into(),
-            curves: s
+        .map(|s| {
+            let mut curves: Vec<Curve> = s
                 .blur_curves
                 .iter()
                 .zip(&s.subsets)
                 .zip(colours)
                 .map(|((c, sub), rgb)| Curve {
-                    label: format!("inner {:.0}%", sub.fraction * 100.0),
+                    label: format!("blur, inner {:.0}%", sub.fraction * 100.0),
                     rgb,
                     samples: c.iter().map(|&(z, r)| (z, Some(r))).collect(),
                 })
-                .collect(),
-            // Exit pupil (paraxial X) at r = 0 and the mean crossings at r = 0.
-            points: std::iter::once((s.x_paraxial_mm, 0.0))
-                .chain(s.subsets.iter().map(|c| (c.mean_crossing_z_mm, 0.0)))
-                .filter(|p| p.0.is_finite())
-                .collect(),
+                .collect();
+            let y_max = s
+                .blur_curves
+                .iter()
+                .flatten()
+                .map(|p| p.1)
+                .fold(0.0, f64::max);
+            // Vertical markers: the paraxial exit pupil and the mean axis crossing (100 %).
+            let vline = |label: &str, rgb, z: f64| Curve {
+                label: label.to_string(),
+                rgb,
+                samples: vec![(z, Some(0.0)), (z, Some(y_max))],
+            };
+            curves.push(vline(
+                "exit pupil (paraxial X)",
+                (240, 150, 0),
+                s.x_paraxial_mm,
+            ));
+            if let Some(c) = s
+                .subsets
+                .last()
+                .filter(|c| c.mean_crossing_z_mm.is_finite())
+            {
+                curves.push(vline("mean axis crossing", (0, 0, 0), c.mean_crossing_z_mm));
+            }
+            Panel {
+                title: s.name.clone(),
+                x_label: "z from H_cam (mm)".into(),
+                y_label: "RMS blur radius (mm)".into(),
+                curves,
+                points: Vec::new(),
+            }
         })
         .collect();
     let png_path = out_dir.join("exp1.png");
@@ -358,8 +381,8 @@ pub fn run(out_dir: &Path, setups: &[Exp1Setup]) -> Result<Exp1Report, HarnessEr
         "MICs are the mean sensor hits of ray bundles from the aperture-stop centre, traced exactly \
          through the rear lens group and the thick microlenses. Rays from the MICs through the \
          microlens centres (nodal points) converge near the exit pupil, not near H_cam (z = 0): \
-         positions are from H_cam, + toward the sensor, beside the paraxial X. Points in the plot \
-         (r = 0): the paraxial exit pupil and the mean axis crossings.\n\n",
+         positions are from H_cam, + toward the sensor, beside the paraxial X. Vertical lines in the \
+         plot: the paraxial exit pupil (orange) and the mean axis crossing of all rays (black).\n\n",
     );
     md.push_str(&format!(
         "![Experiment I]({}) · [CSV]({})\n\n",

@@ -20,7 +20,8 @@
 //! ## Choice of distances
 //! The ground-truth distances are chosen so the expected shifts are spread evenly over
 //! `[−max_abs_shift_px, +max_abs_shift_px]` (finite focus; limited to beyond-infinity shifts) or
-//! `(0, max_abs_shift_px]` (infinite focus): o_q = o(S_q) by Eq. 7. The model only picks where
+//! `(0, max_abs_shift_px]` (infinite focus): o_q = o(S_q) by Eq. 7, with the far end capped at
+//! [`FAR_CAP_FINITE_OF`]·o_f or [`FAR_CAP_INFINITE_F`]·f_M. The model only picks where
 //! the targets stand; every measured value comes from the images.
 
 use std::sync::atomic::AtomicBool;
@@ -41,6 +42,11 @@ use crate::scene::{SceneFile, World};
 
 /// `S_paper = PAPER_FROM_LIGHTFIELD · S_lightfield` (see the module docs).
 pub const PAPER_FROM_LIGHTFIELD: f64 = -1.0;
+
+/// Farthest target at infinity focus, in units of f_M.
+pub const FAR_CAP_INFINITE_F: f64 = 40.0;
+/// Farthest target at finite focus, in units of o_f.
+pub const FAR_CAP_FINITE_OF: f64 = 4.0;
 
 /// Measurement settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -191,12 +197,16 @@ pub fn target_distances_mm(p: &SpcParams, cfg: &MeasureConfig) -> Result<Vec<f64
         return Err(invalid("n_distances", format!("{n}: need at least 3")));
     }
     let smax = cfg.max_abs_shift_px;
+    // The far end is capped (40 f_M at infinity focus, 4 o_f otherwise): beyond, o is so sensitive
+    // to S that relative distance differences say more about the search than about the model.
     let (s_lo, s_hi) = if p.is_focused_at_infinity() {
-        (smax / n as f64, smax)
+        let s_far = refocus::shift_px(p, FAR_CAP_INFINITE_F * p.f_main_mm)?;
+        (s_far.min(0.5 * smax), smax)
     } else {
         // Beyond infinity there is no object: keep shifts above 90 % of S(∞).
         let s_inf = refocus::shift_at_infinity_px(p)?;
-        ((-smax).max(0.9 * s_inf), smax)
+        let s_far = refocus::shift_px(p, FAR_CAP_FINITE_OF * p.focus_distance_mm()?)?;
+        ((-smax).max(0.9 * s_inf).max(s_far), smax)
     };
     let mut o: Vec<f64> = (0..n)
         .map(|q| {
