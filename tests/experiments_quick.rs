@@ -112,7 +112,15 @@ fn quick_run_measures_the_models() {
         "{:?}",
         again.cached
     );
-    assert_eq!(again.measurements, r.measurements);
+    // The cache is JSON: values round-trip to within a few ulp.
+    assert_eq!(again.measurements.len(), r.measurements.len());
+    for (a, b) in again.measurements.iter().zip(&r.measurements) {
+        assert_eq!(a.name, b.name);
+        assert_eq!(a.measured_shifts.len(), b.measured_shifts.len());
+        for (p, q) in a.measured_shifts.iter().zip(&b.measured_shifts) {
+            assert!((p.s_px - q.s_px).abs() < 1e-12 && (p.o_mm - q.o_mm).abs() < 1e-9);
+        }
+    }
     assert!(
         failures.is_empty(),
         "model checks failed:\n{}",
