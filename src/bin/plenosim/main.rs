@@ -8,6 +8,7 @@ mod lens;
 mod lens_library;
 mod lightfield;
 mod render;
+mod reproduce;
 mod scene;
 
 use clap::{Parser, Subcommand};
@@ -35,16 +36,10 @@ enum Command {
     Camera(camera::CameraCommand),
     /// Render a raw sensor image of a scene (or a white image) through a camera.
     Render(render::RenderArgs),
+    /// Reproduce the paper's Experiments I–V, Fig. 5 and Fig. 6 (writes DIR/REPORT.md).
+    Reproduce(reproduce::ReproduceArgs),
     #[command(flatten)]
     LightField(lightfield::LightFieldCommand),
-    /// Reproduce the paper's figures.
-    Reproduce {
-        /// Figure 6: X vs f_M over the lens collection.
-        #[arg(long)]
-        figure6: bool,
-        #[command(flatten)]
-        fig6: lens_library::Figure6Args,
-    },
 }
 
 fn main() -> anyhow::Result<()> {
@@ -55,12 +50,7 @@ fn main() -> anyhow::Result<()> {
         Some(Command::Scene(cmd)) => scene::run(cmd),
         Some(Command::Camera(cmd)) => camera::run(cmd),
         Some(Command::Render(args)) => render::run(args),
+        Some(Command::Reproduce(args)) => reproduce::run(args),
         Some(Command::LightField(cmd)) => lightfield::run(cmd),
-        Some(Command::Reproduce { figure6, fig6 }) => {
-            if !figure6 {
-                anyhow::bail!("reproduce: only --figure6 is wired in this branch");
-            }
-            lens_library::run_figure6(fig6)
-        }
     }
 }

@@ -1,0 +1,141 @@
+//! `plenosim reproduce`: the paper's Experiments I–V, Fig. 5 and Fig. 6, one command.
+use std::path::PathBuf;
+
+use anyhow::Context;
+use clap::Args;
+use plenosim::experiments::reproduce::{reproduce, ReproduceOptions, Scale};
+use plenosim::optics::library::find_library_dir;
+
+use crate::lens_library::{run_figure6, Figure6Args};
+
+/// Arguments of `plenosim reproduce`.
+#[derive(Args)]
+pub struct ReproduceArgs {
+    /// Small run (paper-small sensor, 43 microlenses, low spp, Sironar and Batis at finite focus).
+    #[arg(long, conflicts_with = "full")]
+    pub quick: bool,
+    /// Paper scale (129 microlenses, all setups). The default.
+    #[arg(long)]
+    pub full: bool,
+    /// Only Figure 6 (X against f_M over the lens collection), into OUT/figure6. --quick and --full
+    /// include it whenever the collection is found.
+    #[arg(long)]
+    pub figure6: bool,
+    /// Lens collection for Figure 6 (default: ../shared/lenses/library).
+    #[arg(long)]
+    pub library: Option<PathBuf>,
+    /// Run only these setups (repeatable), e.g. `--setup batis-inf`.
+    #[arg(long = "setup")]
+    pub setups: Vec<String>,
+    /// Output directory (REPORT.md, per-experiment folders, cache/).
+    #[arg(long, default_value = "results")]
+    pub out: PathBuf,
+    /// Directory of the lens files.
+    #[arg(long, default_value = "lenses")]
+    pub lenses: PathBuf,
+    /// Override the star images' samples per pixel.
+    #[arg(long)]
+    pub spp: Option<u32>,
+    /// Override the number of target distances.
+    #[arg(long)]
+    pub distances: Option<usize>,
+    /// Print the result as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs the harness and prints a summary.
+pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
+    if args.figure6 && !args.quick && !args.full {
+        return run_figure6(Figure6Args {
+            library: args.library,
+            out: args.out.join("figure6"),
+        });
+    }
+    let scale = if args.quick {
+        Scale::Quick
+    } else {
+        Scale::Full
+    };
+    let mut opts = ReproduceOptions::new(scale, args.out.clone(), args.lenses.clone());
+    if !args.setups.is_empty() {
+        opts.setups = args.setups.clone();
+    }
+    if let Some(spp) = args.spp {
+        opts.measure.spp = spp;
+        opts.measure.white_spp = 2 * spp;
+    }
+    if let Some(n) = args.distances {
+        opts.measure.n_distances = n;
+    }
+    // Figure 6 takes under a second: every run includes it when the collection is there; asked
+    // for explicitly (--figure6 or --library), a missing collection is an error.
+    match find_library_dir(args.library.as_deref()) {
+        Ok(dir) => opts.figure6_library = Some(dir),
+        Err(e) if args.figure6 || args.library.is_some() => {
+            return Err(e).context("Figure 6 needs the lens collection (pass --library DIR)")
+        }
+        Err(e) => eprintln!("[figure 6] skipped: {e}"),
+    }
+    let r = reproduce(&opts, &|line| eprintln!("{line}"))
+        .with_context(|| format!("reproduce into {}", args.out.display()))?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+        return Ok(());
+    }
+    if let Some(e2) = &r.exp2 {
+        let f = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{v:.4}"));
+        println!(
+            "Exp. II   mean |S_meas − S(o)| = {} px (paper 0.008)",
+            f(e2.shift_all.mean)
+        );
+        println!(
+            "Exp. II   mean |Δo|/o finite = {} %, infinite = {} % (paper 0.13 / 0.72)",
+            f(e2.distance_rel_finite.mean.map(|v| v * 100.0)),
+            f(e2.distance_rel_infinite.mean.map(|v| v * 100.0))
+        );
+    }
+    if let Some(e3) = &r.exp3 {
+        println!(
+            "Exp. III  mean |ΔERR_õ| = {} (paper 0.003)",
+            e3.all.mean.map_or("–".into(), |v| format!("{v:.4}"))
+        );
+    }
+    if let Some(e4) = &r.exp4 {
+        println!(
+            "Exp. IV   mean |ΔERR_S̃| = {} (paper 0.004)",
+            e4.all.mean.map_or("–".into(), |v| format!("{v:.4}"))
+        );
+    }
+    if let Some(e5) = &r.exp5 {
+        for row in &e5.rows {
+            println!(
+                "Exp. V    {:<14} RMSE Pertuz {} mm, Eq. 32 {} mm, fitted {:.3} mm",
+                row.name,
+                row.pertuz_rmse_mm
+                    .map_or("pole".into(), |v| format!("{v:.3}")),
+                row.ours_rmse_mm
+                    .map_or("pole".into(), |v| format!("{v:.3}")),
+                row.fitted.rmse_mm
+            );
+        }
+    }
+    if let Some(f6) = &r.figure6 {
+        let s = &f6.design_states;
+        println!(
+            "Fig. 6    {} lenses: X = {:.4} f_M {:+.2} mm, r = {:.4}; |X|<5%: {}, >25%: {}, >50%: {} (paper 0.7108, −56.55, 0.8994; 62/627/444 of 866)",
+            s.fit.n,
+            s.fit.slope,
+            s.fit.intercept,
+            s.fit.pearson_r,
+            s.counts.below_5_percent,
+            s.counts.above_25_percent,
+            s.counts.above_50_percent
+        );
+    }
+    for s in &r.skipped {
+        println!("skipped   {}: {}", s.name, s.reason);
+    }
+    println!("report    {} ({:.1} s)", r.report_md.display(), r.wall_s);
+    Ok(())
+}
