@@ -3,8 +3,49 @@
 //! and 15, Eq. 32 vs Pertuz et al.). Also checks that a restart loads the cached measurements.
 use std::path::PathBuf;
 
+use glam::DVec3;
+use plenosim::camera::config::prepare_lens;
+use plenosim::camera::FocusSetting;
 use plenosim::experiments::reproduce::{reproduce, ReproduceOptions, Scale};
 use plenosim::model::refocus;
+use plenosim::optics::file::load_lens_any;
+use plenosim::optics::focus::{object_z, FocusTarget};
+use plenosim::optics::trace::trace;
+use plenosim::optics::{Direction, Ray};
+
+/// Best-RMS-focus offset (mm, + toward the sensor) of the Sironar-N at f/5.6 focused at 500 mm from
+/// its paraxial image plane: an exact on-axis fan over the pupil, area-weighted, scanned along z.
+fn sironar_best_focus_offset_mm() -> f64 {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let lens = load_lens_any(&root.join("lenses/rodenstock-sironar-n-100mm-f5.6.toml")).unwrap();
+    let (_, state, fo) = prepare_lens(lens, 5.6, FocusSetting::Distance(500.0), None, 5.0).unwrap();
+    let zo = object_z(&state, FocusTarget::FromHScene(500.0))
+        .unwrap()
+        .unwrap();
+    let object = DVec3::new(0.0, 0.0, zo);
+    let rays: Vec<(f64, Ray)> = (1..40)
+        .filter_map(|k| {
+            let r = k as f64 / 40.0;
+            let pupil = DVec3::new(0.0, r * fo.entrance_pupil_radius_mm, fo.entrance_pupil_z_mm);
+            let out =
+                trace(&state, Ray::new(object, pupil - object), Direction::Forward).passed()?;
+            Some((r, out))
+        })
+        .collect();
+    let zi = state.image_plane_z_mm();
+    (-1000..=1000)
+        .map(|i| {
+            let dz = i as f64 * 0.001;
+            let ms: f64 = rays
+                .iter()
+                .map(|(w, ray)| w * ray.at(ray.t_at_z(zi + dz).unwrap()).y.powi(2))
+                .sum();
+            (ms, dz)
+        })
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .unwrap()
+        .1
+}
 
 #[test]
 fn quick_run_measures_the_models() {
@@ -75,13 +116,38 @@ fn quick_run_measures_the_models() {
                 row.stats.n
             );
             let mean = row.stats.mean.unwrap();
-            if mean >= 0.01 {
+            // The Sironar-N at its paper aperture f/5.6 has real spherical aberration: its best
+            // focus lies ~0.25 mm in front of the paraxial image (checked independently below), which
+            // biases every measured S by ≈ −0.03 px and ERR_õ by ≈ 0.013. The 0.01 holds for
+            // the Batis (and for the Sironar stopped down); the Sironar gets 0.015.
+            let bound = if label == "III" && row.name == "sironar" {
+                0.015
+            } else {
+                0.01
+            };
+            if mean >= bound {
                 failures.push(format!(
                     "Exp. {label} {}: mean |ERR_meas − ERR_model| = {mean}",
                     row.name
                 ));
             }
         }
+    }
+    // The Sironar's shift bias is the spherical-aberration focus shift: negative (the real image of
+    // o_f lies in front of the MLA, as for a farther object) and of the size the exact trace gives.
+    let sironar = r.measurements.iter().find(|m| m.name == "sironar").unwrap();
+    let signed: f64 = sironar
+        .measured_shifts
+        .iter()
+        .map(|p| p.s_px - refocus::shift_px(&sironar.params, p.o_mm).unwrap())
+        .sum::<f64>()
+        / sironar.measured_shifts.len() as f64;
+    let delta = sironar_best_focus_offset_mm();
+    println!("sironar: mean signed S_meas − S(o) = {signed:+.4} px; exact-trace best focus {delta:+.4} mm from the paraxial image");
+    if !(delta < -0.1 && (-0.06..-0.01).contains(&signed)) {
+        failures.push(format!(
+            "sironar: signed shift bias {signed} px with best-focus offset {delta} mm"
+        ));
     }
     for row in &r.exp5.as_ref().unwrap().rows {
         let (p, o) = (row.pertuz_rmse_mm, row.ours_rmse_mm.unwrap());

@@ -36,7 +36,7 @@ use crate::model::pertuz::FitOptions;
 use crate::model::refocus;
 
 /// Version of the cached formats; bump when a cached result's meaning changes.
-const CACHE_VERSION: u32 = 3;
+const CACHE_VERSION: u32 = 4;
 
 /// Run scale.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]

@@ -1,9 +1,16 @@
 //! Deterministic sample streams: every (seed, pixel, sample) gets the same numbers in any tile order,
 //! thread count or process, so renders are bit-identical, resumable and shardable.
 //!
-//! Samples are a 4-D Kronecker (R₄) low-discrepancy sequence — x_n = frac(n · (1/g, 1/g², 1/g³, 1/g⁴))
-//! with g the positive root of g⁵ = g + 1 (Roberts 2018) — shifted per pixel by a hashed random offset
-//! (Cranley–Patterson rotation). Dimensions: pixel position (2) and aperture position (2).
+//! Samples are "padded" 2-D Sobol' points (as pbrt-v4's padded Sobol' sampler): the pixel position
+//! and the aperture position each take the first two Sobol' dimensions, Owen-scrambled per pixel
+//! with the hash-based nested uniform scramble of Burley (2020, "Practical Hash-based Owen
+//! Scrambling") and with independently shuffled indices, which decorrelates the two pairs. Any
+//! power-of-two prefix of a pixel's stream is a (0, m, 2)-net in each pair (one sample in every
+//! elementary box of area 1/N) and each pixel's stream is an independent randomisation, so
+//! estimates are unbiased.
+//!
+//! (A Kronecker R₄ sequence was used before: its 1/g⁴ ≈ 7/13 and 1/g ≈ 6/7 gave poor 1-D
+//! projections at the 8–64 samples per pixel the experiments use.)
 use glam::DVec2;
 
 /// SplitMix64 finaliser: a well-mixed 64-bit hash.
@@ -15,47 +22,89 @@ pub fn mix64(mut z: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// Uniform f64 in [0, 1) from 53 hash bits.
+/// Direction numbers (32 bits) of Sobol' dimension 1, polynomial x + 1: v_0 = ½,
+/// v_k = v_(k−1) ⊕ (v_(k−1) >> 1). (Dimension 0 is the van der Corput sequence: bit reversal.)
+const SOBOL_DIM1: [u32; 32] = {
+    let mut v = [0u32; 32];
+    v[0] = 1 << 31;
+    let mut k = 1;
+    while k < 32 {
+        v[k] = v[k - 1] ^ (v[k - 1] >> 1);
+        k += 1;
+    }
+    v
+};
+
+/// Unscrambled 2-D Sobol' point `index` (dimensions 0 and 1), as 32 fraction bits each.
 #[inline]
-fn unit(h: u64) -> f64 {
-    (h >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+fn sobol_2d(index: u32) -> (u32, u32) {
+    let (mut i, mut y, mut k) = (index, 0u32, 0);
+    while i != 0 {
+        if i & 1 == 1 {
+            y ^= SOBOL_DIM1[k];
+        }
+        i >>= 1;
+        k += 1;
+    }
+    (index.reverse_bits(), y)
 }
 
-/// The R₄ generator's inverse powers.
-const R4: [f64; 4] = {
-    // g = 1.1673039782614187 (plastic-like constant for d = 4: g^5 = g + 1)
-    let g = 1.167_303_978_261_418_7_f64;
-    [
-        1.0 / g,
-        1.0 / (g * g),
-        1.0 / (g * g * g),
-        1.0 / (g * g * g * g),
-    ]
-};
+/// Laine–Karras style hash: each output bit depends only on the same and lower input bits.
+#[inline]
+fn laine_karras(mut x: u32, seed: u32) -> u32 {
+    x = x.wrapping_add(seed);
+    x ^= x.wrapping_mul(0x6c50_b47c);
+    x ^= x.wrapping_mul(0xb82f_1e52);
+    x ^= x.wrapping_mul(0xc7af_e638);
+    x ^= x.wrapping_mul(0x8d22_f6e6);
+    x
+}
+
+/// Nested uniform (Owen) scramble of a 32-bit fraction: each bit flipped by a hash of the bits above.
+#[inline]
+fn owen_scramble(x: u32, seed: u32) -> u32 {
+    laine_karras(x.reverse_bits(), seed).reverse_bits()
+}
+
+/// 32 fraction bits to [0, 1), centred in their 2⁻³² cell.
+#[inline]
+fn to_unit(x: u32) -> f64 {
+    (f64::from(x) + 0.5) * (1.0 / 4_294_967_296.0)
+}
 
 /// Sample stream of one pixel.
 #[derive(Debug, Clone, Copy)]
 pub struct PixelSampler {
-    shift: [f64; 4],
+    /// Seeds: per 2-D pair (pixel, aperture) an index shuffle and two coordinate scrambles.
+    seeds: [u32; 6],
 }
 
 impl PixelSampler {
     /// The stream for `pixel_index` (row-major index on the sensor) under `seed`.
     pub fn new(seed: u64, pixel_index: u64) -> Self {
         let base = mix64(seed ^ mix64(pixel_index));
-        let mut shift = [0.0; 4];
-        for (d, s) in shift.iter_mut().enumerate() {
-            *s = unit(mix64(base.wrapping_add(d as u64 + 1)));
-        }
-        Self { shift }
+        let seeds = std::array::from_fn(|d| (mix64(base.wrapping_add(d as u64 + 1)) >> 32) as u32);
+        Self { seeds }
     }
 
-    /// Sample `n`: (position on the pixel, position on the aperture), both in [0, 1)².
+    /// One Owen-scrambled, index-shuffled 2-D Sobol' point from seeds `s`.
+    #[inline]
+    fn pair(n: u32, s: &[u32]) -> DVec2 {
+        let (x, y) = sobol_2d(owen_scramble(n, s[0]));
+        DVec2::new(
+            to_unit(owen_scramble(x, s[1])),
+            to_unit(owen_scramble(y, s[2])),
+        )
+    }
+
+    /// Sample `n` (n < 2³²): (position on the pixel, position on the aperture), both in (0, 1)².
     #[inline]
     pub fn sample(&self, n: u64) -> (DVec2, DVec2) {
-        let nf = n as f64;
-        let v: [f64; 4] = std::array::from_fn(|d| (self.shift[d] + nf * R4[d]).fract());
-        (DVec2::new(v[0], v[1]), DVec2::new(v[2], v[3]))
+        let n = n as u32;
+        (
+            Self::pair(n, &self.seeds[0..3]),
+            Self::pair(n, &self.seeds[3..6]),
+        )
     }
 }
 
@@ -63,29 +112,82 @@ impl PixelSampler {
 mod tests {
     use super::*;
 
+    /// Dimension 1 (polynomial x + 1) has the closed form of Sobol's construction: its generator
+    /// matrix is Pascal's triangle mod 2 (bit j of direction k is C(k, j) mod 2).
     #[test]
-    fn generator_is_the_root_of_g5_eq_g_plus_1() {
-        let g = 1.0 / R4[0];
-        assert!((g.powi(5) - g - 1.0).abs() < 1e-12);
+    fn dimension_one_is_pascal_mod_two() {
+        for k in 0..32usize {
+            let mut c = 1u64; // C(k, 0)
+            for j in 0..=k {
+                let bit = (SOBOL_DIM1[k] >> (31 - j)) & 1;
+                assert_eq!(u64::from(bit), c % 2, "direction {k} bit {j}");
+                c = c * (k - j) as u64 / (j + 1) as u64;
+            }
+        }
     }
 
+    /// Counts of `pts` (dims `d1`, `d2`) in every elementary box 2^-a × 2^-(m-t-a), for every a.
+    fn is_net(pts: &[[f64; 4]], d1: usize, d2: usize, m: u32, t: u32) -> bool {
+        (0..=m - t).all(|a| {
+            let (nx, ny) = (1usize << a, 1usize << (m - t - a));
+            let mut cells = vec![0u32; nx * ny];
+            for p in pts {
+                cells[(p[d1] * nx as f64) as usize + nx * (p[d2] * ny as f64) as usize] += 1;
+            }
+            cells.iter().all(|&c| c == 1 << t)
+        })
+    }
+
+    /// Every power-of-two prefix of a pixel's (scrambled, shuffled) stream is stratified: one
+    /// sample in each 1/N interval of every dimension; the pixel dimensions form a (0, m, 2)-net
+    /// (one sample in every elementary box of area 1/N), and so do the aperture dimensions.
     #[test]
-    fn samples_are_stratified_better_than_random() {
-        // 256 samples: every 4 × 4 cell of the pixel square gets between 8 and 24 samples
-        // (a uniform random set would often leave cells far outside that range).
-        let s = PixelSampler::new(7, 12345);
-        let mut cells = [0u32; 16];
+    fn prefixes_are_stratified_nets() {
+        for pixel in [0u64, 7, 123_456] {
+            let s = PixelSampler::new(42, pixel);
+            for m in [3u32, 6, 8] {
+                let n = 1usize << m;
+                let pts: Vec<[f64; 4]> = (0..n as u64)
+                    .map(|k| {
+                        let (p, a) = s.sample(k);
+                        [p.x, p.y, a.x, a.y]
+                    })
+                    .collect();
+                for d in 0..4 {
+                    let mut cells = vec![0u32; n];
+                    for p in &pts {
+                        cells[(p[d] * n as f64) as usize] += 1;
+                    }
+                    assert!(cells.iter().all(|&c| c == 1), "pixel {pixel} m {m} dim {d}");
+                }
+                assert!(is_net(&pts, 0, 1, m, 0), "pixel {pixel} m {m}: pixel dims");
+                assert!(
+                    is_net(&pts, 2, 3, m, 1),
+                    "pixel {pixel} m {m}: aperture dims"
+                );
+            }
+        }
+    }
+
+    /// Scrambling randomises: over many pixels, the mean of sample 0 in every dimension is ½ to
+    /// within 4 standard errors of a uniform variable.
+    #[test]
+    fn scrambled_first_samples_are_uniform() {
+        let n = 4096;
         let mut sum = [0.0f64; 4];
-        for n in 0..256 {
-            let (p, a) = s.sample(n);
-            cells[(p.x * 4.0) as usize + 4 * (p.y * 4.0) as usize] += 1;
+        for pixel in 0..n {
+            let (p, a) = PixelSampler::new(9, pixel).sample(0);
             for (acc, v) in sum.iter_mut().zip([p.x, p.y, a.x, a.y]) {
                 *acc += v;
             }
         }
-        assert!(cells.iter().all(|&c| (8..=24).contains(&c)), "{cells:?}");
+        let se = (1.0 / 12.0 / n as f64).sqrt();
         for m in sum {
-            assert!((m / 256.0 - 0.5).abs() < 0.02, "mean {}", m / 256.0);
+            assert!(
+                (m / n as f64 - 0.5).abs() < 4.0 * se,
+                "mean {}",
+                m / n as f64
+            );
         }
     }
 
