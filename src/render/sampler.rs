@@ -116,10 +116,10 @@ mod tests {
     /// matrix is Pascal's triangle mod 2 (bit j of direction k is C(k, j) mod 2).
     #[test]
     fn dimension_one_is_pascal_mod_two() {
-        for k in 0..32usize {
+        for (k, &v) in SOBOL_DIM1.iter().enumerate() {
             let mut c = 1u64; // C(k, 0)
             for j in 0..=k {
-                let bit = (SOBOL_DIM1[k] >> (31 - j)) & 1;
+                let bit = (v >> (31 - j)) & 1;
                 assert_eq!(u64::from(bit), c % 2, "direction {k} bit {j}");
                 c = c * (k - j) as u64 / (j + 1) as u64;
             }
