@@ -10,6 +10,7 @@
 //! - [`exp2`]: Experiment II, measured S vs Eq. 6 and measured o vs Eq. 7.
 //! - [`exp3`], [`exp4`]: Experiments III and IV, measured ERR_õ / ERR_S̃ vs Eqs. 13 / 15.
 //! - [`exp5`]: Experiment V, Table 2 (Pertuz et al., Eq. 32, fitted).
+//! - [`stability`]: where the models stop being trustworthy, per setup.
 //! - [`paper`]: the paper's published summary figures.
 //! - [`report`]: shared CSV/Markdown table, plot and file helpers.
 //! - [`summary`]: `REPORT.md` with the paper's published figures beside ours.
@@ -28,6 +29,7 @@ pub mod paper;
 pub mod report;
 pub mod reproduce;
 pub mod setups;
+pub mod stability;
 pub mod summary;
 
 pub use error::ExperimentError;

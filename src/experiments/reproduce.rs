@@ -30,6 +30,7 @@ use super::figure6::{self, Figure6Report};
 use super::measure::{measure_setup, MeasureConfig, SetupMeasurement};
 use super::report::{self, fmt_opt, fmt_sig, Table};
 use super::setups::{build_setup, find_setup, invalid, setup_table_md, HarnessError, SETUPS};
+use super::stability;
 use super::summary::{write_report_md, ReproduceSummary};
 use crate::camera::Sensor;
 use crate::model::pertuz::FitOptions;
@@ -320,6 +321,20 @@ pub fn reproduce(
         exp5 = Some(exp5::run(&out.join("exp5"), &s5, &FitOptions::default())?);
     }
 
+    // Stability map: model limits of every setup (cheap: design only).
+    let mut stability_rows = Vec::new();
+    for spec in SETUPS {
+        if let Ok(b) = build_setup(spec, &opts.lenses_dir, sensor, opts.microlenses) {
+            match stability::limits(spec.name, &b.params) {
+                Ok(r) => stability_rows.push(r),
+                Err(e) => progress(&format!("[stability] {}: {e}", spec.name)),
+            }
+        }
+    }
+    let stability_table = stability::table(&stability_rows)?;
+    let stability_csv = out.join("stability.csv");
+    stability_table.write_csv(&stability_csv)?;
+
     let figure6 = match &opts.figure6_library {
         Some(dir) => {
             progress(&format!("[figure 6] lens collection {}", dir.display()));
@@ -362,6 +377,23 @@ pub fn reproduce(
             measurement_section(&measurements, opts)?,
         ));
     }
+    extra.push((
+        "Where the models stop being trustworthy".to_string(),
+        format!(
+            "Model limits per setup ([data]({})): the far distance beyond which a shift error of \
+             {} px moves o by more than 1 % / 5 % (Eq. 7's sensitivity |do/dS|), the close-range λ = o/o_f \
+             below which the X = 0 distance model is off by more than 10 %, the poles of Eqs. 14 and 16 \
+             and S(∞). Closer than o = f_M nothing images (α's pole, Eq. 3); the models return errors \
+             there, not numbers.\n\n{}\n\
+             Measured: the Sironar-N at f/5.6 focuses 0.23–0.25 mm in front of its paraxial image \
+             (spherical aberration; exact trace), so every measured S is ≈ 0.03–0.05 px below Eq. 6 \
+             and ERR_õ differs from Eq. 13 by ≈ 0.013; the paraxial models hold only as far as the lens \
+             is aberration-free at the aperture used.\n",
+            report::rel_link(&stability_csv, out),
+            stability::SHIFT_ERROR_PX,
+            stability_table.to_markdown()
+        ),
+    ));
     if let Some(r) = &figure6 {
         extra.push((
             "Figure 6: X against f_M over the lens collection".to_string(),
