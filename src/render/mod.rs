@@ -96,6 +96,28 @@ impl SceneRadiance for UniformEmitter {
     }
 }
 
+/// A scene seen through the camera's housing (lens hood, barrel, body): a ray that leaves the main
+/// lens and hits any housing triangle (Embree occlusion query, scene frame) carries no light; the
+/// housing is matte black inside. Off unless a housing is given (`render --housing FILE`), so what
+/// it changes can be measured against the same render without it.
+pub struct Housed<'a> {
+    /// Occluders, scene frame (their surfaces are ignored).
+    pub housing: &'a crate::scene::world::World,
+    /// What the unoccluded rays see.
+    pub inner: &'a dyn SceneRadiance,
+}
+
+impl SceneRadiance for Housed<'_> {
+    fn radiance(&self, origin: DVec3, direction: DVec3) -> [f32; 3] {
+        let ray = crate::scene::embree::Ray::new(origin, direction);
+        if self.housing.scene.occluded(&ray) {
+            [0.0; 3]
+        } else {
+            self.inner.radiance(origin, direction)
+        }
+    }
+}
+
 /// Render settings.
 #[derive(Debug, Clone)]
 pub struct RenderSettings {

@@ -7,7 +7,9 @@ use anyhow::Context;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use plenosim::camera::Camera;
-use plenosim::render::{self, output, RenderError, RenderSettings, SceneRadiance, UniformEmitter};
+use plenosim::render::{
+    self, output, Housed, RenderError, RenderSettings, SceneRadiance, UniformEmitter,
+};
 use sha2::{Digest, Sha256};
 
 /// Arguments of `plenosim render`.
@@ -28,6 +30,10 @@ pub struct RenderArgs {
     /// Output EXR (a PNG preview and a .json sidecar are written beside it).
     #[arg(short, long)]
     pub output: PathBuf,
+    /// Housing occluders (a scene file, scene frame: lens hood, barrel, camera body): rays leaving
+    /// the lens that hit them carry no light. Works with --scene and --white.
+    #[arg(long)]
+    pub housing: Option<PathBuf>,
     /// White image: a uniform emitter instead of the scene (for vignetting normalisation).
     #[arg(long)]
     pub white: bool,
@@ -73,9 +79,22 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         (None, false) => anyhow::bail!("--scene is required unless --white is given"),
     };
     let white = UniformEmitter([1.0; 3]);
-    let scene: &dyn SceneRadiance = match &scene_world {
+    let unhoused: &dyn SceneRadiance = match &scene_world {
         Some(w) => w,
         None => &white,
+    };
+    let housing_world = args
+        .housing
+        .as_deref()
+        .map(plenosim::scene::load_scene_file)
+        .transpose()?;
+    let housed = housing_world.as_ref().map(|h| Housed {
+        housing: h,
+        inner: unhoused,
+    });
+    let scene: &dyn SceneRadiance = match &housed {
+        Some(h) => h,
+        None => unhoused,
     };
     if let Some(dir) = args.output.parent().filter(|p| !p.as_os_str().is_empty()) {
         anyhow::ensure!(
@@ -90,6 +109,10 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     hasher.update(file_bytes(&camera.lens_path)?);
     if let Some(s) = &args.scene {
         hasher.update(file_bytes(s)?);
+    }
+    if let Some(h) = &args.housing {
+        hasher.update(b"housing");
+        hasher.update(file_bytes(h)?);
     }
     hasher.update(format!(
         "white={} spp={} seed={} version={}",
@@ -162,6 +185,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         "lens": camera.lens.name,
         "scene_file": args.scene,
         "white": args.white,
+        "housing_file": args.housing,
         "spp": args.spp,
         "seed": args.seed,
         "inputs_hash": inputs_hash,
