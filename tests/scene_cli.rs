@@ -49,8 +49,10 @@ fn scene_check_reports_missing_mesh() {
     );
 }
 
+/// The README's main command (no arguments) runs the demo: two stars at 500 and 700 mm, refocused
+/// with Eq. 6, PNGs written to `demo/`.
 #[test]
-fn default_job_builds_two_stars() {
+fn default_job_renders_and_refocuses_two_stars() {
     let out = plenosim(&[]);
     assert!(
         out.status.success(),
@@ -58,9 +60,20 @@ fn default_job_builds_two_stars() {
         String::from_utf8_lossy(&out.stderr)
     );
     let text = String::from_utf8_lossy(&out.stdout);
-    assert!(text.contains("objects: 2, triangles: 4"), "{text}");
     assert!(
-        text.contains("star-500mm") && text.contains("star-700mm"),
+        text.contains("star at 500 mm: refocused with S(o) = ") && text.contains("star at 700 mm"),
         "{text}"
     );
+    for f in [
+        "raw.png",
+        "white.png",
+        "refocus-500mm.png",
+        "refocus-700mm.png",
+    ] {
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("demo")
+            .join(f);
+        let img = image::open(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        assert!(img.width() > 0 && img.height() > 0);
+    }
 }
