@@ -21,7 +21,10 @@
 pub mod camera;
 pub mod experiments;
 pub mod fsutil;
+#[doc(hidden)]
+pub mod fuzzing;
 pub mod lightfield;
+pub mod limits;
 pub mod model;
 pub mod optics;
 pub mod render;

@@ -265,15 +265,22 @@ pub fn prepare_lens(
 impl Camera {
     /// Reads and resolves a camera file; relative paths resolve against its directory.
     pub fn load(path: &Path) -> Result<Camera, CameraError> {
-        let text = std::fs::read_to_string(path).map_err(|e| CameraError::Io {
+        let limits = crate::limits::current();
+        let text = crate::limits::read_text_capped(path, &limits).map_err(|e| CameraError::Io {
             path: path.to_path_buf(),
             source: e,
         })?;
-        let file: CameraFile = toml::from_str(&text).map_err(|e| CameraError::Parse {
+        let base = path.parent().unwrap_or(Path::new("."));
+        Camera::from_toml_str(&text, path, base)
+    }
+
+    /// Parses and resolves camera TOML text; `path` names it in errors, relative lens paths
+    /// resolve against `base`.
+    pub fn from_toml_str(text: &str, path: &Path, base: &Path) -> Result<Camera, CameraError> {
+        let file: CameraFile = toml::from_str(text).map_err(|e| CameraError::Parse {
             path: path.to_path_buf(),
             reason: e.to_string(),
         })?;
-        let base = path.parent().unwrap_or(Path::new("."));
         Camera::from_file(file, base).map_err(|e| e.in_file(path))
     }
 
@@ -284,6 +291,13 @@ impl Camera {
             file.sensor.height_px,
             file.sensor.s_px_mm,
         )?;
+        crate::limits::current()
+            .check_sensor(
+                || "sensor.width_px × sensor.height_px".into(),
+                u64::from(sensor.width_px),
+                u64::from(sensor.height_px),
+            )
+            .map_err(|e| invalid("sensor.width_px/height_px", e.to_string()))?;
         let lens_path = base.join(&file.lens.file);
         let lens = crate::optics::file::load_lens(&lens_path)?;
         let (lens, state, first_order) = prepare_lens(

@@ -68,10 +68,13 @@ struct RawVariable {
 /// Reads and parses a lens file; surfaces without `semi_diameter_mm` are sized at the nominal
 /// f-number ([`ApertureSpec::nominal`]).
 pub fn load_lens(path: &Path) -> Result<Lens, LensFileError> {
-    let text = std::fs::read_to_string(path).map_err(|source| LensFileError::Io {
-        file: path.to_path_buf(),
-        source,
-    })?;
+    let text =
+        crate::limits::read_text_capped(path, &crate::limits::current()).map_err(|source| {
+            LensFileError::Io {
+                file: path.to_path_buf(),
+                source,
+            }
+        })?;
     parse_lens_toml(&text, path)
 }
 

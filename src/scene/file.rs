@@ -368,10 +368,13 @@ impl SceneFile {
 
 /// Reads, validates and builds a scene file.
 pub fn load_scene_file(path: &Path) -> Result<World, SceneFileError> {
-    let text = std::fs::read_to_string(path).map_err(|source| SceneFileError::Read {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let text =
+        crate::limits::read_text_capped(path, &crate::limits::current()).map_err(|source| {
+            SceneFileError::Read {
+                path: path.to_path_buf(),
+                source,
+            }
+        })?;
     let file = SceneFile::parse(&text, path)?;
     file.build(path.parent().unwrap_or(Path::new(".")), path)
 }

@@ -4,8 +4,12 @@
 //! EXR and 32-bit float images are taken as linear. Lookup is bilinear with repeat wrapping;
 //! `v` is up (OBJ convention), so image row 0 is at v = 1.
 use super::target::{ResolutionChart, SiemensStar, DEFAULT_FOOTPRINT_UV};
+use crate::limits::{LimitError, Limits};
 use glam::DVec2;
 use std::path::{Path, PathBuf};
+
+/// The first four bytes of every OpenEXR file.
+const EXR_MAGIC: [u8; 4] = [0x76, 0x2f, 0x31, 0x01];
 
 /// Errors reading a texture file.
 #[derive(Debug, thiserror::Error)]
@@ -17,6 +21,14 @@ pub enum TextureError {
         path: PathBuf,
         /// Why it failed.
         reason: String,
+    },
+    /// The image is larger than the `texture-pixels` cap (checked from its header).
+    #[error("texture {path}: {source}")]
+    Limit {
+        /// The file.
+        path: PathBuf,
+        /// Which cap, and how to raise it.
+        source: LimitError,
     },
 }
 
@@ -40,25 +52,75 @@ fn srgb_to_linear(c: f32) -> f32 {
 }
 
 impl ImageTexture {
-    /// Reads a texture; `.exr` with the `exr` crate, anything else with `image`.
+    /// Reads a texture under the limits in force ([`crate::limits::current`]); `.exr` (or EXR
+    /// content) with the `exr` crate, anything else with `image`.
     pub fn load(path: &Path) -> Result<Self, TextureError> {
-        let err = |reason: String| TextureError::Decode {
+        Self::load_with_limits(path, &crate::limits::current())
+    }
+
+    /// Reads a texture; its size is checked against the `texture-pixels` cap from the file's
+    /// header, before the pixels are decoded.
+    pub fn load_with_limits(path: &Path, limits: &Limits) -> Result<Self, TextureError> {
+        let decode = |reason: String| TextureError::Decode {
             path: path.to_path_buf(),
             reason,
         };
+        // Only regular files: a device such as /dev/zero would never end.
+        let meta = std::fs::metadata(path).map_err(|e| decode(e.to_string()))?;
+        if !meta.is_file() {
+            return Err(decode("not a regular file".into()));
+        }
+        let bytes = std::fs::read(path).map_err(|e| decode(e.to_string()))?;
         let is_exr = path
             .extension()
             .and_then(|e| e.to_str())
             .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
-        let tex = if is_exr {
-            let img = exr::prelude::read_first_rgba_layer_from_file(
-                path,
-                |res, _| (res.width(), vec![[0.0f32; 3]; res.width() * res.height()]),
-                |(w, px): &mut (usize, Vec<[f32; 3]>), pos, (r, g, b, _a): (f32, f32, f32, f32)| {
-                    px[pos.y() * *w + pos.x()] = [r, g, b];
-                },
-            )
-            .map_err(|e| err(e.to_string()))?;
+        Self::from_bytes(&bytes, is_exr, path, limits)
+    }
+
+    /// Decodes a texture held in memory: EXR when `exr` is set or the bytes start with the EXR
+    /// magic number, else whatever format `image` recognises. `path` names it in errors.
+    pub fn from_bytes(
+        bytes: &[u8],
+        exr: bool,
+        path: &Path,
+        limits: &Limits,
+    ) -> Result<Self, TextureError> {
+        let err = |reason: String| TextureError::Decode {
+            path: path.to_path_buf(),
+            reason,
+        };
+        let limit_err = |source: LimitError| TextureError::Limit {
+            path: path.to_path_buf(),
+            source,
+        };
+        let what = || "texture size (width × height px)".to_string();
+        let tex = if exr || bytes.starts_with(&EXR_MAGIC) {
+            use exr::prelude::traits::*;
+            let meta = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false)
+                .map_err(|e| err(e.to_string()))?;
+            for h in &meta.headers {
+                let s = h.layer_size;
+                limits
+                    .check_texture(what, s.width() as u64, s.height() as u64)
+                    .map_err(limit_err)?;
+            }
+            let img = exr::prelude::read()
+                .no_deep_data()
+                .largest_resolution_level()
+                .rgba_channels(
+                    |res, _| (res.width(), vec![[0.0f32; 3]; res.width() * res.height()]),
+                    |(w, px): &mut (usize, Vec<[f32; 3]>),
+                     pos,
+                     (r, g, b, _a): (f32, f32, f32, f32)| {
+                        px[pos.y() * *w + pos.x()] = [r, g, b];
+                    },
+                )
+                .first_valid_layer()
+                .all_attributes()
+                .non_parallel()
+                .from_buffered(std::io::Cursor::new(bytes))
+                .map_err(|e| err(e.to_string()))?;
             let size = img.layer_data.size;
             Self {
                 width: size.width(),
@@ -66,7 +128,23 @@ impl ImageTexture {
                 pixels: img.layer_data.channel_data.pixels.1,
             }
         } else {
-            let img = image::open(path).map_err(|e| err(e.to_string()))?;
+            let reader = || {
+                image::ImageReader::new(std::io::Cursor::new(bytes))
+                    .with_guessed_format()
+                    .map_err(|e| err(e.to_string()))
+            };
+            let (w, h) = reader()?
+                .into_dimensions()
+                .map_err(|e| err(e.to_string()))?;
+            limits
+                .check_texture(what, u64::from(w), u64::from(h))
+                .map_err(limit_err)?;
+            let mut reader = reader()?;
+            // Room for the decoder's own buffer (up to RGBA f32) besides the header check.
+            let mut image_limits = image::Limits::default();
+            image_limits.max_alloc = Some(limits.texture_pixels.saturating_mul(16).max(1 << 20));
+            reader.limits(image_limits);
+            let img = reader.decode().map_err(|e| err(e.to_string()))?;
             let linear_input = matches!(
                 img.color(),
                 image::ColorType::Rgb32F | image::ColorType::Rgba32F
@@ -183,9 +261,64 @@ mod tests {
         let e = ImageTexture::load(&exr_path).unwrap();
         assert_eq!((e.width, e.height), (3, 2));
         assert_eq!(e.pixels[3 + 2], [2.0, 2.0, 0.25]);
+        // /dev/zero as a texture is refused, not read forever.
+        if Path::new("/dev/zero").exists() {
+            let msg = ImageTexture::load(Path::new("/dev/zero"))
+                .unwrap_err()
+                .to_string();
+            assert!(msg.contains("not a regular file"), "{msg}");
+        }
         let bad = dir.path().join("bad.png");
         std::fs::write(&bad, b"not a png").unwrap();
         let msg = ImageTexture::load(&bad).unwrap_err().to_string();
         assert!(msg.contains("bad.png"), "{msg}");
+    }
+
+    #[test]
+    fn sizes_over_the_cap_are_refused_from_the_header() {
+        // A PNG whose header claims 100 000 × 100 000 px (with almost no data): refused before
+        // any pixel buffer is allocated, naming the cap and how to raise it.
+        let bytes = std::fs::read(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/data/fuzz-regressions/texture/header-claims-100000x100000.png"
+        ))
+        .unwrap();
+        let msg =
+            ImageTexture::from_bytes(&bytes, false, Path::new("huge.png"), &Limits::default())
+                .unwrap_err()
+                .to_string();
+        assert!(
+            msg.contains("huge.png")
+                && msg.contains("10000000000 exceeds the texture-pixels cap of 268435456")
+                && msg.contains("--limit texture-pixels=N")
+                && msg.contains("PLENOSIM_MAX_TEXTURE_PIXELS"),
+            "{msg}"
+        );
+        // EXR and PNG under a small cap.
+        let small = Limits {
+            texture_pixels: 5,
+            ..Limits::default()
+        };
+        let mut png = std::io::Cursor::new(Vec::new());
+        image::RgbImage::new(3, 2)
+            .write_to(&mut png, image::ImageFormat::Png)
+            .unwrap();
+        let e = ImageTexture::from_bytes(png.get_ref(), false, Path::new("a.png"), &small);
+        assert!(matches!(e, Err(TextureError::Limit { .. })), "{e:?}");
+        let img = crate::render::Image::new(3, 2);
+        let exr = crate::render::output::encode_exr(&img).unwrap();
+        let e = ImageTexture::from_bytes(&exr, false, Path::new("a.exr"), &small);
+        assert!(matches!(e, Err(TextureError::Limit { .. })), "{e:?}");
+        let ok = Limits {
+            texture_pixels: 6,
+            ..Limits::default()
+        };
+        assert_eq!(
+            ImageTexture::from_bytes(&exr, false, Path::new("a.exr"), &ok)
+                .unwrap()
+                .pixels
+                .len(),
+            6
+        );
     }
 }

@@ -19,6 +19,11 @@ use clap::{Parser, Subcommand};
 #[derive(Parser)]
 #[command(name = "plenosim", version, about, long_about = None)]
 struct Cli {
+    /// Raise or lower a resource cap, e.g. `--limit mesh-triangles=200000000` (repeatable). Caps:
+    /// mesh-vertices, mesh-triangles, texture-pixels, spp, sensor-pixels, file-bytes; each can also
+    /// be set with PLENOSIM_MAX_<NAME> (e.g. PLENOSIM_MAX_MESH_TRIANGLES).
+    #[arg(long = "limit", global = true, value_name = "NAME=N")]
+    limits: Vec<String>,
     #[command(subcommand)]
     command: Option<Command>,
 }
@@ -44,6 +49,11 @@ enum Command {
 
 fn main() -> anyhow::Result<()> {
     let cli = Cli::parse();
+    let mut limits = plenosim::limits::Limits::from_env()?;
+    for l in &cli.limits {
+        limits.apply(l)?;
+    }
+    plenosim::limits::set_global(limits);
     match cli.command {
         None => demo::run(),
         Some(Command::Lens(cmd)) => lens::run(cmd),
