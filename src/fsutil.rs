@@ -20,10 +20,34 @@ pub fn partial_path(path: &Path) -> PathBuf {
 /// Writes `bytes` to `path` atomically: a temporary sibling is written and synced, then renamed over
 /// `path`. On any failure the temporary file is removed and `path` is untouched, so a crash or a full
 /// disk never leaves a truncated file under the final name.
+///
+/// An existing `path` that is not a regular file (a device such as `/dev/full`, a directory, a
+/// FIFO) is refused: renaming over it would replace it. A stale temporary file (or a symlink in its
+/// place) from an earlier crash is removed first, and the temporary file is created anew, never
+/// opened through a link.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    if let Ok(meta) = std::fs::symlink_metadata(path) {
+        let regular = meta.file_type().is_file()
+            || (meta.file_type().is_symlink()
+                && std::fs::metadata(path).is_ok_and(|m| m.file_type().is_file()));
+        if !regular {
+            return Err(std::io::Error::other(format!(
+                "{} exists and is not a regular file; refusing to replace it",
+                path.display()
+            )));
+        }
+    }
     let tmp = partial_path(path);
+    match std::fs::remove_file(&tmp) {
+        Ok(()) => {}
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+        Err(e) => return Err(e),
+    }
     let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
+        let mut f = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&tmp)?;
         f.write_all(bytes)?;
         f.sync_all()?;
         std::fs::rename(&tmp, path)
@@ -32,6 +56,33 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         let _ = std::fs::remove_file(&tmp);
     }
     result
+}
+
+/// Checks, before hours of work, that [`write_atomic`] can later write `path`: an existing `path`
+/// must be a regular file, and a temporary sibling must be creatable (it is removed again). Fails on
+/// a missing or read-only directory or a device target, with the reason.
+pub fn check_writable(path: &Path) -> std::io::Result<()> {
+    if let Ok(meta) = std::fs::metadata(path) {
+        if !meta.file_type().is_file() {
+            return Err(std::io::Error::other(format!(
+                "{} exists and is not a regular file",
+                path.display()
+            )));
+        }
+    }
+    let tmp = partial_path(path);
+    let _ = std::fs::remove_file(&tmp);
+    std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&tmp)
+        .map_err(|e| {
+            std::io::Error::new(
+                e.kind(),
+                format!("cannot create files beside {} ({e})", path.display()),
+            )
+        })?;
+    std::fs::remove_file(&tmp)
 }
 
 #[cfg(test)]
@@ -49,6 +100,19 @@ mod tests {
         let q = dir.path().join("missing").join("b.bin");
         assert!(write_atomic(&q, b"x").is_err());
         assert!(!q.exists() && !partial_path(&q).exists());
+        // A device is not replaced, a stale temporary (even a link to a device) is not followed.
+        if Path::new("/dev/full").exists() {
+            let e = write_atomic(Path::new("/dev/full"), b"x").unwrap_err();
+            assert!(e.to_string().contains("not a regular file"), "{e}");
+            #[cfg(unix)]
+            {
+                let r = dir.path().join("r.bin");
+                std::os::unix::fs::symlink("/dev/full", partial_path(&r)).unwrap();
+                write_atomic(&r, b"whole").unwrap();
+                assert_eq!(std::fs::read(&r).unwrap(), b"whole");
+            }
+        }
+        assert!(write_atomic(dir.path(), b"x").is_err());
         assert_eq!(
             with_suffix(Path::new("/x/raw.exr"), ".json"),
             PathBuf::from("/x/raw.exr.json")

@@ -66,6 +66,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
             .ok();
     }
     // Everything is loaded and checked before any pixel is rendered.
+    plenosim::limits::current().check_spp(|| "--spp".into(), u64::from(args.spp))?;
     let camera = Camera::load(&args.camera)?;
     let scene_world = match (&args.scene, args.white) {
         (_, true) => None,
@@ -83,6 +84,17 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
             "output directory {} does not exist",
             dir.display()
         );
+    }
+    // Every file the render will write (outputs and checkpoint) must be writable now, not after
+    // hours of rendering: a read-only directory or a device as output is refused here.
+    for p in [
+        args.output.clone(),
+        args.output.with_extension("png"),
+        output::sidecar_path(&args.output),
+        checkpoint_path(&args.output),
+    ] {
+        plenosim::fsutil::check_writable(&p)
+            .with_context(|| format!("output {} is not writable", p.display()))?;
     }
 
     let mut hasher = Sha256::new();
