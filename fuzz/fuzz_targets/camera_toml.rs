@@ -1,0 +1,6 @@
+//! libFuzzer target `camera_toml`: see plenosim::fuzzing::camera_toml (the same entry point replays the
+//! regressions in tests/fuzz_regressions.rs).
+#![no_main]
+libfuzzer_sys::fuzz_target!(|data: &[u8]| {
+    plenosim::fuzzing::camera_toml(data);
+});

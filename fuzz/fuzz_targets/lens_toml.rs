@@ -1,0 +1,6 @@
+//! libFuzzer target `lens_toml`: see plenosim::fuzzing::lens_toml (the same entry point replays the
+//! regressions in tests/fuzz_regressions.rs).
+#![no_main]
+libfuzzer_sys::fuzz_target!(|data: &[u8]| {
+    plenosim::fuzzing::lens_toml(data);
+});
