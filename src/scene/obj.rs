@@ -111,6 +111,22 @@ impl ObjCounts {
     }
 }
 
+/// tobj 4.0.5 panics on a colour line (`Ka`, `Kd`, `Ks`, `Ke`) with fewer than three numbers
+/// (found by the `obj` fuzz target); such a material library is refused here first.
+fn load_mtl_checked(text: &[u8]) -> tobj::MTLLoadResult {
+    for line in text.split(|&b| b == b'\n') {
+        let mut tokens = line
+            .split(|b| b.is_ascii_whitespace())
+            .filter(|t| !t.is_empty());
+        if let Some(b"Ka" | b"Kd" | b"Ks" | b"Ke") = tokens.next() {
+            if tokens.count() < 3 {
+                return Err(tobj::LoadError::MaterialParseError);
+            }
+        }
+    }
+    tobj::load_mtl_buf(&mut &text[..])
+}
+
 fn load_options() -> tobj::LoadOptions {
     // `..Default::default()` covers fields that exist only with some tobj features.
     #[allow(clippy::needless_update)]
@@ -151,7 +167,7 @@ pub fn load_obj_with_limits(path: &Path, limits: &Limits) -> Result<Vec<ObjModel
     let loaded = tobj::load_obj_buf(&mut std::io::BufReader::new(file), &load_options(), |mtl| {
         let mtl_path = dir.join(mtl);
         match crate::limits::read_text_capped(&mtl_path, limits) {
-            Ok(text) => tobj::load_mtl_buf(&mut text.as_bytes()),
+            Ok(text) => load_mtl_checked(text.as_bytes()),
             Err(e) => {
                 *mtl_error.borrow_mut() = Some(format!("{}: {e}", mtl_path.display()));
                 Err(tobj::LoadError::OpenFileFailed)
@@ -184,7 +200,7 @@ pub fn load_obj_from_bytes(
         source,
     })?;
     let loaded = tobj::load_obj_buf(&mut &bytes[..], &load_options(), |_name| match mtl {
-        Some(m) => tobj::load_mtl_buf(&mut &m[..]),
+        Some(m) => load_mtl_checked(m),
         None => Err(tobj::LoadError::OpenFileFailed),
     });
     convert(path, loaded)
