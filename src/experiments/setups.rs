@@ -40,9 +40,9 @@ pub enum HarnessError {
     /// Rendering failed.
     #[error(transparent)]
     Render(#[from] RenderError),
-    /// A scene could not be built.
+    /// A scene could not be built (boxed: scene errors are large).
     #[error(transparent)]
-    Scene(#[from] SceneFileError),
+    Scene(Box<SceneFileError>),
     /// Decoding, refocusing or searching failed.
     #[error(transparent)]
     LightField(#[from] LightFieldError),
@@ -152,6 +152,12 @@ pub const SETUPS: &[SetupSpec] = &[
     spec("sony", SONY, Some(500.0), Some(67.9), 8.0, false),
     spec("sony-inf", SONY, None, Some(67.9), 8.0, false),
 ];
+
+impl From<SceneFileError> for HarnessError {
+    fn from(e: SceneFileError) -> Self {
+        Self::Scene(Box::new(e))
+    }
+}
 
 /// Looks up a setup by name.
 pub fn find_setup(name: &str) -> Result<&'static SetupSpec, HarnessError> {

@@ -73,8 +73,8 @@ pub enum SceneFileError {
         path: PathBuf,
         /// Object index (0-based).
         index: usize,
-        /// The OBJ error (names the OBJ file).
-        source: ObjError,
+        /// The OBJ error (names the OBJ file); boxed, it is large.
+        source: Box<ObjError>,
     },
     /// A texture failed to load.
     #[error("scene file {path}, object {index}, field `{field}`: {source}")]
@@ -86,7 +86,7 @@ pub enum SceneFileError {
         /// `texture`, or `mesh` for an OBJ's `map_Kd`.
         field: &'static str,
         /// The texture error (names the image file).
-        source: TextureError,
+        source: Box<TextureError>,
     },
     /// Embree refused the geometry or failed.
     #[error("scene file {path}: {source}")]
@@ -222,7 +222,7 @@ impl SceneFile {
                             path: path.to_path_buf(),
                             index,
                             field: "texture",
-                            source,
+                            source: Box::new(source),
                         }
                     })?,
                 ))),
@@ -257,10 +257,10 @@ impl SceneFile {
                             format!("mesh file {} not found", mesh_path.display()),
                         ));
                     }
-                    let models = load_obj(&mesh_path).map_err(|source| SceneFileError::Obj {
+                    let models = load_obj(&mesh_path).map_err(|e| SceneFileError::Obj {
                         path: path.to_path_buf(),
                         index,
-                        source,
+                        source: Box::new(e),
                     })?;
                     let base_name = spec
                         .name
@@ -278,7 +278,7 @@ impl SceneFile {
                                     path: path.to_path_buf(),
                                     index,
                                     field: "mesh",
-                                    source,
+                                    source: Box::new(source),
                                 }
                             })?;
                             Surface::Texture(Arc::new(Texture::Image(tex)))
