@@ -151,6 +151,15 @@ pub fn design_spc(req: &DesignRequest) -> Result<Design, CameraError> {
         (col.round() - col) * req.sensor.s_px_mm / magnification
     };
     let count_y = (req.sensor.height_px / p).min(req.microlenses);
+    if count_y == 0 {
+        return Err(CameraError::Invalid {
+            field: "sensor.height_px".into(),
+            reason: format!(
+                "{} px are fewer than one microlens image ({} px = {} px wide / {} microlenses)",
+                req.sensor.height_px, p, req.sensor.width_px, req.microlenses
+            ),
+        });
+    }
     let offset = [
         centre_offset_px(req.microlenses, req.sensor.width_px),
         -centre_offset_px(count_y, req.sensor.height_px),
