@@ -321,14 +321,24 @@ pub fn reproduce(
         exp5 = Some(exp5::run(&out.join("exp5"), &s5, &FitOptions::default())?);
     }
 
-    // Stability map: model limits of every setup (cheap: design only).
+    // Stability map: model limits of every setup (cheap: design only; the selected setups are
+    // already designed).
     let mut stability_rows = Vec::new();
     for spec in SETUPS {
-        if let Ok(b) = build_setup(spec, &opts.lenses_dir, sensor, opts.microlenses) {
-            match stability::limits(spec.name, &b.params) {
-                Ok(r) => stability_rows.push(r),
-                Err(e) => progress(&format!("[stability] {}: {e}", spec.name)),
-            }
+        let designed;
+        let b = match built.iter().find(|b| b.spec.name == spec.name) {
+            Some(b) => b,
+            None => match build_setup(spec, &opts.lenses_dir, sensor, opts.microlenses) {
+                Ok(b) => {
+                    designed = b;
+                    &designed
+                }
+                Err(_) => continue,
+            },
+        };
+        match stability::limits(spec.name, &b.params) {
+            Ok(r) => stability_rows.push(r),
+            Err(e) => progress(&format!("[stability] {}: {e}", spec.name)),
         }
     }
     let stability_table = stability::table(&stability_rows)?;

@@ -121,16 +121,24 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
         }
     }
     if let Some(f6) = &r.figure6 {
+        use plenosim::experiments::figure6::paper as p;
         let s = &f6.design_states;
         println!(
-            "Fig. 6    {} lenses: X = {:.4} f_M {:+.2} mm, r = {:.4}; |X|<5%: {}, >25%: {}, >50%: {} (paper 0.7108, −56.55, 0.8994; 62/627/444 of 866)",
+            "Fig. 6    {} lenses: X = {:.4} f_M {:+.2} mm, r = {:.4}; |X|<5%: {}, >25%: {}, >50%: {} (paper {}, {}, {}; {}/{}/{} of {})",
             s.fit.n,
             s.fit.slope,
             s.fit.intercept,
             s.fit.pearson_r,
             s.counts.below_5_percent,
             s.counts.above_25_percent,
-            s.counts.above_50_percent
+            s.counts.above_50_percent,
+            p::SLOPE,
+            p::INTERCEPT_MM,
+            p::PEARSON_R,
+            p::BELOW_5_PERCENT,
+            p::ABOVE_25_PERCENT,
+            p::ABOVE_50_PERCENT,
+            p::LENSES
         );
     }
     for s in &r.skipped {
