@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-use plenosim::camera::raygen::mic_magnification;
+use plenosim::camera::raygen::{mic_magnification, mic_position_mm};
 use plenosim::camera::{
     conventional_camera, design_spc, Camera, CameraFile, DesignRequest, FocusSetting, Sensor,
 };
@@ -165,8 +165,8 @@ fn measured_mics(camera: &Camera, white: &Image) -> Vec<Mic> {
     let mut out = Vec::new();
     for j in 0..m.count_y {
         for i in 0..m.count_x {
-            let (x, y) = m.centre_mm(i, j);
-            let (mut c, mut r) = camera.sensor.pixel_coords(x * k, y * k);
+            let p = mic_position_mm(camera, i, j).unwrap();
+            let (mut c, mut r) = camera.sensor.pixel_coords(p.x, p.y);
             for _ in 0..3 {
                 let (c0, r0) = (c.floor() as i64, r.floor() as i64);
                 let (mut s, mut sc, mut sr) = (0.0, 0.0, 0.0);
@@ -249,6 +249,78 @@ fn spc_mics_follow_the_exit_pupil_projection() {
             );
         }
     }
+}
+
+#[test]
+fn tilted_mla_moves_the_mics_as_the_chief_rays_predict() {
+    let untilted = spc(
+        "rodenstock-sironar-n-100mm-f5.6",
+        FocusSetting::INFINITY,
+        Some(5.6),
+        Sensor::preset("paper").unwrap(),
+        129,
+    );
+    let tilt = [0.0, 0.0055];
+    let mut file = untilted.file.clone();
+    file.mla.as_mut().unwrap().mla.tilt_rad = tilt;
+    let tilted = Camera::from_file(file, &root()).unwrap();
+    let mics = |camera: &Camera| {
+        let white = run(camera, &UniformEmitter([1.0; 3]), &settings(8));
+        measured_mics(camera, &white)
+    };
+    let (before, after) = (mics(&untilted), mics(&tilted));
+    // What the tilt changes, measured and predicted by the chief ray through the tilted microlens's
+    // principal points (the exit pupil drift with field that the X model misses cancels out).
+    let m = untilted.mla.unwrap().mla;
+    let (ci, cj): (f64, f64) = (
+        f64::from(m.count_x - 1) / 2.0,
+        f64::from(m.count_y - 1) / 2.0,
+    );
+    let (mut worst, mut largest_shift) = (0.0f64, 0.0f64);
+    // Least-squares slope of measured on predicted shift, and the residual, over the inner 80 %.
+    let (mut mp, mut pp, mut n) = (0.0, 0.0, 0.0);
+    let mut inner: Vec<(glam::DVec2, glam::DVec2)> = Vec::new();
+    for (&((i, j), m0), &(_, m1)) in before.iter().zip(&after) {
+        let p0 = mic_position_mm(&untilted, i, j).unwrap();
+        let p1 = mic_position_mm(&tilted, i, j).unwrap();
+        let s = untilted.sensor.s_px_mm;
+        let predicted = (p1 - p0) / s;
+        let measured = glam::DVec2::new(m1.0 - m0.0, -(m1.1 - m0.1));
+        worst = worst.max((measured - predicted).length());
+        if (f64::from(i) - ci).abs() <= 0.8 * ci && (f64::from(j) - cj).abs() <= 0.8 * cj {
+            mp += measured.dot(predicted);
+            pp += predicted.dot(predicted);
+            n += 1.0;
+            inner.push((measured, predicted));
+        }
+        largest_shift = largest_shift.max(predicted.length());
+    }
+    let slope = mp / pp;
+    let rms = (inner
+        .iter()
+        .map(|(m, p)| (*m - *p).length_squared())
+        .sum::<f64>()
+        / n)
+        .sqrt();
+    println!(
+        "tilt {tilt:?} rad: predicted MIC shift up to {largest_shift:.3} px; inner 80 %: measured/predicted slope {slope:.4}, residual RMS {rms:.4} px; whole array: max |measured − predicted| {worst:.4} px"
+    );
+    assert!(
+        largest_shift > 0.5,
+        "the test tilt should move MICs by more than half a pixel"
+    );
+    // The chief-ray model explains the shift (a missing or mirrored tilt gives slope 0 or −1); at
+    // the rim the outer micro-images are vignetted and cut by the sensor edge, so the worst single
+    // MIC is looser. (The Sironar's exit pupil barely moves with field; for the Batis, whose pupil
+    // drifts, the same fit gives a slope of 0.83 against the paraxial pupil.)
+    assert!((slope - 1.0).abs() < 0.1, "slope {slope}");
+    assert!(rms < 0.1, "{rms} px");
+    assert!(worst < 1.0, "{worst} px");
+    // A tilt whose micro-images would spill into their neighbours is refused before rendering.
+    let mut file = untilted.file.clone();
+    file.mla.as_mut().unwrap().mla.tilt_rad = [0.0, 0.05];
+    let e = Camera::from_file(file, &root()).unwrap_err().to_string();
+    assert!(e.contains("tilt_rad") && e.contains("gap"), "{e}");
 }
 
 #[test]

@@ -128,6 +128,10 @@ pub struct CameraFile {
     pub mla: Option<MlaSetting>,
 }
 
+/// Largest axial movement of a tilted MLA's rim, as a fraction of the MLA–sensor gap (see
+/// `Camera::from_file`).
+pub const MAX_TILT_GAP_FRACTION: f64 = 0.1;
+
 /// An MLA placed in the lens frame.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct PlacedMla {
@@ -339,6 +343,24 @@ impl Camera {
                         "mla.mla_to_sensor_mm",
                         "the MLA would lie inside the main lens",
                     ));
+                }
+                if m.mla.is_tilted() {
+                    // The renderer samples one microlens per pixel (no crosstalk between micro-images),
+                    // so the array may tilt only as far as its micro-images stay in their cells: the
+                    // rim may move by at most a tenth of the MLA–sensor gap.
+                    let reach = m.mla.bounding_radius_mm()
+                        * (m.mla.tilt_rad[0].sin().abs() + m.mla.tilt_rad[1].sin().abs());
+                    if reach > MAX_TILT_GAP_FRACTION * m.mla_to_sensor_mm {
+                        return Err(invalid(
+                            "mla.tilt_rad",
+                            format!(
+                                "tilt {:?} rad moves the array's rim {reach:.4} mm toward or away from the sensor, more than {} of the MLA–sensor gap {:.4} mm: micro-images would spill into their neighbours, which the renderer does not model (one microlens per pixel)",
+                                m.mla.tilt_rad,
+                                MAX_TILT_GAP_FRACTION,
+                                m.mla_to_sensor_mm
+                            ),
+                        ));
+                    }
                 }
                 Some(PlacedMla {
                     mla: m.mla,

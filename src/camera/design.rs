@@ -175,6 +175,7 @@ pub fn design_spc(req: &DesignRequest) -> Result<Design, CameraError> {
         n,
         offset_mm: offset,
         rotation_rad: 0.0,
+        tilt_rad: [0.0; 2],
         model: MicrolensModel::Thick,
     };
     mla.validate()?;

@@ -60,10 +60,24 @@ pub struct Mla {
     /// the main lens).
     #[serde(default)]
     pub rotation_rad: f64,
+    /// Tilt of the array out of the sensor-parallel plane, radians: `[about x, about y]`, applied in
+    /// that order (right-handed, lens frame) about the pivot where the lattice centre meets the front
+    /// vertex plane. Zero for a perfectly mounted array; a few milliradians model assembly error. The
+    /// microlens axes tilt with the array; the sensor stays put.
+    #[serde(default, skip_serializing_if = "is_untilted")]
+    pub tilt_rad: [f64; 2],
     /// Optical model used in tracing.
     #[serde(default)]
     pub model: MicrolensModel,
 }
+
+fn is_untilted(t: &[f64; 2]) -> bool {
+    t[0] == 0.0 && t[1] == 0.0
+}
+
+/// Largest tilt accepted, radians (≈ 5.7°): beyond it a microlens sees the sensor so obliquely that
+/// the one-microlens-per-pixel sampling of the renderer would miss light.
+pub const MAX_TILT_RAD: f64 = 0.1;
 
 impl Mla {
     /// Checks every field for a physically possible array.
@@ -100,6 +114,19 @@ impl Mla {
         }
         if !(self.offset_mm.iter().all(|v| v.is_finite()) && self.rotation_rad.is_finite()) {
             return bad("offset_mm/rotation_rad", "pose must be finite".into());
+        }
+        if !self
+            .tilt_rad
+            .iter()
+            .all(|t| t.is_finite() && t.abs() <= MAX_TILT_RAD)
+        {
+            return bad(
+                "tilt_rad",
+                format!(
+                    "tilt {:?} rad: each component must be finite and within ±{MAX_TILT_RAD} rad",
+                    self.tilt_rad
+                ),
+            );
         }
         if self.diameter_mm > 2.0 * self.front_radius_mm() {
             return bad(
@@ -144,6 +171,25 @@ impl Mla {
             MicrolensModel::Thick => self.f_m_mm - self.thickness_mm / self.n,
             MicrolensModel::Thin => self.f_m_mm,
         }
+    }
+
+    /// True when the array is tilted out of the sensor-parallel plane.
+    pub fn is_tilted(&self) -> bool {
+        !is_untilted(&self.tilt_rad)
+    }
+
+    /// Rotation taking MLA-local directions (array normal = +z) to lens-frame directions:
+    /// R = R_y(tilt_y) · R_x(tilt_x).
+    pub fn tilt_matrix(&self) -> glam::DMat3 {
+        glam::DMat3::from_rotation_y(self.tilt_rad[1])
+            * glam::DMat3::from_rotation_x(self.tilt_rad[0])
+    }
+
+    /// Half-extent of the lattice from its centre to the farthest microlens rim, mm (the lattice's
+    /// bounding radius, used to check that a tilted array clears the sensor).
+    pub fn bounding_radius_mm(&self) -> f64 {
+        let (lx, ly) = self.lattice_mm(0.0, 0.0);
+        lx.hypot(ly) + self.d_ml_mm
     }
 
     /// Number of microlenses.
@@ -254,6 +300,7 @@ mod tests {
             n: 1.5,
             offset_mm: [0.01, -0.02],
             rotation_rad: 0.3,
+            tilt_rad: [0.0; 2],
             model: MicrolensModel::Thick,
         }
     }

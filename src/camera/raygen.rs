@@ -7,7 +7,7 @@
 //! both planes ⟂ z). Radiance along the ray times this weight, averaged over samples, is the irradiance.
 use glam::{DVec2, DVec3};
 
-use super::config::Camera;
+use super::config::{Camera, PlacedMla};
 use super::mla::{Lattice, MicrolensModel};
 use crate::optics::trace::{refract, trace, Direction, Ray, TraceOutcome};
 
@@ -40,6 +40,33 @@ pub struct RayGenerator<'a> {
     mic_k: f64,
     /// sin, cos of the lattice rotation.
     rot: (f64, f64),
+    /// The array's tilt, `None` when it is parallel to the sensor.
+    tilt: Option<TiltFrame>,
+}
+
+/// A tilted MLA's local frame: the lens frame rotated about `pivot` so that the array is
+/// sensor-parallel in it. Lens-frame point P = pivot + R (P_local − pivot).
+#[derive(Debug, Clone, Copy)]
+struct TiltFrame {
+    /// R (MLA-local → lens-frame directions).
+    r: glam::DMat3,
+    /// Rᵀ.
+    r_t: glam::DMat3,
+    /// Lattice centre on the front vertex plane, lens frame.
+    pivot: DVec3,
+    /// The sensor normal (+z of the lens frame) in local coordinates.
+    sensor_normal: DVec3,
+    /// The exit-pupil centre in local coordinates.
+    exit_pupil: DVec3,
+}
+
+impl TiltFrame {
+    fn local_from_lens(&self, p: DVec3) -> DVec3 {
+        self.pivot + self.r_t * (p - self.pivot)
+    }
+    fn lens_from_local(&self, p: DVec3) -> DVec3 {
+        self.pivot + self.r * (p - self.pivot)
+    }
 }
 
 impl<'a> RayGenerator<'a> {
@@ -48,10 +75,25 @@ impl<'a> RayGenerator<'a> {
         let rot = camera
             .mla
             .map_or((0.0, 1.0), |m| m.mla.rotation_rad.sin_cos());
+        let tilt = camera.mla.filter(|m| m.mla.is_tilted()).map(|m| {
+            let r = m.mla.tilt_matrix();
+            let pivot = DVec3::new(m.mla.offset_mm[0], m.mla.offset_mm[1], m.front_z_mm);
+            let mut f = TiltFrame {
+                r,
+                r_t: r.transpose(),
+                pivot,
+                sensor_normal: r.transpose() * DVec3::Z,
+                exit_pupil: DVec3::ZERO,
+            };
+            f.exit_pupil =
+                f.local_from_lens(DVec3::new(0.0, 0.0, camera.first_order.exit_pupil_z_mm));
+            f
+        });
         Self {
             camera,
             mic_k: mic_magnification(camera).unwrap_or(1.0),
             rot,
+            tilt,
         }
     }
 
@@ -65,9 +107,17 @@ impl<'a> RayGenerator<'a> {
     ) -> Result<CameraRay, SampleLoss> {
         let camera = self.camera;
         let p = DVec3::new(pixel_xy_mm.x, pixel_xy_mm.y, camera.sensor_z_mm);
-        let (ray, weight) = match &camera.mla {
-            None => through_rear_element(camera, p, aperture_uv),
-            Some(_) => self.through_microlens(p, aperture_uv)?,
+        let (ray, weight) = match (&camera.mla, &self.tilt) {
+            (None, _) => through_rear_element(camera, p, aperture_uv),
+            (Some(_), None) => self.through_microlens(p, aperture_uv)?,
+            (Some(_), Some(f)) => {
+                let (r, w) = self.through_microlens(f.local_from_lens(p), aperture_uv)?;
+                let ray = Ray {
+                    origin: f.lens_from_local(r.origin),
+                    direction: f.r * r.direction,
+                };
+                (ray, w)
+            }
         };
         Ok(CameraRay { ray, weight })
     }
@@ -128,23 +178,73 @@ pub fn sample_disc(uv: DVec2) -> DVec2 {
 /// (thick: the curved vertex; thin: the lens plane) and rear principal plane → sensor.
 pub fn mic_magnification(camera: &Camera) -> Option<f64> {
     let m = camera.mla?;
-    let rear_principal_z = m.front_z_mm + m.mla.thickness_mm * (1.0 - 1.0 / m.mla.n);
-    let front_principal_z = match m.mla.model {
-        MicrolensModel::Thick => m.front_z_mm,
-        MicrolensModel::Thin => rear_principal_z,
-    };
+    let (front_principal_z, rear_principal_z) = principal_planes_z(&m);
     let gap = front_principal_z - camera.first_order.exit_pupil_z_mm;
     Some(1.0 + (camera.sensor_z_mm - rear_principal_z) / gap)
 }
 
+/// Lens-frame z of a microlens's (front, rear) principal planes, untilted array: thick plano-convex
+/// lens: the curved vertex and t·(1 − 1/n) behind it; thin model: both at the latter.
+pub fn principal_planes_z(m: &PlacedMla) -> (f64, f64) {
+    let rear = m.front_z_mm + m.mla.thickness_mm * (1.0 - 1.0 / m.mla.n);
+    match m.mla.model {
+        MicrolensModel::Thick => (m.front_z_mm, rear),
+        MicrolensModel::Thin => (rear, rear),
+    }
+}
+
+/// Where the chief ray of microlens (i, j) meets the sensor (its MIC), sensor-frame mm, for any tilt:
+/// the ray from the exit-pupil centre to the microlens's front principal point leaves its rear
+/// principal point parallel (nodal points = principal points, air on both sides). For an untilted
+/// array this is the centre times [`mic_magnification`].
+pub fn mic_position_mm(camera: &Camera, i: u32, j: u32) -> Option<DVec2> {
+    let placed = camera.mla?;
+    let mla = placed.mla;
+    let (cx, cy) = mla.centre_mm(i, j);
+    let (z_front, z_rear) = principal_planes_z(&placed);
+    let pivot = DVec3::new(mla.offset_mm[0], mla.offset_mm[1], placed.front_z_mm);
+    let r = mla.tilt_matrix();
+    let to_lens = |p: DVec3| pivot + r * (p - pivot);
+    let front = to_lens(DVec3::new(cx, cy, z_front));
+    let rear = to_lens(DVec3::new(cx, cy, z_rear));
+    let e = DVec3::new(0.0, 0.0, camera.first_order.exit_pupil_z_mm);
+    let u = front - e;
+    let hit = rear + u * ((camera.sensor_z_mm - rear.z) / u.z);
+    Some(DVec2::new(hit.x, hit.y))
+}
+
 impl RayGenerator<'_> {
     /// SPC: choose the microlens whose image cell contains the pixel point, sample its back face,
-    /// refract through the flat back and the spherical front (or the thin-lens model).
+    /// refract through the flat back and the spherical front (or the thin-lens model). `p` and the
+    /// returned ray are in the MLA's local frame (the lens frame unless the array is tilted).
     fn through_microlens(&self, p: DVec3, uv: DVec2) -> Result<(Ray, f64), SampleLoss> {
         let placed = self.camera.mla.expect("checked by caller");
         let mla = placed.mla;
-        let k = self.mic_k;
-        let (i, j) = mla.nearest(p.x / k, p.y / k).ok_or(SampleLoss::MissedMla)?;
+        let (i, j) = match &self.tilt {
+            None => {
+                let k = self.mic_k;
+                mla.nearest(p.x / k, p.y / k)
+            }
+            Some(f) => {
+                // Invert the MIC projection in the local frame, where the sensor is tilted: the chief
+                // ray from the exit pupil E through a microlens's front principal point F leaves its
+                // rear principal point P parallel, so p_xy = c + (c − E_xy) τ with
+                // τ = (p_z − z_P) / (z_F − E_z), i.e. c = (p_xy + τ E_xy) / (1 + τ).
+                let (z_front, z_rear) = principal_planes_z(&placed);
+                let tau = (p.z - z_rear) / (z_front - f.exit_pupil.z);
+                let e = f.exit_pupil;
+                mla.nearest(
+                    (p.x + tau * e.x) / (1.0 + tau),
+                    (p.y + tau * e.y) / (1.0 + tau),
+                )
+            }
+        }
+        .ok_or(SampleLoss::MissedMla)?;
+        // Cosine at the sensor: the local direction against the sensor normal.
+        let cos_sensor = |w: DVec3| match &self.tilt {
+            None => w.z,
+            Some(f) => w.dot(f.sensor_normal),
+        };
         let (cx, cy) = mla.centre_mm(i, j);
         // Aperture: square cell for a rectangular lattice, disc for a hexagonal one.
         let (local, area) = match mla.lattice {
@@ -168,7 +268,7 @@ impl RayGenerator<'_> {
                 let v = b - p;
                 let r2 = v.length_squared();
                 let w = v / r2.sqrt();
-                let weight = area * w.z * w.z / r2;
+                let weight = area * cos_sensor(w) * w.z / r2;
                 // Flat back face: air → glass.
                 let w_in = refract(w, DVec3::Z, 1.0 / mla.n).ok_or(SampleLoss::MlaTir)?;
                 // Spherical front: centre at +z of the front vertex by R.
@@ -200,7 +300,7 @@ impl RayGenerator<'_> {
                 let v = q - p;
                 let r2 = v.length_squared();
                 let w = v / r2.sqrt();
-                let weight = area * w.z * w.z / r2;
+                let weight = area * cos_sensor(w) * w.z / r2;
                 // Slopes per unit of travel toward −z.
                 let s_in = DVec2::new(w.x, w.y) / -w.z;
                 let s_out = s_in - local / mla.f_m_mm;

@@ -135,6 +135,12 @@ pub struct RenderSettings {
     pub inputs_hash: String,
     /// Continue from the checkpoint if it exists.
     pub resume: bool,
+    /// Dispersion: trace each sample through the main lens at three wavelengths (the Abbe number's
+    /// long line, the index line and its short line: C, d, F for d-line data; see
+    /// [`crate::optics::dispersion`]) and take red, green and blue from them. The microlens array
+    /// does not disperse (the camera file gives it no Abbe number). Off by default: then one trace at
+    /// the index line gives all three channels, and with it on the green channel equals that render.
+    pub dispersion: bool,
 }
 
 impl Default for RenderSettings {
@@ -147,6 +153,7 @@ impl Default for RenderSettings {
             checkpoint_interval_s: 30.0,
             inputs_hash: String::new(),
             resume: false,
+            dispersion: false,
         }
     }
 }
@@ -220,7 +227,7 @@ struct Lanes {
 #[allow(clippy::needless_range_loop)]
 fn render_tile(
     camera: &Camera,
-    lens: &FlatLens,
+    lenses: &[FlatLens],
     scene: &dyn SceneRadiance,
     settings: &RenderSettings,
     t: Tile,
@@ -235,44 +242,55 @@ fn render_tile(
         weight: [0.0; BLOCK],
         fill: 0,
     };
-    let flush = |lanes: &mut Lanes, acc: &mut [[f64; 3]]| {
-        let t0 = Instant::now();
-        trace_block(lens, &mut lanes.block, Direction::Reverse);
-        let t1 = Instant::now();
-        let b = &lanes.block;
-        let mut radiance = [[0.0f32; 3]; BLOCK];
+    let ns = |d: std::time::Duration| d.as_nanos() as u64;
+    // One trace at the index line gives all channels; with dispersion, lens `c` gives channel `c`.
+    let channels: &[(usize, usize)] = if lenses.len() == 3 {
+        &[(0, 1), (1, 2), (2, 3)]
+    } else {
+        &[(0, 3)]
+    };
+    let mut traced = Block::default();
+    let mut flush = |lanes: &mut Lanes, acc: &mut [[f64; 3]]| {
+        let flush_start = Instant::now();
         let mut passed = 0;
-        for l in 0..lanes.fill {
-            if b.status[l] == ALIVE {
-                let (o, d) = scene_from_lens(
-                    camera.sensor_z_mm,
-                    DVec3::new(b.ox[l], b.oy[l], b.oz[l]),
-                    DVec3::new(b.dx[l], b.dy[l], b.dz[l]),
-                );
-                radiance[l] = scene.radiance(o, d);
-                passed += 1;
-            }
-        }
-        let t2 = Instant::now();
-        for l in 0..lanes.fill {
-            if b.status[l] == ALIVE {
-                let a = &mut acc[lanes.pixel[l] as usize];
-                for c in 0..3 {
-                    a[c] += f64::from(radiance[l][c]) * lanes.weight[l];
+        for (lens, range) in lenses.iter().zip(channels) {
+            let t0 = Instant::now();
+            traced.clone_from(&lanes.block);
+            trace_block(lens, &mut traced, Direction::Reverse);
+            let t1 = Instant::now();
+            let b = &traced;
+            let mut radiance = [[0.0f32; 3]; BLOCK];
+            for l in 0..lanes.fill {
+                if b.status[l] == ALIVE {
+                    let (o, d) = scene_from_lens(
+                        camera.sensor_z_mm,
+                        DVec3::new(b.ox[l], b.oy[l], b.oz[l]),
+                        DVec3::new(b.dx[l], b.dy[l], b.dz[l]),
+                    );
+                    radiance[l] = scene.radiance(o, d);
+                    passed += 1;
                 }
             }
+            let t2 = Instant::now();
+            for l in 0..lanes.fill {
+                if b.status[l] == ALIVE {
+                    let a = &mut acc[lanes.pixel[l] as usize];
+                    for c in range.0..range.1 {
+                        a[c] += f64::from(radiance[l][c]) * lanes.weight[l];
+                    }
+                }
+            }
+            let t3 = Instant::now();
+            stats.lens_ns.fetch_add(ns(t1 - t0), Ordering::Relaxed);
+            stats.scene_ns.fetch_add(ns(t2 - t1), Ordering::Relaxed);
+            stats
+                .accumulate_ns
+                .fetch_add(ns(t3 - t2), Ordering::Relaxed);
         }
-        let t3 = Instant::now();
-        let ns = |d: std::time::Duration| d.as_nanos() as u64;
-        stats.lens_ns.fetch_add(ns(t1 - t0), Ordering::Relaxed);
-        stats.scene_ns.fetch_add(ns(t2 - t1), Ordering::Relaxed);
-        stats
-            .accumulate_ns
-            .fetch_add(ns(t3 - t2), Ordering::Relaxed);
         stats.passed.fetch_add(passed, Ordering::Relaxed);
         lanes.fill = 0;
         lanes.block.status = [ALIVE; BLOCK];
-        ns(t3 - t0)
+        ns(flush_start.elapsed())
     };
     // Sampling time is the tile's time minus the block flushes (no clock reads per pixel).
     let tile_start = Instant::now();
@@ -413,7 +431,7 @@ pub fn render_with_stats(
             }
         }
     }
-    let flat_lens = FlatLens::new(&camera.state);
+    let flat_lenses = main_lens_traces(camera, settings.dispersion)?;
     let per_px = u64::from(settings.spp);
     let samples_total = (width * height) as u64 * per_px;
     let counter = AtomicU64::new(
@@ -434,7 +452,7 @@ pub fn render_with_stats(
             .par_iter()
             .map(|&ti| {
                 let t = all[ti];
-                let px = render_tile(camera, &flat_lens, scene, settings, t, stats);
+                let px = render_tile(camera, &flat_lenses, scene, settings, t, stats);
                 let n = counter.fetch_add((t.w * t.h) as u64 * per_px, Ordering::Relaxed)
                     + (t.w * t.h) as u64 * per_px;
                 progress(Progress {
@@ -463,6 +481,29 @@ pub fn render_with_stats(
         }
     }
     Ok(image)
+}
+
+/// The block tracers of the main lens: one at the index line, or (dispersion) one per channel at
+/// the wavelengths of [`crate::optics::dispersion::IndexLine::rgb_nm`].
+fn main_lens_traces(camera: &Camera, dispersion: bool) -> Result<Vec<FlatLens>, RenderError> {
+    if !dispersion {
+        return Ok(vec![FlatLens::new(&camera.state)]);
+    }
+    use crate::optics::dispersion::{state_at_wavelength, IndexLine};
+    let line = IndexLine::named(&camera.lens.index_line).ok_or_else(|| {
+        RenderError::Settings(format!(
+            "dispersion: lens {:?} gives its indices at line {:?}; only d and e are supported",
+            camera.lens.name, camera.lens.index_line
+        ))
+    })?;
+    line.rgb_nm()
+        .iter()
+        .map(|&nm| {
+            state_at_wavelength(&camera.lens, &camera.state, nm)
+                .map(|s| FlatLens::new(&s))
+                .map_err(|e| RenderError::Settings(format!("dispersion at {nm} nm: {e}")))
+        })
+        .collect()
 }
 
 fn interrupted(

@@ -34,6 +34,11 @@ pub struct RenderArgs {
     /// the lens that hit them carry no light. Works with --scene and --white.
     #[arg(long)]
     pub housing: Option<PathBuf>,
+    /// Dispersion: trace the main lens at the C, d and F lines (from each glass's Abbe number) for
+    /// red, green and blue; off by default (one trace at the index line for all channels, 1/3 the
+    /// cost). The microlens array does not disperse.
+    #[arg(long)]
+    pub dispersion: bool,
     /// White image: a uniform emitter instead of the scene (for vignetting normalisation).
     #[arg(long)]
     pub white: bool,
@@ -127,8 +132,9 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         hasher.update(file_bytes(h)?);
     }
     hasher.update(format!(
-        "white={} spp={} seed={} version={}",
+        "white={} dispersion={} spp={} seed={} version={}",
         args.white,
+        args.dispersion,
         args.spp,
         args.seed,
         env!("CARGO_PKG_VERSION")
@@ -143,6 +149,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         checkpoint_interval_s: args.checkpoint_every_s,
         inputs_hash: inputs_hash.clone(),
         resume: args.resume,
+        dispersion: args.dispersion,
         ..RenderSettings::default()
     };
     if !args.resume && ckpt.exists() {
@@ -197,6 +204,10 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         "lens": camera.lens.name,
         "scene_file": args.scene,
         "white": args.white,
+        "dispersion_rgb_nm": args.dispersion.then(|| {
+            plenosim::optics::dispersion::IndexLine::named(&camera.lens.index_line)
+                .map(|l| l.rgb_nm())
+        }),
         "housing_file": args.housing,
         "spp": args.spp,
         "seed": args.seed,
