@@ -1,7 +1,9 @@
 //! End-to-end CLI: a raw/white EXR pair built from a known light field (MICs on pixel centres) →
 //! `plenosim decode` → `plenosim focus-search --json` recovers the disparity; `refocus` writes a PNG.
 use plenosim::lightfield::{LightField, PlanarImage};
-use std::process::Command;
+
+mod common;
+use common::{plenosim, plenosim_json, plenosim_ok};
 
 #[test]
 fn decode_refocus_and_search_from_the_command_line() {
@@ -43,23 +45,7 @@ fn decode_refocus_and_search_from_the_command_line() {
         .unwrap()
         .save_exr(&wp)
         .unwrap();
-    let exe = env!("CARGO_BIN_EXE_plenosim");
-    let out = Command::new(exe)
-        .arg("decode")
-        .arg(&rp)
-        .arg("--white")
-        .arg(&wp)
-        .arg("-o")
-        .arg(&lp)
-        .arg("--json")
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = plenosim_json(&[&"decode", &rp, &"--white", &wp, &"-o", &lp, &"--json"]);
     assert_eq!(v["mode"], "exact");
     let lf = LightField::load(&lp).unwrap();
     let worst = lf
@@ -70,43 +56,16 @@ fn decode_refocus_and_search_from_the_command_line() {
         .fold(0.0f32, f32::max);
     assert!(worst < 1e-6, "decoded light field differs by {worst}");
 
-    let out = Command::new(exe)
-        .arg("focus-search")
-        .arg(&lp)
-        .args(["--range", "-0.5:0.8", "--json"])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = plenosim_json(&[&"focus-search", &lp, &"--range", &"-0.5:0.8", &"--json"]);
     let s = v["shift_px"].as_f64().unwrap();
     assert!((s - d).abs() < 0.002, "focus-search found {s}, truth {d}");
     assert!(v["uncertainty_px"].as_f64().unwrap() >= 0.0);
 
     let png = dir.path().join("r.png");
-    let out = Command::new(exe)
-        .arg("refocus")
-        .arg(&lp)
-        .args(["--shift", "0.27", "-o"])
-        .arg(&png)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    plenosim_ok(&[&"refocus", &lp, &"--shift", &"0.27", &"-o", &png]);
     assert!(std::fs::metadata(&png).unwrap().len() > 100);
 
-    let out = Command::new(exe)
-        .arg("focus-search")
-        .arg(&lp)
-        .args(["--range", "0.3:0.3"])
-        .output()
-        .unwrap();
+    let out = plenosim(&[&"focus-search", &lp, &"--range", &"0.3:0.3"]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("empty"));
 }

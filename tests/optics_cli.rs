@@ -1,31 +1,17 @@
 //! CLI contracts of `plenosim lens info --json` and `lens trace-bench --json`, and the RMS-spot focus
 //! refinement.
-use std::path::Path;
-use std::process::Command;
 
 use plenosim::optics::file::load_lens;
 use plenosim::optics::focus::{focus, refine_focus_rms, rms_spot_mm, FocusTarget};
 use plenosim::optics::paraxial::{Conjugate, FirstOrder};
 
-fn lens_path(stem: &str) -> std::path::PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("lenses/{stem}.toml"))
-}
+mod common;
+use common::{lens_path, plenosim_json};
 
 #[test]
 fn info_json_has_the_paper_keys_with_library_values() {
     let p = lens_path("zeiss-batis-85mm-f1.8");
-    let out = Command::new(env!("CARGO_BIN_EXE_plenosim"))
-        .args(["lens", "info"])
-        .arg(&p)
-        .arg("--json")
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = plenosim_json(&[&"lens", &"info", &p, &"--json"]);
     let st = load_lens(&p).unwrap().design_state().unwrap();
     let fo = FirstOrder::compute(&st, Conjugate::Infinity).unwrap();
     for (k, x) in [
@@ -52,18 +38,16 @@ fn info_json_has_the_paper_keys_with_library_values() {
 
 #[test]
 fn trace_bench_json_keys() {
-    let out = Command::new(env!("CARGO_BIN_EXE_plenosim"))
-        .args(["lens", "trace-bench"])
-        .arg(lens_path("thick-singlet"))
-        .args(["--rays", "5000", "--threads", "1", "--json"])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = plenosim_json(&[
+        &"lens",
+        &"trace-bench",
+        &lens_path("thick-singlet"),
+        &"--rays",
+        &"5000",
+        &"--threads",
+        &"1",
+        &"--json",
+    ]);
     assert_eq!(v["rays"], 5000);
     assert_eq!(v["threads"], 1);
     assert!(v["rays_per_s"].as_f64().unwrap() > 0.0);

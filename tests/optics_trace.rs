@@ -1,5 +1,6 @@
 //! Exact tracing: reversibility, TIR at the right surface (checked by the critical angle), the
 //! block tracers against the scalar one, and the `lens trace --json` CLI.
+mod common;
 use std::path::{Path, PathBuf};
 
 use glam::DVec3;
@@ -277,18 +278,14 @@ fn block_tracers_agree_with_the_scalar_tracer() {
 fn cli_trace_json_reports_passed_ray_on_the_last_surface() {
     let lens =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("lenses/rodenstock-sironar-n-100mm-f5.6.toml");
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_plenosim"))
-        .args(["lens", "trace"])
-        .arg(&lens)
-        .args(["--ray", "0,3,-5,0,0,1", "--json"])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = common::plenosim_json(&[
+        &"lens",
+        &"trace",
+        &lens,
+        &"--ray",
+        &"0,3,-5,0,0,1",
+        &"--json",
+    ]);
     assert_eq!(v["status"], "passed");
     let pos: Vec<f64> = v["position"]
         .as_array()
@@ -317,12 +314,14 @@ fn cli_trace_json_reports_passed_ray_on_the_last_surface() {
         "axis crossing {z_cross}"
     );
     // blocked ray: 18.5 mm is inside the sphere of surface 1 (R = 18.8) but outside its clear aperture
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_plenosim"))
-        .args(["lens", "trace"])
-        .arg(&lens)
-        .args(["--ray", "0,18.5,-5,0,0,1", "--json"])
-        .output()
-        .unwrap();
+    let out = common::plenosim(&[
+        &"lens",
+        &"trace",
+        &lens,
+        &"--ray",
+        &"0,18.5,-5,0,0,1",
+        &"--json",
+    ]);
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["status"], "vignetted");
 }

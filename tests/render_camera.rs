@@ -4,15 +4,11 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use plenosim::camera::raygen::{mic_magnification, mic_position_mm};
-use plenosim::camera::{
-    conventional_camera, design_spc, Camera, CameraFile, DesignRequest, FocusSetting, Sensor,
-};
+use plenosim::camera::{design_spc, Camera, CameraFile, DesignRequest, FocusSetting, Sensor};
 use plenosim::render::{render, Image, RenderError, RenderSettings, SceneRadiance, UniformEmitter};
-use plenosim::scene::SceneFile;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+mod common;
+use common::{root, world};
 
 fn lens_file(stem: &str) -> PathBuf {
     PathBuf::from("lenses").join(format!("{stem}.toml"))
@@ -49,13 +45,6 @@ fn run(camera: &Camera, scene: &dyn SceneRadiance, s: &RenderSettings) -> Image 
     render(camera, scene, s, &|_| {}, &AtomicBool::new(false)).expect("render")
 }
 
-fn world(toml_text: &str) -> plenosim::scene::World {
-    SceneFile::parse(toml_text, Path::new("<test>"))
-        .unwrap()
-        .build(Path::new("."), Path::new("<test>"))
-        .unwrap()
-}
-
 /// Scene-frame z (from the sensor) of an object `o_mm` in front of H_scene.
 fn scene_z(camera: &Camera, o_mm: f64) -> f64 {
     camera.sensor_z_mm - (camera.first_order.h_scene_z_mm - o_mm)
@@ -81,20 +70,9 @@ fn variance_of_laplacian(img: &[f64], w: usize, h: usize) -> f64 {
 
 #[test]
 fn conventional_camera_images_at_paraxial_magnification_and_focuses() {
-    let stem = "rodenstock-sironar-n-100mm-f5.6";
-    let lens = load_lens(stem);
     let o_f = 500.0;
     let sensor = Sensor::new(200, 200, 0.02).unwrap();
-    let file = conventional_camera(
-        lens_file(stem),
-        &lens,
-        FocusSetting::Distance(o_f),
-        None,
-        Some(5.6),
-        sensor,
-    )
-    .unwrap();
-    let camera = Camera::from_file(file, &root()).unwrap();
+    let camera = common::conventional("rodenstock-sironar-n-100mm-f5.6", o_f, 5.6, sensor);
     let m = camera.first_order.magnification;
     // A bright square spanning ~10 % of the field at the focus distance, on black.
     let side_image_px = 20.0;

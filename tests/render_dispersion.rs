@@ -2,21 +2,18 @@
 //! thick singlet's longitudinal colour against its closed form, and what a dispersive render changes —
 //! the d-line channel is the non-dispersive render bit for bit, and with the sensor at the C-line focus
 //! red is the sharpest channel and blue the most blurred.
-use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
 use glam::DVec3;
-use plenosim::camera::{conventional_camera, Camera, FocusSetting, Sensor};
+use plenosim::camera::{Camera, Sensor};
 use plenosim::optics::dispersion::{
     state_at_wavelength, IndexLine, LINE_C_NM, LINE_D_NM, LINE_F_NM,
 };
 use plenosim::optics::{trace::trace, Direction, LensState, Ray, TraceOutcome};
 use plenosim::render::{render, Image, RenderSettings, SceneRadiance};
-use plenosim::scene::SceneFile;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+mod common;
+use common::{root, world};
 
 /// Schott's three-term Sellmeier formula (λ in nm; B, C from the Schott catalogue, C in µm²).
 fn sellmeier(b: [f64; 3], c: [f64; 3], lambda_nm: f64) -> f64 {
@@ -111,13 +108,6 @@ fn singlet_longitudinal_colour_matches_the_thick_lens_formula() {
     assert!(e.contains("1200"), "{e}");
 }
 
-fn world(toml_text: &str) -> plenosim::scene::World {
-    SceneFile::parse(toml_text, Path::new("<test>"))
-        .unwrap()
-        .build(Path::new("."), Path::new("<test>"))
-        .unwrap()
-}
-
 fn run(camera: &Camera, scene: &dyn SceneRadiance, spp: u32, dispersion: bool) -> Image {
     let s = RenderSettings {
         spp,
@@ -146,19 +136,9 @@ fn sharpness(img: &Image, ch: usize) -> f64 {
 
 #[test]
 fn dispersive_render_separates_the_colour_foci() {
-    let lens = singlet();
     let o_f = 500.0;
     let sensor = Sensor::new(160, 160, 0.02).unwrap();
-    let file = conventional_camera(
-        PathBuf::from("lenses/thick-singlet.toml"),
-        &lens,
-        FocusSetting::Distance(o_f),
-        None,
-        Some(5.6),
-        sensor,
-    )
-    .unwrap();
-    let mut camera = Camera::from_file(file, &root()).unwrap();
+    let mut camera = common::conventional("thick-singlet", o_f, 5.6, sensor);
     let star = |camera: &Camera| {
         let z = camera.sensor_z_mm - (camera.first_order.h_scene_z_mm - o_f);
         let size = 60.0 * sensor.s_px_mm / camera.first_order.magnification.abs();
