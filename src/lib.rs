@@ -26,6 +26,7 @@ pub mod fuzzing;
 pub mod lightfield;
 pub mod limits;
 pub mod model;
+pub mod numeric;
 pub mod optics;
 pub mod render;
 pub mod scene;

@@ -156,29 +156,13 @@ pub fn search_shift(
         coarse[best].0
     };
     // Golden-section maximisation in the bracket around the best coarse point.
-    let mut a = coarse[best.saturating_sub(1)].0;
-    let mut b = coarse[(best + 1).min(n - 1)].0;
-    let g = (5f64.sqrt() - 1.0) / 2.0;
-    let mut x1 = b - g * (b - a);
-    let mut x2 = a + g * (b - a);
-    let mut f1 = eval(x1)?;
-    let mut f2 = eval(x2)?;
-    while b - a > opts.tolerance_px {
-        if f1 >= f2 {
-            b = x2;
-            x2 = x1;
-            f2 = f1;
-            x1 = b - g * (b - a);
-            f1 = eval(x1)?;
-        } else {
-            a = x1;
-            x1 = x2;
-            f1 = f2;
-            x2 = a + g * (b - a);
-            f2 = eval(x2)?;
-        }
-    }
-    let (mut shift_px, mut score) = if f1 >= f2 { (x1, f1) } else { (x2, f2) };
+    let (mut shift_px, mut score) = crate::numeric::golden_section_max(
+        &mut eval,
+        coarse[best.saturating_sub(1)].0,
+        coarse[(best + 1).min(n - 1)].0,
+        opts.tolerance_px,
+        usize::MAX,
+    )?;
     if coarse[best].1 > score {
         shift_px = coarse[best].0;
         score = coarse[best].1;

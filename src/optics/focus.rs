@@ -265,28 +265,15 @@ pub fn refine_focus_rms(
     let g = |p: f64| -> Result<f64, OpticsError> {
         rms_spot_mm(&lens.state(p, zoom_mm)?, target, 8, 1.0)
     };
-    let r = 0.5 * (5f64.sqrt() - 1.0);
-    let (mut a, mut b) = (paraxial.focus - window, paraxial.focus + window);
-    let mut c = b - r * (b - a);
-    let mut d = a + r * (b - a);
-    let (mut gc, mut gd) = (g(c)?, g(d)?);
-    for _ in 0..60 {
-        if gc < gd {
-            b = d;
-            d = c;
-            gd = gc;
-            c = b - r * (b - a);
-            gc = g(c)?;
-        } else {
-            a = c;
-            c = d;
-            gc = gd;
-            d = a + r * (b - a);
-            gd = g(d)?;
-        }
-    }
-    let p = 0.5 * (a + b);
-    Ok((p, g(p)?))
+    // Minimise the spot: maximise its negative (60 shrinks: the bracket ends 2·window·0.618⁶⁰ wide).
+    let (p, neg_rms) = crate::numeric::golden_section_max(
+        |p| g(p).map(|v| -v),
+        paraxial.focus - window,
+        paraxial.focus + window,
+        0.0,
+        60,
+    )?;
+    Ok((p, -neg_rms))
 }
 
 /// Result of a zoom solve.
