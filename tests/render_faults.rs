@@ -168,38 +168,26 @@ fn sigint_and_kill_9_lose_nothing_and_resume_bit_identically() {
         stderr(&o)
     );
 
-    // A changed scene or camera file: the checkpoint is refused.
+    // A changed scene or camera file, or another spp: the checkpoint is refused.
+    let refuses_resume = |spp: u32| {
+        let mut c = render_cmd(&cam, &scene, &out, spp);
+        c.arg("--resume");
+        let o = run(c);
+        assert!(
+            !o.status.success() && stderr(&o).contains("other inputs"),
+            "{}",
+            stderr(&o)
+        );
+    };
     let scene_text = std::fs::read_to_string(&scene).unwrap();
     std::fs::write(&scene, scene_text.replace("size_mm = 60", "size_mm = 61")).unwrap();
-    let mut c = render_cmd(&cam, &scene, &out, SPP);
-    c.arg("--resume");
-    let o = run(c);
-    assert!(
-        !o.status.success() && stderr(&o).contains("other inputs"),
-        "{}",
-        stderr(&o)
-    );
+    refuses_resume(SPP);
     std::fs::write(&scene, &scene_text).unwrap();
     let cam_text = std::fs::read_to_string(&cam).unwrap();
     std::fs::write(&cam, format!("{cam_text}\n# edited\n")).unwrap();
-    let mut c = render_cmd(&cam, &scene, &out, SPP);
-    c.arg("--resume");
-    let o = run(c);
-    assert!(
-        !o.status.success() && stderr(&o).contains("other inputs"),
-        "{}",
-        stderr(&o)
-    );
+    refuses_resume(SPP);
     std::fs::write(&cam, &cam_text).unwrap();
-    // So is a different spp.
-    let mut c = render_cmd(&cam, &scene, &out, SPP + 1);
-    c.arg("--resume");
-    let o = run(c);
-    assert!(
-        !o.status.success() && stderr(&o).contains("other inputs"),
-        "{}",
-        stderr(&o)
-    );
+    refuses_resume(SPP + 1);
     assert_eq!(
         checkpoint_tiles(&ckpt),
         tiles_at_interrupt,
