@@ -162,14 +162,115 @@ fn quick_run_measures_the_models() {
             ));
         }
     }
+    let t = r
+        .tradeoff
+        .as_ref()
+        .expect("the tradeoff study runs on the Sironar");
+    for row in &t.rows {
+        println!(
+            "tradeoff {:<24} {:<34} {:>10.4} s  err {:.4} (max {:.4}) vs Eq.6 {:.4}  edge {}",
+            row.knob,
+            row.variant,
+            row.time_s,
+            row.error_px,
+            row.max_error_px,
+            row.error_vs_eq6_px,
+            row.at_range_edge
+        );
+    }
+    println!(
+        "tradeoff thin change measured {:+.4} predicted {:+.4}; trace {:?}; wall {:.1} s",
+        t.thin_measured_shift_change_px, t.thin_predicted_shift_change_px, t.trace, t.wall_s
+    );
+    // Speed against accuracy: values only (speed is never asserted).
+    let knob = |k: &str| t.rows.iter().filter(|x| x.knob == k).collect::<Vec<_>>();
+    let variant = |k: &str, v: &str| {
+        t.rows
+            .iter()
+            .find(|x| x.knob == k && x.variant.starts_with(v))
+            .unwrap_or_else(|| panic!("no {k} / {v}"))
+    };
+    let spp = knob("spp");
+    assert!(spp.len() >= 3 && spp.last().unwrap().error_px == 0.0);
+    // Against the largest spp, the error of the fewest samples is at least twice that of the
+    // second-largest spp (the reference is left out: its error is 0 by definition).
+    let (e_few, e_more) = (spp[0].error_px, spp[spp.len() - 2].error_px);
+    if !(e_more > 0.0 && e_few > 2.0 * e_more) {
+        failures.push(format!(
+            "spp: error {e_few} px at {} spp vs {e_more} px at {} spp",
+            spp[0].variant,
+            spp[spp.len() - 2].variant
+        ));
+    }
+    // The sampling noise at the base spp bounds what the other base-spp variants may be blamed for.
+    let noise = variant("spp", &t.config.base_spp.to_string()).error_px;
+    // Thin vs thick MLA: a real, finite difference, bounded by the Eq. 6 effect of moving the
+    // array's principal plane by t(1 − 1/n) plus the sampling noise (3× each).
+    let thin = variant("MLA model", "thin").error_px;
+    let thin_bound = 3.0 * t.thin_predicted_shift_change_px.abs() + 3.0 * noise;
+    if !(thin.is_finite() && thin > 0.0 && thin < thin_bound) {
+        failures.push(format!("thin MLA: |ΔS| {thin} px, bound {thin_bound} px"));
+    }
+    // f32 vs f64 main-lens trace (same samples): the rounding moves S by less than the sampling
+    // noise at the same spp, and below 0.01 px.
+    let f32e = variant("trace precision", "f32").error_px;
+    if !(f32e < noise && f32e < 0.01) {
+        failures.push(format!(
+            "f32 trace: |ΔS| {f32e} px, sampling noise {noise} px"
+        ));
+    }
+    // Bilinear refocusing is biased (whole-pixel shifts of the outer views), far beyond the spread
+    // of the focus measures under phase-shift refocusing.
+    let bil = variant("refocus · focus measure", "bilinear · laplacian").error_px;
+    let phase_spread = knob("refocus · focus measure")
+        .iter()
+        .filter(|x| x.variant.starts_with("phase"))
+        .map(|x| x.error_px)
+        .fold(0.0, f64::max);
+    if !(bil > 3.0 * phase_spread && bil > 0.02) {
+        failures.push(format!(
+            "bilinear refocus error {bil} px vs phase-shift spread {phase_spread} px"
+        ));
+    }
+    // Eq. 6 vs the exact trace: the study's own distances and spp give the same aberration bias as
+    // Experiment II's measurement (independent renders) to 0.01 px.
+    let parax = variant("main-lens model", "paraxial").error_px;
+    let e2_sironar = e2
+        .rows
+        .iter()
+        .find(|x| x.name == "sironar")
+        .unwrap()
+        .shift
+        .mean
+        .unwrap();
+    if (parax - e2_sironar).abs() > 0.01 {
+        failures.push(format!(
+            "paraxial error {parax} px vs Exp. II {e2_sironar} px"
+        ));
+    }
+    let csv = std::fs::read_to_string(out.path().join("tradeoff/tradeoff.csv")).unwrap();
+    assert!(
+        csv.starts_with("knob,variant,time_s,error_px,reference"),
+        "{csv}"
+    );
+    assert!(out.path().join("tradeoff/tradeoff.png").exists());
+
     let report = std::fs::read_to_string(&r.report_md).unwrap();
     assert!(report.contains("Experiment I") && report.contains("Table 2"));
+    assert!(
+        report.contains("## Speed against accuracy") && report.contains("tradeoff/tradeoff.png")
+    );
     println!("quick run wall time {:.1} s", r.wall_s);
 
     // Restart: everything expensive comes from the cache.
     let again = reproduce(&opts, &|_| {}).unwrap();
     assert!(
         again.cached.contains(&"measure:sironar".to_string()),
+        "{:?}",
+        again.cached
+    );
+    assert!(
+        again.cached.contains(&"tradeoff:sironar".to_string()),
         "{:?}",
         again.cached
     );

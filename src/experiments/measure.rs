@@ -168,7 +168,9 @@ pub fn star_world(setup: &BuiltSetup, o_mm: f64) -> Result<World, HarnessError> 
     Ok(SceneFile::parse(&text, path)?.build(std::path::Path::new("."), path)?)
 }
 
-fn render_mono(
+/// Renders `scene` through the setup's camera at `spp` samples per pixel (tiles of 32 px) and
+/// returns the channel-mean image.
+pub fn render_mono(
     setup: &BuiltSetup,
     scene: &dyn SceneRadiance,
     spp: u32,
@@ -265,6 +267,37 @@ fn distance_of_index(distances_mm: &[f64], refined: f64) -> Option<f64> {
     Some(1.0 / inv)
 }
 
+/// Search options of the forward shift search for targets at `distances_mm`: one range (light-field
+/// sign) for all distances, the model shifts S(o) (Eq. 6) padded by 0.25 px + 10 % of their span
+/// on both sides, so the range depends only on where the targets stand, never on the images.
+pub fn shift_search_options(
+    p: &SpcParams,
+    distances_mm: &[f64],
+    method: RefocusMethod,
+    measure: FocusMeasure,
+) -> Result<SearchOptions, HarnessError> {
+    let s_model: Vec<f64> = distances_mm
+        .iter()
+        .map(|&o| refocus::shift_px(p, o))
+        .collect::<Result<_, _>>()?;
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for s in &s_model {
+        lo = lo.min(*s);
+        hi = hi.max(*s);
+    }
+    let margin = 0.25 + 0.1 * (hi - lo);
+    let (a, b) = (
+        PAPER_FROM_LIGHTFIELD * (lo - margin),
+        PAPER_FROM_LIGHTFIELD * (hi + margin),
+    );
+    let range = ShiftRange::new(a.min(b), a.max(b))?;
+    Ok(SearchOptions {
+        method,
+        measure,
+        ..SearchOptions::new(range)
+    })
+}
+
 /// Renders, decodes and measures one setup. `progress` receives short status lines.
 pub fn measure_setup(
     setup: &BuiltSetup,
@@ -286,27 +319,7 @@ pub fn measure_setup(
     let mut render_s = t0.elapsed().as_secs_f64();
     let mut search_s = 0.0;
 
-    // Searched range (light-field sign), common to all distances.
-    let s_model: Vec<f64> = distances_mm
-        .iter()
-        .map(|&o| refocus::shift_px(&p, o))
-        .collect::<Result<_, _>>()?;
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for s in &s_model {
-        lo = lo.min(*s);
-        hi = hi.max(*s);
-    }
-    let margin = 0.25 + 0.1 * (hi - lo);
-    let (a, b) = (
-        PAPER_FROM_LIGHTFIELD * (lo - margin),
-        PAPER_FROM_LIGHTFIELD * (hi + margin),
-    );
-    let range = ShiftRange::new(a.min(b), a.max(b))?;
-    let search = SearchOptions {
-        method: cfg.method,
-        measure: cfg.measure,
-        ..SearchOptions::new(range)
-    };
+    let search = shift_search_options(&p, &distances_mm, cfg.method, cfg.measure)?;
 
     let mut stack: Vec<LightField> = Vec::with_capacity(distances_mm.len());
     let mut measured_shifts = Vec::new();

@@ -11,6 +11,7 @@
 //! - [`exp3`], [`exp4`]: Experiments III and IV, measured ERR_õ / ERR_S̃ vs Eqs. 13 / 15.
 //! - [`exp5`]: Experiment V, Table 2 (Pertuz et al., Eq. 32, fitted).
 //! - [`stability`]: where the models stop being trustworthy, per setup.
+//! - [`tradeoff`]: speed against accuracy, one knob at a time (time vs error in measured S).
 //! - [`paper`]: the paper's published summary figures.
 //! - [`report`]: shared CSV/Markdown table, plot and file helpers.
 //! - [`summary`]: `REPORT.md` with the paper's published figures beside ours.
@@ -31,5 +32,6 @@ pub mod reproduce;
 pub mod setups;
 pub mod stability;
 pub mod summary;
+pub mod tradeoff;
 
 pub use error::ExperimentError;

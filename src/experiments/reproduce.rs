@@ -5,10 +5,12 @@
 //! 3. Render + decode + search per setup ([`super::measure`]).
 //! 4. Evaluate Experiments II–V ([`super::exp2`] … [`super::exp5`]) and Fig. 5 ([`super::fig5`]) on
 //!    the measurements.
-//! 5. Figure 6 over the lens collection ([`super::figure6`]) when a library is given (`--full`
+//! 5. Speed against accuracy ([`super::tradeoff`]) on its setup when that setup is selected.
+//! 6. Figure 6 over the lens collection ([`super::figure6`]) when a library is given (`--full`
 //!    includes it), and write `REPORT.md` ([`super::summary`]).
 //!
-//! **Restart.** The expensive results (Experiment I per setup, the measurement per setup) are cached
+//! **Restart.** The expensive results (Experiment I per setup, the measurement per setup, the
+//! speed-against-accuracy study, timings included) are cached
 //! as JSON under `DIR/cache/`, keyed by a SHA-256 of everything they depend on (setup, sensor,
 //! microlens count, settings, a format version): a restarted run loads them instead of
 //! recomputing; the evaluation of II–V and the report take well under a second and are rewritten.
@@ -32,6 +34,7 @@ use super::report::{self, fmt_opt, fmt_sig, Table};
 use super::setups::{build_setup, find_setup, invalid, setup_table_md, HarnessError, SETUPS};
 use super::stability;
 use super::summary::{write_report_md, ReproduceSummary};
+use super::tradeoff::{self, TradeoffConfig, TradeoffResult};
 use crate::camera::Sensor;
 use crate::model::pertuz::FitOptions;
 use crate::model::refocus;
@@ -69,6 +72,8 @@ pub struct ReproduceOptions {
     pub exp1_rays_per_lens: u32,
     /// Lens collection for Figure 6; `None`: Figure 6 is not run.
     pub figure6_library: Option<PathBuf>,
+    /// Speed-against-accuracy study; `None`: not run. Runs only when its setup is among `setups`.
+    pub tradeoff: Option<TradeoffConfig>,
 }
 
 impl ReproduceOptions {
@@ -85,6 +90,7 @@ impl ReproduceOptions {
                 measure: MeasureConfig::quick(),
                 exp1_rays_per_lens: 4,
                 figure6_library: None,
+                tradeoff: Some(TradeoffConfig::quick()),
             },
             Scale::Full => Self {
                 scale,
@@ -96,6 +102,7 @@ impl ReproduceOptions {
                 measure: MeasureConfig::full(),
                 exp1_rays_per_lens: 4,
                 figure6_library: None,
+                tradeoff: Some(TradeoffConfig::full()),
             },
         }
     }
@@ -132,6 +139,9 @@ pub struct ReproduceResult {
     /// Figure 6 (when a library was given); its per-lens points are in `figure6/figure6.csv`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub figure6: Option<Figure6Report>,
+    /// Speed against accuracy (when run).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tradeoff: Option<TradeoffResult>,
     /// Setups skipped.
     pub skipped: Vec<SkippedSetup>,
     /// Results loaded from the cache (e.g. `measure:sironar`).
@@ -277,6 +287,37 @@ pub fn reproduce(
         }
     }
 
+    // Speed against accuracy, on its setup when that setup is selected.
+    let mut tradeoff_result = None;
+    if let Some(tc) = &opts.tradeoff {
+        if let Some(b) = built.iter().find(|b| b.spec.name == tc.setup) {
+            let key = hash_key(&(
+                CACHE_VERSION,
+                "tradeoff",
+                &b.spec,
+                sensor,
+                opts.microlenses,
+                tc,
+            ))?;
+            let path = cache.join(format!("tradeoff-{}-{key}.json", b.spec.name));
+            if let Some(r) = load_cached::<TradeoffResult>(&path) {
+                progress(&format!("[tradeoff] {}: cached", b.spec.name));
+                cached.push(format!("tradeoff:{}", b.spec.name));
+                tradeoff_result = Some(r);
+            } else {
+                let line = |l: &str| progress(&format!("[tradeoff] {l}"));
+                match tradeoff::run_study(b, &opts.lenses_dir, tc, &line) {
+                    Ok(r) => {
+                        progress(&format!("[tradeoff] done in {:.1} s", r.wall_s));
+                        store_cached(&path, &r)?;
+                        tradeoff_result = Some(r);
+                    }
+                    Err(e) => progress(&format!("[tradeoff] {}: failed: {e}", b.spec.name)),
+                }
+            }
+        }
+    }
+
     // 4. Evaluation.
     progress("[exp II–V, Fig. 5] evaluating and writing the report");
     let fig5 = Some(fig5::run(&out.join("fig5"))?);
@@ -387,6 +428,13 @@ pub fn reproduce(
             measurement_section(&measurements, opts)?,
         ));
     }
+    if let Some(r) = &tradeoff_result {
+        let files = tradeoff::write_outputs(r, &out.join("tradeoff"))?;
+        extra.push((
+            "Speed against accuracy".to_string(),
+            tradeoff::section_md(r, &files, out)?,
+        ));
+    }
     extra.push((
         "Where the models stop being trustworthy".to_string(),
         format!(
@@ -398,10 +446,16 @@ pub fn reproduce(
              Measured: the Sironar-N at f/5.6 focuses 0.23–0.25 mm in front of its paraxial image \
              (spherical aberration; exact trace), so every measured S is ≈ 0.03–0.05 px below Eq. 6 \
              and ERR_õ differs from Eq. 13 by ≈ 0.013; the paraxial models hold only as far as the lens \
-             is aberration-free at the aperture used.\n",
+             is aberration-free at the aperture used.{}\n",
             report::rel_link(&stability_csv, out),
             stability::SHIFT_ERROR_PX,
-            stability_table.to_markdown()
+            stability_table.to_markdown(),
+            if tradeoff_result.is_some() {
+                " What each model and setting costs and buys where it does hold: *Speed against \
+                 accuracy* above ([tradeoff/tradeoff.csv](tradeoff/tradeoff.csv))."
+            } else {
+                ""
+            }
         ),
     ));
     if let Some(r) = &figure6 {
@@ -448,6 +502,7 @@ pub fn reproduce(
         exp5,
         fig5,
         figure6,
+        tradeoff: tradeoff_result,
         skipped,
         cached,
         wall_s,

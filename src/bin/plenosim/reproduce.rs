@@ -39,6 +39,10 @@ pub struct ReproduceArgs {
     /// Override the number of target distances.
     #[arg(long)]
     pub distances: Option<usize>,
+    /// Skip the speed-against-accuracy study (it runs on the Sironar setup whenever that is
+    /// selected).
+    #[arg(long)]
+    pub no_tradeoff: bool,
     /// Print the result as JSON.
     #[arg(long)]
     pub json: bool,
@@ -67,6 +71,9 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
     }
     if let Some(n) = args.distances {
         opts.measure.n_distances = n;
+    }
+    if args.no_tradeoff {
+        opts.tradeoff = None;
     }
     // Figure 6 takes under a second: every run includes it when the collection is there; asked
     // for explicitly (--figure6 or --library), a missing collection is an error.
@@ -139,6 +146,15 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
             p::ABOVE_25_PERCENT,
             p::ABOVE_50_PERCENT,
             p::LENSES
+        );
+    }
+    if let Some(t) = &r.tradeoff {
+        println!(
+            "Tradeoff  {}: {} variants in {:.1} s, table and chart in {}",
+            t.setup,
+            t.rows.len(),
+            t.wall_s,
+            args.out.join("tradeoff").display()
         );
     }
     for s in &r.skipped {
