@@ -980,10 +980,12 @@ pub fn write_outputs(r: &TradeoffResult, dir: &Path) -> Result<TradeoffFiles, Ex
     Ok(TradeoffFiles { csv_path, png_path })
 }
 
+/// The row of `knob` whose variant is `variant`, else the first whose variant starts with it.
 fn row<'a>(r: &'a TradeoffResult, knob: &str, variant: &str) -> Option<&'a TradeoffRow> {
-    r.rows
-        .iter()
-        .find(|x| x.knob == knob && x.variant.starts_with(variant))
+    let of_knob = || r.rows.iter().filter(move |x| x.knob == knob);
+    of_knob()
+        .find(|x| x.variant == variant)
+        .or_else(|| of_knob().find(|x| x.variant.starts_with(variant)))
 }
 
 /// The `REPORT.md` section: setup, table, chart, one sentence per knob (what it costs and buys),
