@@ -1022,6 +1022,11 @@ pub fn section_md(
         .iter()
         .filter(|x| x.knob == "refocus · focus measure" && x.variant.starts_with("phase"))
         .max_by(|a, b| a.error_px.total_cmp(&b.error_px));
+    let worst_other = r
+        .rows
+        .iter()
+        .filter(|x| x.knob != "main-lens model")
+        .max_by(|a, b| a.error_px.total_cmp(&b.error_px));
     let base_noise = row(r, "spp", &c.base_spp.to_string()).map(|x| x.error_px);
     let verdict = |e: Option<f64>| match e {
         Some(e) if e < 0.01 => "below the 0.01 px level of the paper's measurements",
@@ -1107,13 +1112,16 @@ pub fn section_md(
         format!(
             "- **main-lens model**: Eq. 6 gives S in {} s instead of {} s of rendering and \
              searching, and is off the exact-trace measurement by {} px on average (max {} px): \
-             for this lens at f/5.6 the paraxial model is {}, the largest error of any knob but \
-             bilinear refocusing (the stability map below says where the models fail outright).",
+             for this lens at f/5.6 the paraxial model is {} (largest error of the other knobs: \
+             {} {}, {} px; the stability map below says where the models fail outright).",
             fmt_opt(parax.map(|x| x.time_s), 2),
             fmt_opt(exact.map(|x| x.time_s), 3),
             err(parax),
             fmt_opt(parax.map(|x| x.max_error_px), 2),
             verdict(parax.map(|x| x.error_px)),
+            worst_other.map_or("", |x| x.knob.as_str()),
+            worst_other.map_or("", |x| x.variant.as_str()),
+            fmt_opt(worst_other.map(|x| x.error_px), 2),
         ),
     ];
     let mut t = Table::new(
