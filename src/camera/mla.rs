@@ -4,9 +4,10 @@
 //! the sensor frame (see [`super::sensor`]), +z toward the sensor. Each microlens is plano-convex: a
 //! spherical front surface (toward the main lens) of radius `R = f_m · (n − 1)` and a flat back, with
 //! centre thickness `thickness_mm`. For a plano-convex lens the effective focal length is `R / (n − 1)`
-//! whatever the thickness; its rear principal plane lies at the curved vertex and its back focal distance
-//! is `f_m − t / n` (the paper's Appendix C). A thin-lens mode replaces it by an ideal lens of focal
-//! length f_m in the vertex plane, so the effect of thickness can be measured.
+//! whatever the thickness; its front principal plane lies at the curved vertex, the rear one
+//! t · (1 − 1/n) behind it, and its back focal distance is `f_m − t / n` (the paper's Appendix C). A
+//! thin-lens mode replaces it by an ideal lens of focal length f_m in the rear principal plane (so the
+//! sensor stays in focus), so the effect of thickness can be measured.
 use serde::{Deserialize, Serialize};
 
 use super::CameraError;
