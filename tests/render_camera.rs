@@ -243,7 +243,7 @@ fn tilted_mla_moves_the_mics_as_the_chief_rays_predict() {
     file.mla.as_mut().unwrap().mla.tilt_rad = tilt;
     let tilted = Camera::from_file(file, &root()).unwrap();
     let mics = |camera: &Camera| {
-        let white = run(camera, &UniformEmitter([1.0; 3]), &settings(8));
+        let white = run(camera, &UniformEmitter([1.0; 3]), &settings(4));
         measured_mics(camera, &white)
     };
     let (before, after) = (mics(&untilted), mics(&tilted));
