@@ -186,6 +186,14 @@ fn bilinear(lf: &LightField, s: f64) -> PlanarImage {
     };
     let cx = count(&rx, ni);
     let cy = count(&ry, nj);
+    let geo = Geometry {
+        sx: &sx,
+        sy: &sy,
+        rx: &rx,
+        ry: &ry,
+        cx: &cx,
+        cy: &cy,
+    };
     const ROWS: usize = 16;
     let mut out = vec![0.0f32; nc * nj * ni];
     out.par_chunks_mut(ni * nj)
@@ -194,81 +202,108 @@ fn bilinear(lf: &LightField, s: f64) -> PlanarImage {
             plane_out
                 .par_chunks_mut(ni * ROWS)
                 .enumerate()
-                .for_each(|(blk, acc)| {
-                    let j0 = blk * ROWS;
-                    let rows = acc.len() / ni;
-                    for l in 0..nl {
-                        let Some((jlo, jhi)) = ry[l] else { continue };
-                        let y0 = sy[l].floor();
-                        let fy = (sy[l] - y0) as f32;
-                        let dy = y0 as isize;
-                        for k in 0..nk {
-                            let Some((ilo, ihi)) = rx[k] else { continue };
-                            let x0 = sx[k].floor();
-                            let fx = (sx[k] - x0) as f32;
-                            let dx = x0 as isize;
-                            let view = lf.view(c, k, l);
-                            let a = (ilo as isize + dx) as usize;
-                            let len = ihi + 1 - ilo;
-                            for r in 0..rows {
-                                let j = j0 + r;
-                                if j < jlo || j > jhi {
-                                    continue;
-                                }
-                                let ys = (j as isize + dy) as usize;
-                                let dst = &mut acc[r * ni + ilo..r * ni + ilo + len];
-                                let r0 = &view[ys * ni + a..ys * ni + a + len];
-                                match (fx > 0.0, fy > 0.0) {
-                                    (false, false) => {
-                                        dst.iter_mut().zip(r0).for_each(|(d, v)| *d += *v)
-                                    }
-                                    (true, false) => {
-                                        let r0b = &view[ys * ni + a + 1..ys * ni + a + 1 + len];
-                                        let (w0, w1) = (1.0 - fx, fx);
-                                        for ((d, p), q) in dst.iter_mut().zip(r0).zip(r0b) {
-                                            *d += w0 * *p + w1 * *q;
-                                        }
-                                    }
-                                    (false, true) => {
-                                        let r1 = &view[(ys + 1) * ni + a..(ys + 1) * ni + a + len];
-                                        let (w0, w1) = (1.0 - fy, fy);
-                                        for ((d, p), q) in dst.iter_mut().zip(r0).zip(r1) {
-                                            *d += w0 * *p + w1 * *q;
-                                        }
-                                    }
-                                    (true, true) => {
-                                        let r0b = &view[ys * ni + a + 1..ys * ni + a + 1 + len];
-                                        let r1 = &view[(ys + 1) * ni + a..(ys + 1) * ni + a + len];
-                                        let r1b = &view
-                                            [(ys + 1) * ni + a + 1..(ys + 1) * ni + a + 1 + len];
-                                        let w00 = (1.0 - fx) * (1.0 - fy);
-                                        let w01 = fx * (1.0 - fy);
-                                        let w10 = (1.0 - fx) * fy;
-                                        let w11 = fx * fy;
-                                        for (((d, p), q), (u, v)) in
-                                            dst.iter_mut().zip(r0).zip(r0b).zip(r1.iter().zip(r1b))
-                                        {
-                                            *d += w00 * *p + w01 * *q + w10 * *u + w11 * *v;
-                                        }
-                                    }
-                                }
-                            }
-                        }
-                    }
-                    for r in 0..rows {
-                        let ny = cy[j0 + r];
-                        for (i, v) in acc[r * ni..(r + 1) * ni].iter_mut().enumerate() {
-                            let n = ny * cx[i];
-                            *v = if n > 0 { *v / n as f32 } else { 0.0 };
-                        }
-                    }
-                });
+                .for_each(|(blk, acc)| bilinear_rows(lf, &geo, c, blk * ROWS, acc));
         });
     PlanarImage {
         width: ni,
         height: nj,
         channels: nc,
         data: out,
+    }
+}
+
+/// Per-view shifts, valid output ranges and per-pixel view counts of one bilinear refocus.
+struct Geometry<'g> {
+    sx: &'g [f64],
+    sy: &'g [f64],
+    rx: &'g [Option<(usize, usize)>],
+    ry: &'g [Option<(usize, usize)>],
+    cx: &'g [u32],
+    cy: &'g [u32],
+}
+
+/// Bilinear shift-and-sum of rows `j0..j0 + acc.len() / n_i` of channel `c` into `acc`, then the
+/// per-pixel normalisation. The inner loops are plain slice zips that LLVM vectorises; the
+/// crate is compiled for baseline x86-64 (SSE2, 4 lanes) because CI machines differ, so the
+/// function is also cloned for AVX2 and AVX-512 (8 / 16 lanes) and the clone is picked at run
+/// time by `multiversion`, with the baseline build as the portable fallback. No clone contracts
+/// `a·b + c` into an FMA (Rust never does without fast-math), so every clone returns the same bits.
+// Named lifetime: multiversion 0.8 cannot expand an elided one (`'_`) in the arguments.
+#[allow(clippy::needless_lifetimes)]
+#[multiversion::multiversion(targets(
+    "x86_64+avx2+fma",
+    "x86_64+avx512f+avx512vl+avx512dq+avx2+fma"
+))]
+fn bilinear_rows<'g>(lf: &LightField, geo: &Geometry<'g>, c: usize, j0: usize, acc: &mut [f32]) {
+    let (ni, _, nk, nl, _) = lf.dims();
+    let rows = acc.len() / ni;
+    for l in 0..nl {
+        let Some((jlo, jhi)) = geo.ry[l] else {
+            continue;
+        };
+        // Output rows of this block that view row l covers.
+        let (rlo, rhi) = (jlo.max(j0), jhi.min(j0 + rows - 1));
+        if rlo > rhi {
+            continue;
+        }
+        let y0 = geo.sy[l].floor();
+        let fy = (geo.sy[l] - y0) as f32;
+        let dy = y0 as isize;
+        for k in 0..nk {
+            let Some((ilo, ihi)) = geo.rx[k] else {
+                continue;
+            };
+            let x0 = geo.sx[k].floor();
+            let fx = (geo.sx[k] - x0) as f32;
+            let dx = x0 as isize;
+            let view = lf.view(c, k, l);
+            let a = (ilo as isize + dx) as usize;
+            let len = ihi + 1 - ilo;
+            for j in rlo..=rhi {
+                let r = j - j0;
+                let ys = (j as isize + dy) as usize;
+                let dst = &mut acc[r * ni + ilo..r * ni + ilo + len];
+                let r0 = &view[ys * ni + a..ys * ni + a + len];
+                match (fx > 0.0, fy > 0.0) {
+                    (false, false) => dst.iter_mut().zip(r0).for_each(|(d, v)| *d += *v),
+                    (true, false) => {
+                        let r0b = &view[ys * ni + a + 1..ys * ni + a + 1 + len];
+                        let (w0, w1) = (1.0 - fx, fx);
+                        for ((d, p), q) in dst.iter_mut().zip(r0).zip(r0b) {
+                            *d += w0 * *p + w1 * *q;
+                        }
+                    }
+                    (false, true) => {
+                        let r1 = &view[(ys + 1) * ni + a..(ys + 1) * ni + a + len];
+                        let (w0, w1) = (1.0 - fy, fy);
+                        for ((d, p), q) in dst.iter_mut().zip(r0).zip(r1) {
+                            *d += w0 * *p + w1 * *q;
+                        }
+                    }
+                    (true, true) => {
+                        let r0b = &view[ys * ni + a + 1..ys * ni + a + 1 + len];
+                        let r1 = &view[(ys + 1) * ni + a..(ys + 1) * ni + a + len];
+                        let r1b = &view[(ys + 1) * ni + a + 1..(ys + 1) * ni + a + 1 + len];
+                        let w00 = (1.0 - fx) * (1.0 - fy);
+                        let w01 = fx * (1.0 - fy);
+                        let w10 = (1.0 - fx) * fy;
+                        let w11 = fx * fy;
+                        for (((d, p), q), (u, v)) in
+                            dst.iter_mut().zip(r0).zip(r0b).zip(r1.iter().zip(r1b))
+                        {
+                            *d += w00 * *p + w01 * *q + w10 * *u + w11 * *v;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    for (r, row) in acc.chunks_exact_mut(ni).enumerate() {
+        let ny = geo.cy[j0 + r];
+        for (v, &nx) in row.iter_mut().zip(geo.cx) {
+            let n = ny * nx;
+            *v = if n > 0 { *v / n as f32 } else { 0.0 };
+        }
     }
 }
 
@@ -432,47 +467,16 @@ impl Spectrum {
                     .zip(acc_im.par_chunks_mut(h * FX_ROWS))
                     .enumerate()
                     .for_each(|(blk, (ar, ai))| {
-                        let fx0 = blk * FX_ROWS;
-                        let rows = ar.len() / h;
-                        // Σ_l ey_l[fy] · (Σ_k ex_k[fx] · S_kl[fx][fy]): the inner sum needs one complex
-                        // scalar per row, the outer one ramp multiply per l instead of per view.
-                        let mut tr = vec![0.0f32; rows * h];
-                        let mut ti = vec![0.0f32; rows * h];
-                        for l in 0..nl {
-                            tr.iter_mut().for_each(|v| *v = 0.0);
-                            ti.iter_mut().for_each(|v| *v = 0.0);
-                            for k in 0..nk {
-                                let base = ((c * nl + l) * nk + k) * block + fx0 * h;
-                                for r in 0..rows {
-                                    let (wr, wi) = ex[k][fx0 + r];
-                                    let sr = &self.re[base + r * h..base + (r + 1) * h];
-                                    let si = &self.im[base + r * h..base + (r + 1) * h];
-                                    let (ta, tb) =
-                                        (&mut tr[r * h..(r + 1) * h], &mut ti[r * h..(r + 1) * h]);
-                                    for (((a, b), x), y) in
-                                        ta.iter_mut().zip(tb.iter_mut()).zip(sr).zip(si)
-                                    {
-                                        *a += *x * wr - *y * wi;
-                                        *b += *x * wi + *y * wr;
-                                    }
-                                }
-                            }
-                            let (eyr, eyi) = (&ey[l].0[..h], &ey[l].1[..h]);
-                            for r in 0..rows {
-                                let dr = &mut ar[r * h..(r + 1) * h];
-                                let di = &mut ai[r * h..(r + 1) * h];
-                                for ((((a, b), x), y), (er, ei)) in dr
-                                    .iter_mut()
-                                    .zip(di.iter_mut())
-                                    .zip(&tr[r * h..(r + 1) * h])
-                                    .zip(&ti[r * h..(r + 1) * h])
-                                    .zip(eyr.iter().zip(eyi))
-                                {
-                                    *a += *x * *er - *y * *ei;
-                                    *b += *x * *ei + *y * *er;
-                                }
-                            }
-                        }
+                        let p = PhaseSum {
+                            re: &self.re,
+                            im: &self.im,
+                            ex: &ex,
+                            ey: &ey,
+                            nk,
+                            nl,
+                            h,
+                        };
+                        phase_rows(&p, c, blk * FX_ROWS, ar, ai)
                     });
                 // Full transposed spectrum [fx][fy] from the half by Hermitian symmetry.
                 let mut full = vec![Complex::new(0.0f32, 0.0); w * h];
@@ -504,6 +508,68 @@ impl Spectrum {
             height: nj,
             channels: nc,
             data: out,
+        }
+    }
+}
+
+/// Inputs of [`phase_rows`]: the view spectra and the per-view phase ramps of one refocus.
+struct PhaseSum<'p> {
+    re: &'p [f32],
+    im: &'p [f32],
+    ex: &'p [Vec<(f32, f32)>],
+    ey: &'p [(Vec<f32>, Vec<f32>)],
+    nk: usize,
+    nl: usize,
+    h: usize,
+}
+
+/// Phase-weighted sum of the view spectra of channel `c` for the horizontal frequencies
+/// `fx0..fx0 + ar.len() / h` into `(ar, ai)`. Multiversioned like [`bilinear_rows`] (baseline
+/// build as the portable fallback, AVX2 / AVX-512 clones chosen at run time; same bits in all).
+// Named lifetime: multiversion 0.8 cannot expand an elided one (`'_`) in the arguments.
+#[allow(clippy::needless_lifetimes)]
+#[multiversion::multiversion(targets(
+    "x86_64+avx2+fma",
+    "x86_64+avx512f+avx512vl+avx512dq+avx2+fma"
+))]
+fn phase_rows<'p>(p: &PhaseSum<'p>, c: usize, fx0: usize, ar: &mut [f32], ai: &mut [f32]) {
+    let (nk, nl, h) = (p.nk, p.nl, p.h);
+    let block = p.ex.first().map_or(0, |e| e.len()) * h;
+    let rows = ar.len() / h;
+    // Σ_l ey_l[fy] · (Σ_k ex_k[fx] · S_kl[fx][fy]): the inner sum needs one complex
+    // scalar per row, the outer one ramp multiply per l instead of per view.
+    let mut tr = vec![0.0f32; rows * h];
+    let mut ti = vec![0.0f32; rows * h];
+    for l in 0..nl {
+        tr.iter_mut().for_each(|v| *v = 0.0);
+        ti.iter_mut().for_each(|v| *v = 0.0);
+        for k in 0..nk {
+            let base = ((c * nl + l) * nk + k) * block + fx0 * h;
+            for r in 0..rows {
+                let (wr, wi) = p.ex[k][fx0 + r];
+                let sr = &p.re[base + r * h..base + (r + 1) * h];
+                let si = &p.im[base + r * h..base + (r + 1) * h];
+                let (ta, tb) = (&mut tr[r * h..(r + 1) * h], &mut ti[r * h..(r + 1) * h]);
+                for (((a, b), x), y) in ta.iter_mut().zip(tb.iter_mut()).zip(sr).zip(si) {
+                    *a += *x * wr - *y * wi;
+                    *b += *x * wi + *y * wr;
+                }
+            }
+        }
+        let (eyr, eyi) = (&p.ey[l].0[..h], &p.ey[l].1[..h]);
+        for r in 0..rows {
+            let dr = &mut ar[r * h..(r + 1) * h];
+            let di = &mut ai[r * h..(r + 1) * h];
+            for ((((a, b), x), y), (er, ei)) in dr
+                .iter_mut()
+                .zip(di.iter_mut())
+                .zip(&tr[r * h..(r + 1) * h])
+                .zip(&ti[r * h..(r + 1) * h])
+                .zip(eyr.iter().zip(eyi))
+            {
+                *a += *x * *er - *y * *ei;
+                *b += *x * *ei + *y * *er;
+            }
         }
     }
 }
