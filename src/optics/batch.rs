@@ -157,18 +157,72 @@ macro_rules! soa_tracer {
             }
 
             /// Even-asphere sag and dsag/dρ (ρ = r²); NaN outside the domain.
+            ///
+            /// Horner over all nine coefficients, a fixed trip count: the loop unrolls and the lane
+            /// loops around it vectorise (a per-surface trip count kept them scalar). The
+            /// coefficients past the last non-zero one are zero, so `p` and `dp` stay exactly +0
+            /// until then: the same bits as stopping there, for every finite ρ (an infinite or NaN
+            /// ρ gives NaN either way, through `q`).
             #[inline(always)]
-            fn asph(c: $t, kk: $t, a: &[$t; 9], n: usize, rho: $t) -> ($t, $t) {
+            fn asph(c: $t, kk: $t, a: &[$t; 9], rho: $t) -> ($t, $t) {
                 let q = (1.0 - kk * c * c * rho).sqrt();
                 let mut p: $t = 0.0;
                 let mut dp: $t = 0.0;
-                let mut j = n.min(9);
-                while j > 0 {
-                    j -= 1;
+                for j in (0..9).rev() {
                     p = p * rho + a[j];
                     dp = dp * rho + ((j + 2) as $t) * a[j];
                 }
                 (c * rho / (1.0 + q) + p * rho * rho, 0.5 * c / q + dp * rho)
+            }
+
+            /// Fused plane/sphere step over all lanes: intersect, clip, refract in one pass (inlined
+            /// into each clone of [`trace_block`]). The sphere normal (−c x, −c y, 1 − c z) has unit
+            /// length on the surface. `REFRACT = false` (stop, dummies) keeps the directions.
+            #[inline(always)]
+            fn sphere_step<const REFRACT: bool>(
+                b: &mut Block,
+                c: $t,
+                z0: $t,
+                sd2: $t,
+                eta: $t,
+                (cm, cv, ct): (u32, u32, u32),
+            ) {
+                // 1/c (±∞ for a plane: then t_a = ±∞ and the plane root t_b is chosen)
+                let inv_c = 1.0 / c;
+                for l in 0..BLOCK {
+                    let (px, py, pz) = (b.ox[l], b.oy[l], b.oz[l] - z0);
+                    let (dx, dy, dz) = (b.dx[l], b.dy[l], b.dz[l]);
+                    let bb = c * (px * dx + py * dy + pz * dz) - dz;
+                    let e = c * (px * px + py * py + pz * pz) - 2.0 * pz;
+                    let disc = bb * bb - c * e;
+                    let q = -(bb + disc.max(0.0).sqrt().copysign(bb));
+                    let (ta, tb) = (q * inv_c, e / q);
+                    let closer = (dz > 0.0) ^ (c < 0.0);
+                    let t = if closer { ta.min(tb) } else { ta.max(tb) };
+                    let hit = disc >= 0.0 && t.is_finite();
+                    let t = sel(hit, t, 0.0);
+                    let (hx, hy, hz) = (px + t * dx, py + t * dy, pz + t * dz);
+                    let inside = hx * hx + hy * hy <= sd2;
+                    b.ox[l] = hx;
+                    b.oy[l] = hy;
+                    b.oz[l] = hz + z0;
+                    let mut tir = false;
+                    if REFRACT {
+                        let (nx, ny, nz) = (-c * hx, -c * hy, 1.0 - c * hz);
+                        let cos = nx * dx + ny * dy + nz * dz;
+                        let k = 1.0 - eta * eta * (1.0 - cos * cos);
+                        let g = k.max(0.0).sqrt().copysign(cos) - eta * cos;
+                        tir = k < 0.0;
+                        b.dx[l] = eta * dx + g * nx;
+                        b.dy[l] = eta * dy + g * ny;
+                        b.dz[l] = eta * dz + g * nz;
+                    }
+                    let st = b.status[l];
+                    let f = selu(tir, ct, ALIVE);
+                    let f = selu(inside, f, cv);
+                    let f = selu(hit, f, cm);
+                    b.status[l] = selu(st == ALIVE, f, st);
+                }
             }
 
             /// Traces every live lane of `b` through all surfaces in `direction`. Compiled for the
@@ -192,42 +246,13 @@ macro_rules! soa_tracer {
                     let code = |kind: u32| (kind << 16) | i as u32;
                     let (c, z0, sd2) = (s.c, s.z, s.sd2);
                     if s.asphere.is_none() {
-                        // Fused plane/sphere step: intersect, clip, refract in one pass. The
-                        // sphere normal (−c x, −c y, 1 − c z) has unit length on the surface.
-                        let (cm, cv, ct) = (code(MISSED), code(VIGNETTED), code(TIR));
-                        let refract = s.refract;
-                        // 1/c (±∞ for a plane: then t_a = ±∞ and the plane root t_b is chosen)
-                        let inv_c = 1.0 / c;
-                        for l in 0..BLOCK {
-                            let (px, py, pz) = (b.ox[l], b.oy[l], b.oz[l] - z0);
-                            let (dx, dy, dz) = (b.dx[l], b.dy[l], b.dz[l]);
-                            let bb = c * (px * dx + py * dy + pz * dz) - dz;
-                            let e = c * (px * px + py * py + pz * pz) - 2.0 * pz;
-                            let disc = bb * bb - c * e;
-                            let q = -(bb + disc.max(0.0).sqrt().copysign(bb));
-                            let (ta, tb) = (q * inv_c, e / q);
-                            let closer = (dz > 0.0) ^ (c < 0.0);
-                            let t = if closer { ta.min(tb) } else { ta.max(tb) };
-                            let hit = disc >= 0.0 && t.is_finite();
-                            let t = sel(hit, t, 0.0);
-                            let (hx, hy, hz) = (px + t * dx, py + t * dy, pz + t * dz);
-                            let inside = hx * hx + hy * hy <= sd2;
-                            let (nx, ny, nz) = (-c * hx, -c * hy, 1.0 - c * hz);
-                            let cos = nx * dx + ny * dy + nz * dz;
-                            let k = 1.0 - eta * eta * (1.0 - cos * cos);
-                            let g = k.max(0.0).sqrt().copysign(cos) - eta * cos;
-                            let tir = refract && k < 0.0;
-                            b.ox[l] = hx;
-                            b.oy[l] = hy;
-                            b.oz[l] = hz + z0;
-                            b.dx[l] = sel(refract, eta * dx + g * nx, dx);
-                            b.dy[l] = sel(refract, eta * dy + g * ny, dy);
-                            b.dz[l] = sel(refract, eta * dz + g * nz, dz);
-                            let st = b.status[l];
-                            let f = selu(tir, ct, ALIVE);
-                            let f = selu(inside, f, cv);
-                            let f = selu(hit, f, cm);
-                            b.status[l] = selu(st == ALIVE, f, st);
+                        let codes = (code(MISSED), code(VIGNETTED), code(TIR));
+                        // Two copies of the loop: the stop and index-matched dummies skip the
+                        // refraction arithmetic (same results: their directions pass unchanged).
+                        if s.refract {
+                            sphere_step::<true>(b, c, z0, sd2, eta, codes);
+                        } else {
+                            sphere_step::<false>(b, c, z0, sd2, eta, codes);
                         }
                         continue;
                     }
@@ -252,16 +277,17 @@ macro_rules! soa_tracer {
                             b.status[l]
                         };
                     }
-                    if let Some((kk, ref a, na)) = s.asphere {
+                    if let Some((kk, ref a, _)) = s.asphere {
                         let mut converged = [false; BLOCK];
                         for _ in 0..lens.max_iterations {
-                            let mut all = true;
+                            // a count, not `all &= conv`: an integer sum reduction vectorises
+                            let mut n_conv = 0usize;
                             for l in 0..BLOCK {
                                 let qx = b.ox[l] + t[l] * b.dx[l];
                                 let qy = b.oy[l] + t[l] * b.dy[l];
                                 let qz = b.oz[l] - z0 + t[l] * b.dz[l];
                                 let rho = qx * qx + qy * qy;
-                                let (sg, ds) = asph(c, kk, a, na, rho);
+                                let (sg, ds) = asph(c, kk, a, rho);
                                 let f = qz - sg;
                                 let df = b.dz[l] - 2.0 * ds * (qx * b.dx[l] + qy * b.dy[l]);
                                 let stp = f / df;
@@ -269,9 +295,9 @@ macro_rules! soa_tracer {
                                 t[l] = sel(done, t[l], t[l] - stp);
                                 let conv = done || stp.abs() <= $tol;
                                 converged[l] = conv;
-                                all &= conv;
+                                n_conv += conv as usize;
                             }
-                            if all {
+                            if n_conv == BLOCK {
                                 break;
                             }
                         }
@@ -287,7 +313,7 @@ macro_rules! soa_tracer {
                             let hz = b.oz[l] - z0 + tl * dz;
                             let r2 = hx * hx + hy * hy;
                             let inside = r2 <= sd2;
-                            let (_, ds) = asph(c, kk, a, na, r2);
+                            let (_, ds) = asph(c, kk, a, r2);
                             let (nx, ny) = (-2.0 * hx * ds, -2.0 * hy * ds);
                             let inv = 1.0 / (nx * nx + ny * ny + 1.0).sqrt();
                             let (nx, ny, nz) = (nx * inv, ny * inv, inv);
