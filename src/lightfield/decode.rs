@@ -766,10 +766,22 @@ impl Decoder {
                         let rawp = &raw.data[ch * plane..(ch + 1) * plane];
                         let wc = if self.white_channels == 1 { 0 } else { ch };
                         let invw = &self.inv_white[wc * plane..(wc + 1) * plane];
-                        // `true`: some product is not finite; the exact search below locates it.
-                        if !extract_regular(rawp, invw, w, (x0, y0, pitch), (ni, nj, nv, l), block)
-                        {
-                            return None;
+                        let plane_len = nj * ni;
+                        let len = pitch * (ni - 1) + nv;
+                        for j in 0..nj {
+                            let start = (y0 + pitch * j + l - half) * w + x0 - half;
+                            let (r, q) = (&rawp[start..start + len], &invw[start..start + len]);
+                            for k in 0..nv {
+                                let dst = &mut block
+                                    [k * plane_len + j * ni..k * plane_len + (j + 1) * ni];
+                                let src = r[k..]
+                                    .iter()
+                                    .step_by(pitch)
+                                    .zip(q[k..].iter().step_by(pitch));
+                                for (d, (a, b)) in dst.iter_mut().zip(src) {
+                                    *d = a * b;
+                                }
+                            }
                         }
                     }
                     mode => {
@@ -851,51 +863,6 @@ impl Decoder {
         }
         Ok(())
     }
-}
-
-/// Exact extraction on a regular integer lattice for view row `l` (all `k`) into `block`
-/// (`n_v` planes of `n_j × n_i`): per microlens row, the raw segment under it is multiplied by
-/// `1/white` in one contiguous (vectorised) pass, then de-interleaved with stride `pitch` into the
-/// `n_v` view rows. Returns whether any product is not finite (a superset of the samples written:
-/// the gaps between microlens images are tested too, so `true` only means "check the block").
-/// Multiversioned (baseline x86-64 as the portable fallback; AVX2 / AVX-512 clones chosen at run
-/// time) because the crate is built for the baseline CPU; the arithmetic is one multiply per
-/// sample, so every clone gives the same bits.
-#[multiversion::multiversion(targets(
-    "x86_64+avx2+fma",
-    "x86_64+avx512f+avx512vl+avx512dq+avx2+fma"
-))]
-fn extract_regular(
-    rawp: &[f32],
-    invw: &[f32],
-    w: usize,
-    (x0, y0, pitch): (usize, usize, usize),
-    (ni, nj, nv, l): (usize, usize, usize, usize),
-    block: &mut [f32],
-) -> bool {
-    let half = (nv - 1) / 2;
-    let plane_len = nj * ni;
-    let len = pitch * (ni - 1) + nv;
-    // Padded to whole `pitch` chunks so that every chunk has `pitch ≥ nv` entries.
-    let mut prod = vec![0.0f32; pitch * ni];
-    let mut bad = false;
-    for j in 0..nj {
-        let start = (y0 + pitch * j + l - half) * w + x0 - half;
-        let (r, q) = (&rawp[start..start + len], &invw[start..start + len]);
-        for ((p, a), b) in prod.iter_mut().zip(r).zip(q) {
-            *p = a * b;
-        }
-        bad |= prod[..len].iter().fold(false, |acc, v| {
-            acc | (v.to_bits() & 0x7f80_0000 == 0x7f80_0000)
-        });
-        let rows = &mut block[j * ni..];
-        for (i, chunk) in prod.chunks_exact(pitch).enumerate() {
-            for (k, v) in chunk[..nv].iter().enumerate() {
-                rows[k * plane_len + i] = *v;
-            }
-        }
-    }
-    bad
 }
 
 /// `floor` without a libm call (the baseline x86-64 target has no SSE4.1 `roundsd`).
