@@ -253,7 +253,9 @@ fn render_tile(
     let mut flush = |lanes: &mut Lanes, acc: &mut [[f64; 3]]| {
         let flush_start = Instant::now();
         let mut passed = 0;
-        for (lens, range) in lenses.iter().zip(channels) {
+        // Samples that reached the scene are counted on the index-line trace (the middle one).
+        let counted = lenses.len() / 2;
+        for (k, (lens, range)) in lenses.iter().zip(channels).enumerate() {
             let t0 = Instant::now();
             traced.clone_from(&lanes.block);
             trace_block(lens, &mut traced, Direction::Reverse);
@@ -268,7 +270,7 @@ fn render_tile(
                         DVec3::new(b.dx[l], b.dy[l], b.dz[l]),
                     );
                     radiance[l] = scene.radiance(o, d);
-                    passed += 1;
+                    passed += u64::from(k == counted);
                 }
             }
             let t2 = Instant::now();
