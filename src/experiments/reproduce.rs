@@ -210,6 +210,15 @@ pub fn reproduce(
             }
         }
     }
+    if let (true, Some(first)) = (built.is_empty(), skipped.first()) {
+        return Err(invalid(
+            format!("setups (lenses from {})", opts.lenses_dir.display()),
+            format!(
+                "none could be built (run from the repository root or pass --lenses DIR); first failure: {}: {}",
+                first.name, first.reason
+            ),
+        ));
+    }
     let setups_md_path = out.join("setups.md");
     report::write_atomic(&setups_md_path, setups_md.as_bytes())?;
 
