@@ -187,7 +187,7 @@ impl Mla {
     }
 
     /// Half-extent of the lattice from its centre to the farthest microlens rim, mm (the lattice's
-    /// bounding radius, used to check that a tilted array clears the sensor).
+    /// bounding radius, used to bound how far a tilted array's rim moves along the axis).
     pub fn bounding_radius_mm(&self) -> f64 {
         let (lx, ly) = self.lattice_mm(0.0, 0.0);
         lx.hypot(ly) + self.d_ml_mm
