@@ -66,6 +66,14 @@ fn f64_loop_is_the_renderer_and_f32_stays_close() {
 /// direction error δθ moves the object-plane point by o·δθ, i.e. by δθ·d on the MLA (scale d/o),
 /// δθ·d / d_ML sub-aperture pixels; a position error adds δp·d/(o·d_ML).
 fn f32_deviation_bound_subaperture_px(setup: &BuiltSetup, o_min_mm: f64) -> f64 {
+    let (dtheta, dp) = f32_rounding_bounds(setup);
+    let p = &setup.params;
+    dtheta * p.d_mm / p.d_ml_mm + dp * p.d_mm / (o_min_mm * p.d_ml_mm)
+}
+
+/// The worst-case f32 rounding bounds over the camera's surfaces: (direction δθ in rad, position δp
+/// in mm), as derived above.
+fn f32_rounding_bounds(setup: &BuiltSetup) -> (f64, f64) {
     let u = 2f64.powi(-24);
     let s = &setup.camera.state.surfaces;
     let n = s.len() as f64;
@@ -77,10 +85,7 @@ fn f32_deviation_bound_subaperture_px(setup: &BuiltSetup, o_min_mm: f64) -> f64 
         .iter()
         .map(|x| x.profile.curvature_per_mm().abs())
         .fold(0.0, f64::max);
-    let p = &setup.params;
-    let dtheta = n * 20.0 * u * (1.0 + c * z);
-    let dp = n * 20.0 * u * z;
-    dtheta * p.d_mm / p.d_ml_mm + dp * p.d_mm / (o_min_mm * p.d_ml_mm)
+    (n * 20.0 * u * (1.0 + c * z), n * 20.0 * u * z)
 }
 
 #[test]
@@ -111,16 +116,7 @@ fn f32_trace_deviation_is_below_the_rounding_bound() {
         t.max_deviation_subaperture_px
     );
     // The same derivation for the direction alone.
-    let s = &setup.camera.state.surfaces;
-    let z = s
-        .iter()
-        .map(|x| x.z_mm.abs())
-        .fold(setup.camera.sensor_z_mm.abs(), f64::max);
-    let c = s
-        .iter()
-        .map(|x| x.profile.curvature_per_mm().abs())
-        .fold(0.0, f64::max);
-    let dtheta_bound = s.len() as f64 * 20.0 * 2f64.powi(-24) * (1.0 + c * z);
+    let (dtheta_bound, _) = f32_rounding_bounds(&setup);
     assert!(t.max_direction_error_rad < dtheta_bound, "{t:?}");
     // The worst case adds every rounding error; the measured deviation sits far below it, and far
     // below the 0.01 px accuracy of the shift search (so f32 would not limit the measurement).
