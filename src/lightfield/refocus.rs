@@ -231,8 +231,8 @@ struct Geometry<'g> {
 // Named lifetime: multiversion 0.8 cannot expand an elided one (`'_`) in the arguments.
 #[allow(clippy::needless_lifetimes)]
 #[multiversion::multiversion(targets(
-    "x86_64+avx2+fma",
-    "x86_64+avx512f+avx512vl+avx512dq+avx2+fma"
+    "x86_64+avx512f+avx512vl+avx512dq+avx2+fma",
+    "x86_64+avx2+fma"
 ))]
 fn bilinear_rows<'g>(lf: &LightField, geo: &Geometry<'g>, c: usize, j0: usize, acc: &mut [f32]) {
     let (ni, _, nk, nl, _) = lf.dims();
@@ -529,8 +529,8 @@ struct PhaseSum<'p> {
 // Named lifetime: multiversion 0.8 cannot expand an elided one (`'_`) in the arguments.
 #[allow(clippy::needless_lifetimes)]
 #[multiversion::multiversion(targets(
-    "x86_64+avx2+fma",
-    "x86_64+avx512f+avx512vl+avx512dq+avx2+fma"
+    "x86_64+avx512f+avx512vl+avx512dq+avx2+fma",
+    "x86_64+avx2+fma"
 ))]
 fn phase_rows<'p>(p: &PhaseSum<'p>, c: usize, fx0: usize, ar: &mut [f32], ai: &mut [f32]) {
     let (nk, nl, h) = (p.nk, p.nl, p.h);

@@ -228,8 +228,8 @@ macro_rules! soa_tracer {
             /// Traces every live lane of `b` through all surfaces in `direction`. Compiled for the
             /// baseline CPU plus AVX2+FMA and AVX-512 clones, chosen at run time (`multiversion`).
             #[multiversion::multiversion(targets(
-                "x86_64+avx2+fma",
-                "x86_64+avx512f+avx512vl+avx512dq+avx2+fma"
+                "x86_64+avx512f+avx512vl+avx512dq+avx2+fma",
+                "x86_64+avx2+fma"
             ))]
             pub fn trace_block(lens: &FlatLens, b: &mut Block, direction: Direction) {
                 let n = lens.surfaces.len();

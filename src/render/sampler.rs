@@ -35,17 +35,39 @@ const SOBOL_DIM1: [u32; 32] = {
     v
 };
 
+/// [`SOBOL_DIM1`] folded per index byte: `SOBOL_DIM1_BYTES[b][x]` is the XOR of the directions
+/// 8b + k for the set bits k of x. Four lookups replace a data-dependent loop over the (scrambled,
+/// so effectively random) 32 index bits, whose branches mispredicted on every other bit.
+const SOBOL_DIM1_BYTES: [[u32; 256]; 4] = {
+    let mut t = [[0u32; 256]; 4];
+    let mut b = 0;
+    while b < 4 {
+        let mut x = 0;
+        while x < 256 {
+            let mut y = 0u32;
+            let mut k = 0;
+            while k < 8 {
+                if (x >> k) & 1 == 1 {
+                    y ^= SOBOL_DIM1[8 * b + k];
+                }
+                k += 1;
+            }
+            t[b][x] = y;
+            x += 1;
+        }
+        b += 1;
+    }
+    t
+};
+
 /// Unscrambled 2-D Sobol' point `index` (dimensions 0 and 1), as 32 fraction bits each.
 #[inline]
 fn sobol_2d(index: u32) -> (u32, u32) {
-    let (mut i, mut y, mut k) = (index, 0u32, 0);
-    while i != 0 {
-        if i & 1 == 1 {
-            y ^= SOBOL_DIM1[k];
-        }
-        i >>= 1;
-        k += 1;
-    }
+    let [b0, b1, b2, b3] = index.to_le_bytes();
+    let y = SOBOL_DIM1_BYTES[0][b0 as usize]
+        ^ SOBOL_DIM1_BYTES[1][b1 as usize]
+        ^ SOBOL_DIM1_BYTES[2][b2 as usize]
+        ^ SOBOL_DIM1_BYTES[3][b3 as usize];
     (index.reverse_bits(), y)
 }
 
@@ -127,6 +149,26 @@ mod tests {
     }
 
     /// Counts of `pts` (dims `d1`, `d2`) in every elementary box 2^-a × 2^-(m-t-a), for every a.
+    /// The byte-table generator against the matrix form: by Lucas's theorem C(k, j) is odd iff the
+    /// bits of j are a subset of those of k, so output bit j is the parity of the index bits k ⊇ j.
+    #[test]
+    fn byte_tables_match_the_generator_matrix() {
+        let mut h = 1u64;
+        for _ in 0..20_000 {
+            h = mix64(h);
+            let index = (h >> 32) as u32;
+            let mut want = 0u32;
+            for j in 0..32u32 {
+                let parity = (0..32u32)
+                    .filter(|&k| (index >> k) & 1 == 1 && k & j == j)
+                    .count()
+                    % 2;
+                want |= (parity as u32) << (31 - j);
+            }
+            assert_eq!(sobol_2d(index).1, want, "index {index:#x}");
+        }
+    }
+
     fn is_net(pts: &[[f64; 4]], d1: usize, d2: usize, m: u32, t: u32) -> bool {
         (0..=m - t).all(|a| {
             let (nx, ny) = (1usize << a, 1usize << (m - t - a));
