@@ -1,7 +1,11 @@
 //! Exact lens tracing throughput (Criterion): for each lens in lenses/, rays/s of
 //! - `scalar_f64`: the plain one-ray-at-a-time tracer (`optics::trace::trace`), the baseline;
 //! - `soa_f64`: structure-of-arrays blocks of 256 rays (`optics::batch::f64x`), exact;
-//! - `soa_f32`: the same kernel in f32 (`optics::batch::f32x`); its error against f64 is printed.
+//! - `soa_f32`: the same kernel in f32 (`optics::batch::f32x`); its error against f64 is printed;
+//! - `sqrt_div_floor`: a ceiling, not a tracer: per ray and surface only the square roots and the
+//!   divide no exact trace can skip (sphere root, the divide of the stable quadratic, and Snell's
+//!   root where the surface refracts), in the same blocks and CPU clones as `soa_f64`. Its rays/s
+//!   bound the f64 kernel on this machine from above.
 //!
 //! Rays: forward, from 5 mm in front of the lens, uniform over the entrance pupil and over field
 //! angles up to the 23.22 mm sensor half-diagonal (vignetted rays count: they are traced until they
@@ -56,6 +60,31 @@ fn blocks32(rays: &[Ray]) -> Vec<f32x::Block> {
             b
         })
         .collect()
+}
+
+/// The `sqrt_div_floor` kernel: for each surface (`refracts[s]`: 2 roots + 1 divide, else 1 + 1)
+/// over all lanes, a dependent root–divide chain per lane (the divide feeds on the first root, the
+/// second root on the divide, as in a trace step).
+#[multiversion::multiversion(targets(
+    "x86_64+avx512f+avx512vl+avx512dq+avx2+fma",
+    "x86_64+avx2+fma"
+))]
+fn sqrt_div_floor(refracts: &[bool], a: &mut [f64; BLOCK], b: &mut [f64; BLOCK]) {
+    for &r in refracts {
+        if r {
+            for l in 0..BLOCK {
+                let q = (a[l] * a[l] + 1.0).sqrt();
+                let t = b[l] / q;
+                a[l] = t;
+                b[l] = (t * t + 0.5).sqrt();
+            }
+        } else {
+            for l in 0..BLOCK {
+                let q = (a[l] * a[l] + 1.0).sqrt();
+                a[l] = b[l] / q;
+            }
+        }
+    }
 }
 
 fn bench(c: &mut Criterion) {
@@ -129,6 +158,17 @@ fn bench(c: &mut Criterion) {
                     f32x::trace_block(&f32l, blk, Direction::Forward);
                 }
                 work[0].status[0]
+            })
+        });
+        let refracts: Vec<bool> = f64l.surfaces.iter().map(|s| s.refract).collect();
+        g.bench_function(BenchmarkId::from_parameter("sqrt_div_floor"), |bch| {
+            let (mut x, mut y) = ([0.5f64; BLOCK], [1.5f64; BLOCK]);
+            bch.iter(|| {
+                for _ in 0..RAYS / BLOCK {
+                    x = [0.5; BLOCK];
+                    sqrt_div_floor(&refracts, &mut x, &mut y);
+                }
+                x[0] + y[BLOCK - 1]
             })
         });
         g.finish();

@@ -2,6 +2,7 @@
 //! paper-small sensor (387² px, 43 × 43 microlenses) — for
 //! - `white`: pixel → MLA → main lens (block trace) → uniform emitter;
 //! - `star`: the same into an Embree scene (a textured Siemens-star quad);
+//! - `star_f32_trace`: `star` with the main lens traced in f32;
 //! - `lens_only`: the baseline, the main-lens block trace alone of as many rays (from the MLA);
 //!
 //! Each runs with 1 thread and with all threads. After the run, a stage breakdown of one star render
@@ -15,13 +16,17 @@ use glam::DVec2;
 use plenosim::camera::raygen::RayGenerator;
 use plenosim::camera::{design_spc, Camera, DesignRequest, FocusSetting, Sensor};
 use plenosim::optics::batch::f64x::{trace_block, Block, FlatLens};
-use plenosim::optics::batch::{ALIVE, BLOCK};
+use plenosim::optics::batch::{Precision, ALIVE, BLOCK};
 use plenosim::optics::Direction;
 use plenosim::render::sampler::PixelSampler;
 use plenosim::render::{
     render, render_with_stats, RenderSettings, RenderStats, SceneRadiance, UniformEmitter,
 };
 use plenosim::scene::SceneFile;
+
+/// Samples per pixel: enough that the per-pixel set-up (sampler seeds) is amortised as in real
+/// renders (the experiments use 16–128).
+const SPP: u32 = 4;
 
 fn demo_camera() -> Camera {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
@@ -55,11 +60,12 @@ fn bench(c: &mut Criterion) {
     let camera = demo_camera();
     let world = star_scene(&camera);
     let settings = RenderSettings {
-        spp: 1,
+        spp: SPP,
         seed: 3,
         ..RenderSettings::default()
     };
-    let samples = u64::from(camera.sensor.width_px) * u64::from(camera.sensor.height_px);
+    let samples =
+        u64::from(camera.sensor.width_px) * u64::from(camera.sensor.height_px) * u64::from(SPP);
     let never = AtomicBool::new(false);
 
     // Baseline input: the MLA-side rays of the same samples, packed in blocks.
@@ -69,12 +75,15 @@ fn bench(c: &mut Criterion) {
     let mut fill = 0;
     for row in 0..camera.sensor.height_px as usize {
         for col in 0..camera.sensor.width_px as usize {
-            let (p, a) = PixelSampler::new(3, (row * camera.sensor.width_px as usize + col) as u64)
-                .sample(0);
-            let (x, y) = camera
-                .sensor
-                .position_mm(col as f64 + p.x, row as f64 + p.y);
-            if let Ok(cr) = generator.to_main_lens(DVec2::new(x, y), a) {
+            let sampler =
+                PixelSampler::new(3, (row * camera.sensor.width_px as usize + col) as u64);
+            for (p, a) in (0..u64::from(SPP)).map(|n| sampler.sample(n)) {
+                let (x, y) = camera
+                    .sensor
+                    .position_mm(col as f64 + p.x, row as f64 + p.y);
+                let Ok(cr) = generator.to_main_lens(DVec2::new(x, y), a) else {
+                    continue;
+                };
                 (b.ox[fill], b.oy[fill], b.oz[fill]) =
                     (cr.ray.origin.x, cr.ray.origin.y, cr.ray.origin.z);
                 (b.dx[fill], b.dy[fill], b.dz[fill]) =
@@ -106,6 +115,15 @@ fn bench(c: &mut Criterion) {
                 })
             });
         }
+        let f32_settings = RenderSettings {
+            trace_precision: Precision::F32,
+            ..settings.clone()
+        };
+        g.bench_function(format!("star_f32_trace/{threads}t"), |bench| {
+            bench.iter(|| {
+                pool.install(|| render(&camera, &world, &f32_settings, &|_| {}, &never).unwrap())
+            })
+        });
         g.bench_function(format!("lens_only/{threads}t"), |bench| {
             use rayon::prelude::*;
             bench.iter(|| {
@@ -125,16 +143,11 @@ fn bench(c: &mut Criterion) {
     g.finish();
 
     let stats = RenderStats::default();
-    render_with_stats(
-        &camera,
-        &world,
-        &RenderSettings { spp: 4, ..settings },
-        &|_| {},
-        &never,
-        &stats,
-    )
-    .unwrap();
-    println!("stage breakdown (star scene, 4 spp):\n{}", stats.report());
+    render_with_stats(&camera, &world, &settings, &|_| {}, &never, &stats).unwrap();
+    println!(
+        "stage breakdown (star scene, {SPP} spp):\n{}",
+        stats.report()
+    );
 }
 
 criterion_group!(benches, bench);

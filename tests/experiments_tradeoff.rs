@@ -1,14 +1,16 @@
-//! The speed-against-accuracy study's own machinery: its f64 render loop is the renderer (bit for
-//! bit, so the f32 variant differs from the renderer only by the tracer's precision), and the f32
-//! main-lens trace deviates from the f64 trace by less than a rounding-error bound derived from the
-//! lens (independent of the measured deviation). The study's measured values are checked in
+//! The speed-against-accuracy study's own machinery: the renderer's f32 main-lens trace
+//! (`RenderSettings::trace_precision`) keeps the image level of the f64 render, and the f32 trace
+//! deviates from the f64 trace by less than a rounding-error bound derived from the lens
+//! (independent of the measured deviation). The study's measured values are checked in
 //! `tests/experiments_quick.rs` (it runs as part of `reproduce --quick`).
 use std::path::PathBuf;
 
 use plenosim::camera::Sensor;
-use plenosim::experiments::measure::{render_mono, star_world, target_distances_mm, MeasureConfig};
+use plenosim::experiments::measure::{
+    render_mono, render_mono_with, star_world, target_distances_mm, MeasureConfig,
+};
 use plenosim::experiments::setups::{build_setup, find_setup, BuiltSetup};
-use plenosim::experiments::tradeoff::{compare_trace_precision, render_mono_precision, Precision};
+use plenosim::experiments::tradeoff::{compare_trace_precision, Precision};
 use plenosim::render::UniformEmitter;
 
 fn sironar() -> BuiltSetup {
@@ -24,7 +26,7 @@ fn sironar() -> BuiltSetup {
 }
 
 #[test]
-fn f64_loop_is_the_renderer_and_f32_stays_close() {
+fn f32_render_stays_close_to_f64() {
     let setup = sironar();
     let cfg = MeasureConfig::quick();
     let o = target_distances_mm(&setup.params, &cfg).unwrap()[0];
@@ -37,22 +39,25 @@ fn f64_loop_is_the_renderer_and_f32_stays_close() {
         ),
         ("star", &star, 2),
     ] {
-        let lib = render_mono(&setup, scene, 2, seed).unwrap();
-        let ours = render_mono_precision(&setup.camera, scene, 2, seed, Precision::F64);
-        assert_eq!((lib.width, lib.height), (ours.width, ours.height));
-        let differing = lib
+        let f64img = render_mono(&setup, scene, 2, seed).unwrap();
+        let f32img = render_mono_with(&setup.camera, scene, 2, seed, Precision::F32).unwrap();
+        assert_eq!((f64img.width, f64img.height), (f32img.width, f32img.height));
+        // Same samples, so pixels differ only where a ray's fate (pass / vignetted) or its scene
+        // point changed by the rounding; the mean image level agrees to 1e-4.
+        let differing = f64img
             .data
             .iter()
-            .zip(&ours.data)
+            .zip(&f32img.data)
             .filter(|(a, b)| a.to_bits() != b.to_bits())
             .count();
-        assert_eq!(differing, 0, "{label}: f64 loop differs from render()");
-        // f32: same samples, so pixels differ only where a ray's fate (pass / vignetted) or its
-        // scene point changed by the rounding; the mean image level must agree to 1e-4.
-        let f32img = render_mono_precision(&setup.camera, scene, 2, seed, Precision::F32);
         let mean = |v: &[f32]| v.iter().map(|&x| f64::from(x)).sum::<f64>() / v.len() as f64;
-        let (m64, m32) = (mean(&lib.data), mean(&f32img.data));
-        println!("{label}: mean f64 {m64:.6} f32 {m32:.6}");
+        let (m64, m32) = (mean(&f64img.data), mean(&f32img.data));
+        println!("{label}: {differing} pixels differ; mean f64 {m64:.6} f32 {m32:.6}");
+        // The white image sees only a ray's fate (radiance 1 wherever it lands); the star image
+        // sees where it lands, which f32 cannot reproduce exactly.
+        if label == "star" {
+            assert!(differing > 0, "star: the f32 trace cannot be exact");
+        }
         assert!(m64 > 0.0 && ((m32 - m64) / m64).abs() < 1e-4, "{label}");
     }
 }

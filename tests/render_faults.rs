@@ -168,10 +168,11 @@ fn sigint_and_kill_9_lose_nothing_and_resume_bit_identically() {
         stderr(&o)
     );
 
-    // A changed scene or camera file, or another spp: the checkpoint is refused.
-    let refuses_resume = |spp: u32| {
+    // A changed scene or camera file, another spp or another trace precision: the checkpoint is
+    // refused.
+    let refuses_resume_with = |spp: u32, extra: &[&str]| {
         let mut c = render_cmd(&cam, &scene, &out, spp);
-        c.arg("--resume");
+        c.arg("--resume").args(extra);
         let o = run(c);
         assert!(
             !o.status.success() && stderr(&o).contains("other inputs"),
@@ -179,6 +180,7 @@ fn sigint_and_kill_9_lose_nothing_and_resume_bit_identically() {
             stderr(&o)
         );
     };
+    let refuses_resume = |spp: u32| refuses_resume_with(spp, &[]);
     let scene_text = std::fs::read_to_string(&scene).unwrap();
     std::fs::write(&scene, scene_text.replace("size_mm = 60", "size_mm = 61")).unwrap();
     refuses_resume(SPP);
@@ -188,6 +190,7 @@ fn sigint_and_kill_9_lose_nothing_and_resume_bit_identically() {
     refuses_resume(SPP);
     std::fs::write(&cam, &cam_text).unwrap();
     refuses_resume(SPP + 1);
+    refuses_resume_with(SPP, &["--trace-precision", "f32"]);
     assert_eq!(
         checkpoint_tiles(&ckpt),
         tiles_at_interrupt,

@@ -31,12 +31,14 @@ use serde::{Deserialize, Serialize};
 
 use super::exp4::TildeMeasurement;
 use super::setups::{invalid, BuiltSetup, HarnessError};
+use crate::camera::Camera;
 use crate::lightfield::{
     search_shift, sharpest_of_stack, DecodeOptions, Decoder, FocusMeasure, LightField, PlanarImage,
     RefocusMethod, SearchOptions, ShiftRange,
 };
 use crate::model::pertuz::ShiftDistance;
 use crate::model::{refocus, SpcParams};
+use crate::optics::batch::Precision;
 use crate::render::{render, Image, RenderSettings, SceneRadiance, UniformEmitter};
 use crate::scene::{SceneFile, World};
 
@@ -89,11 +91,14 @@ impl MeasureConfig {
         }
     }
 
-    /// Paper-scale settings: 15 distances, 64 spp.
+    /// Paper-scale settings: 15 distances, 16 spp, white at 32 spp. At paper scale 16 spp measures
+    /// S within 3·10⁻⁴ px of 64 spp (Sironar at 500 mm, three distances: 1.9, 2.2 and 2.8·10⁻⁴
+    /// px; 4 spp: up to 8.8·10⁻⁴), ten times below the smallest effect the experiments resolve;
+    /// the speed-against-accuracy study re-measures this on every full run.
     pub fn full() -> Self {
         Self {
-            spp: 64,
-            white_spp: 128,
+            spp: 16,
+            white_spp: 32,
             n_distances: 15,
             n_preset_shifts: 11,
             max_abs_shift_px: 0.8,
@@ -176,19 +181,25 @@ pub fn render_mono(
     spp: u32,
     seed: u64,
 ) -> Result<PlanarImage, HarnessError> {
+    render_mono_with(&setup.camera, scene, spp, seed, Precision::F64)
+}
+
+/// [`render_mono`] for any camera, with the main-lens trace in `precision`.
+pub fn render_mono_with(
+    camera: &Camera,
+    scene: &dyn SceneRadiance,
+    spp: u32,
+    seed: u64,
+    precision: Precision,
+) -> Result<PlanarImage, HarnessError> {
     let settings = RenderSettings {
         spp,
         seed,
         tile_px: 32,
+        trace_precision: precision,
         ..RenderSettings::default()
     };
-    let img = render(
-        &setup.camera,
-        scene,
-        &settings,
-        &|_| {},
-        &AtomicBool::new(false),
-    )?;
+    let img = render(camera, scene, &settings, &|_| {}, &AtomicBool::new(false))?;
     Ok(to_planar_mono(&img))
 }
 

@@ -28,10 +28,9 @@
 //!    seeds; reference: the thick array. The thin array has one principal plane where the thick has
 //!    two t(1 − 1/n) apart, so Eq. 6 predicts S with d + t(1 − 1/n): that predicted difference is
 //!    recorded beside the measured one.
-//! 5. **trace precision**: the renderer traces the main lens with the f64 block tracer only; here
-//!    [`render_mono_precision`] repeats the renderer's loop (bit-identical to [`crate::render`] in
-//!    f64, checked by a test) with the f32 block tracer ([`crate::optics::batch::f32x`]) in its
-//!    place; reference: f64. Beside it, [`compare_trace_precision`] traces the camera's own rays
+//! 5. **trace precision**: the renderer's main-lens block trace in f32
+//!    ([`crate::render::RenderSettings::trace_precision`], [`crate::optics::batch::f32x`]) against
+//!    the default f64; same sample streams, so only the tracer's rounding differs. Beside it, [`compare_trace_precision`] traces the camera's own rays
 //!    in both precisions and gives the deviation at the target planes in sub-aperture pixels and
 //!    the trace-only throughput.
 //! 6. **main-lens model**: there is no paraxial render mode, so the model side stands in: S from
@@ -41,12 +40,11 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use glam::DVec2;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::measure::{
-    render_mono, scene_z_mm, shift_search_options, star_world, target_distances_mm, to_planar_mono,
-    MeasureConfig, PAPER_FROM_LIGHTFIELD,
+    render_mono, render_mono_with, scene_z_mm, shift_search_options, star_world,
+    target_distances_mm, MeasureConfig, PAPER_FROM_LIGHTFIELD,
 };
 use super::report::{self, fmt_opt, fmt_sig, Table};
 use super::setups::{invalid, BuiltSetup, HarnessError};
@@ -59,10 +57,11 @@ use crate::lightfield::{
     RefocusMethod, SearchOptions,
 };
 use crate::model::{refocus, SpcParams};
-use crate::optics::batch::{f32x, f64x, ALIVE, BLOCK};
+pub use crate::optics::batch::Precision;
+use crate::optics::batch::{f64x, BlockTracer, ALIVE, BLOCK};
 use crate::optics::Direction;
 use crate::render::sampler::PixelSampler;
-use crate::render::{scene_from_lens, Image, SceneRadiance, UniformEmitter};
+use crate::render::UniformEmitter;
 
 /// Settings of the trade-off study.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -103,12 +102,13 @@ impl TradeoffConfig {
         }
     }
 
-    /// Paper-scale study: 5 distances, spp 4 / 16 / 64 / 256 (MLA and precision variants at 64).
+    /// Paper-scale study: 5 distances, spp 4 / 16 / 64 (MLA and precision variants at 16, the
+    /// spp of the full experiments).
     pub fn full() -> Self {
         Self {
-            spp: vec![4, 16, 64, 256],
-            base_spp: 64,
-            white_spp: 128,
+            spp: vec![4, 16, 64],
+            base_spp: 16,
+            white_spp: 32,
             n_distances: 5,
             max_abs_shift_px: 0.8,
             trace_pixel_stride: 5,
@@ -212,134 +212,6 @@ pub struct TradeoffResult {
     pub wall_s: f64,
 }
 
-/// Main-lens trace precision of [`render_mono_precision`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Precision {
-    /// f64 block tracer (what [`crate::render`] uses).
-    F64,
-    /// f32 block tracer (rays converted on entry and exit).
-    F32,
-}
-
-fn trace_precision(
-    lens64: &f64x::FlatLens,
-    lens32: &f32x::FlatLens,
-    b: &mut f64x::Block,
-    precision: Precision,
-) {
-    match precision {
-        Precision::F64 => f64x::trace_block(lens64, b, Direction::Reverse),
-        Precision::F32 => {
-            let mut c = f32x::Block::default();
-            for l in 0..BLOCK {
-                (c.ox[l], c.oy[l], c.oz[l]) = (b.ox[l] as f32, b.oy[l] as f32, b.oz[l] as f32);
-                (c.dx[l], c.dy[l], c.dz[l]) = (b.dx[l] as f32, b.dy[l] as f32, b.dz[l] as f32);
-                c.status[l] = b.status[l];
-            }
-            f32x::trace_block(lens32, &mut c, Direction::Reverse);
-            for l in 0..BLOCK {
-                (b.ox[l], b.oy[l], b.oz[l]) = (c.ox[l].into(), c.oy[l].into(), c.oz[l].into());
-                (b.dx[l], b.dy[l], b.dz[l]) = (c.dx[l].into(), c.dy[l].into(), c.dz[l].into());
-                b.status[l] = c.status[l];
-            }
-        }
-    }
-}
-
-/// The renderer's estimator ([`crate::render`]: same sample streams, same per-pixel summation
-/// order, blocks of [`BLOCK`] rays through the main lens) with the main-lens trace in `precision`;
-/// rows in parallel. In [`Precision::F64`] the image is bit-identical to [`crate::render::render`]'s
-/// (its per-pixel sums do not depend on the block packing). Returns the channel-mean image.
-pub fn render_mono_precision(
-    camera: &Camera,
-    scene: &dyn SceneRadiance,
-    spp: u32,
-    seed: u64,
-    precision: Precision,
-) -> PlanarImage {
-    let (width, height) = (
-        camera.sensor.width_px as usize,
-        camera.sensor.height_px as usize,
-    );
-    let lens64 = f64x::FlatLens::new(&camera.state);
-    let lens32 = f32x::FlatLens::new(&camera.state);
-    let rows: Vec<Vec<[f32; 3]>> = (0..height)
-        .into_par_iter()
-        .map(|row| {
-            let generator = RayGenerator::new(camera);
-            let mut acc = vec![[0.0f64; 3]; width];
-            let mut block = f64x::Block::default();
-            let mut pixel = [0usize; BLOCK];
-            let mut weight = [0.0f64; BLOCK];
-            let mut fill = 0usize;
-            let flush = |block: &mut f64x::Block,
-                         pixel: &[usize; BLOCK],
-                         weight: &[f64; BLOCK],
-                         fill: usize,
-                         acc: &mut [[f64; 3]]| {
-                trace_precision(&lens64, &lens32, block, precision);
-                for l in 0..fill {
-                    if block.status[l] == ALIVE {
-                        let (o, d) = scene_from_lens(
-                            camera.sensor_z_mm,
-                            glam::DVec3::new(block.ox[l], block.oy[l], block.oz[l]),
-                            glam::DVec3::new(block.dx[l], block.dy[l], block.dz[l]),
-                        );
-                        let r = scene.radiance(o, d);
-                        let a = &mut acc[pixel[l]];
-                        for c in 0..3 {
-                            a[c] += f64::from(r[c]) * weight[l];
-                        }
-                    }
-                }
-                block.status = [ALIVE; BLOCK];
-            };
-            for (col, a) in (0..width).zip(0..) {
-                let sampler = PixelSampler::new(seed, (row * width + col) as u64);
-                for n in 0..u64::from(spp) {
-                    let (p, ap) = sampler.sample(n);
-                    let (x, y) = camera
-                        .sensor
-                        .position_mm(col as f64 + p.x, row as f64 + p.y);
-                    if let Ok(cr) = generator.to_main_lens(DVec2::new(x, y), ap) {
-                        let l = fill;
-                        (block.ox[l], block.oy[l], block.oz[l]) =
-                            (cr.ray.origin.x, cr.ray.origin.y, cr.ray.origin.z);
-                        (block.dx[l], block.dy[l], block.dz[l]) =
-                            (cr.ray.direction.x, cr.ray.direction.y, cr.ray.direction.z);
-                        pixel[l] = a;
-                        weight[l] = cr.weight;
-                        fill += 1;
-                        if fill == BLOCK {
-                            flush(&mut block, &pixel, &weight, fill, &mut acc);
-                            fill = 0;
-                        }
-                    }
-                }
-            }
-            if fill > 0 {
-                flush(&mut block, &pixel, &weight, fill, &mut acc);
-            }
-            let inv = 1.0 / f64::from(spp.max(1));
-            acc.iter()
-                .map(|a| {
-                    [
-                        (a[0] * inv) as f32,
-                        (a[1] * inv) as f32,
-                        (a[2] * inv) as f32,
-                    ]
-                })
-                .collect()
-        })
-        .collect();
-    let img = Image {
-        width,
-        height,
-        pixels: rows.into_iter().flatten().collect(),
-    };
-    to_planar_mono(&img)
-}
-
 /// Traces the camera's rays (every `stride`-th pixel in both axes, 4 samples each, seed `seed`)
 /// through the main lens in f64 and in f32 and compares them where both pass: lateral deviation at
 /// each of `distances_mm` (object plane, scaled by d/o onto the MLA and divided by d_ML, i.e. in
@@ -395,9 +267,8 @@ pub fn compare_trace_precision(
             "no camera ray reached the main lens",
         ));
     }
-    let lens64 = f64x::FlatLens::new(&camera.state);
-    let lens32 = f32x::FlatLens::new(&camera.state);
     let run = |precision: Precision| -> (Vec<f64x::Block>, f64) {
+        let tracer = BlockTracer::new(&camera.state, precision);
         let t0 = Instant::now();
         let mut passes = 0u32;
         loop {
@@ -405,7 +276,7 @@ pub fn compare_trace_precision(
                 .iter()
                 .map(|(b, _)| {
                     let mut b = b.clone();
-                    trace_precision(&lens64, &lens32, &mut b, precision);
+                    tracer.trace(&mut b, Direction::Reverse);
                     b
                 })
                 .collect();
@@ -756,13 +627,13 @@ pub fn run_study(
             cfg.base_spp
         ));
         let t = Instant::now();
-        let raws: Vec<PlanarImage> = worlds
+        let raws = worlds
             .iter()
             .enumerate()
             .map(|(q, world)| {
-                render_mono_precision(&setup.camera, world, cfg.base_spp, star_seed(q), precision)
+                render_mono_with(&setup.camera, world, cfg.base_spp, star_seed(q), precision)
             })
-            .collect();
+            .collect::<Result<Vec<PlanarImage>, HarnessError>>()?;
         let time_s = t.elapsed().as_secs_f64();
         let lfs = raws
             .iter()

@@ -353,6 +353,58 @@ soa_tracer!(
     "Block tracer in f32 (Newton tolerance 1e-5 mm)."
 );
 
+/// Arithmetic of the block tracer.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, serde::Deserialize)]
+pub enum Precision {
+    /// f64 ([`f64x`]): the exact trace, the default.
+    #[default]
+    F64,
+    /// f32 ([`f32x`]): about twice the rays per second; positions off by ~1e-5 mm (see
+    /// `BENCHMARKS.md` and the speed-against-accuracy study).
+    F32,
+}
+
+/// A lens state flattened for block tracing in one [`Precision`]. It traces f64 blocks either way:
+/// in f32 the lanes are rounded on entry and widened on exit.
+#[derive(Debug, Clone)]
+pub enum BlockTracer {
+    /// f64 kernel.
+    F64(f64x::FlatLens),
+    /// f32 kernel.
+    F32(f32x::FlatLens),
+}
+
+impl BlockTracer {
+    /// Flattens `state` for `precision`.
+    pub fn new(state: &LensState, precision: Precision) -> Self {
+        match precision {
+            Precision::F64 => Self::F64(f64x::FlatLens::new(state)),
+            Precision::F32 => Self::F32(f32x::FlatLens::new(state)),
+        }
+    }
+
+    /// Traces every live lane of `b` through the lens in `direction`.
+    pub fn trace(&self, b: &mut f64x::Block, direction: Direction) {
+        match self {
+            Self::F64(lens) => f64x::trace_block(lens, b, direction),
+            Self::F32(lens) => {
+                let mut c = f32x::Block::default();
+                for l in 0..BLOCK {
+                    (c.ox[l], c.oy[l], c.oz[l]) = (b.ox[l] as f32, b.oy[l] as f32, b.oz[l] as f32);
+                    (c.dx[l], c.dy[l], c.dz[l]) = (b.dx[l] as f32, b.dy[l] as f32, b.dz[l] as f32);
+                }
+                c.status = b.status;
+                f32x::trace_block(lens, &mut c, direction);
+                for l in 0..BLOCK {
+                    (b.ox[l], b.oy[l], b.oz[l]) = (c.ox[l].into(), c.oy[l].into(), c.oz[l].into());
+                    (b.dx[l], b.dy[l], b.dz[l]) = (c.dx[l].into(), c.dy[l].into(), c.dz[l].into());
+                }
+                b.status = c.status;
+            }
+        }
+    }
+}
+
 /// Deterministic test rays for benches: from z = −5 mm, aimed at random points of the entrance
 /// pupil (uniform in the disk), field angles uniform in the disk up to `field_image_height_mm / EFL`.
 pub fn bench_rays(

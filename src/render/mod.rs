@@ -24,7 +24,8 @@ use rayon::prelude::*;
 
 use crate::camera::config::Camera;
 use crate::camera::raygen::RayGenerator;
-use crate::optics::batch::f64x::{trace_block, Block, FlatLens};
+use crate::optics::batch::f64x::Block;
+use crate::optics::batch::{BlockTracer, Precision};
 use crate::optics::batch::{ALIVE, BLOCK};
 use crate::optics::Direction;
 pub use output::Image;
@@ -141,6 +142,9 @@ pub struct RenderSettings {
     /// does not disperse (the camera file gives it no Abbe number). Off by default: then one trace at
     /// the index line gives all three channels, and with it on the green channel equals that render.
     pub dispersion: bool,
+    /// Arithmetic of the main-lens block trace: f64 (exact, the default) or f32 (about 2× the lens
+    /// throughput; the speed-against-accuracy study measures what it changes).
+    pub trace_precision: Precision,
 }
 
 impl Default for RenderSettings {
@@ -154,6 +158,7 @@ impl Default for RenderSettings {
             inputs_hash: String::new(),
             resume: false,
             dispersion: false,
+            trace_precision: Precision::F64,
         }
     }
 }
@@ -227,7 +232,7 @@ struct Lanes {
 #[allow(clippy::needless_range_loop)]
 fn render_tile(
     camera: &Camera,
-    lenses: &[FlatLens],
+    lenses: &[BlockTracer],
     scene: &dyn SceneRadiance,
     settings: &RenderSettings,
     t: Tile,
@@ -258,7 +263,7 @@ fn render_tile(
         for (k, (lens, range)) in lenses.iter().zip(channels).enumerate() {
             let t0 = Instant::now();
             traced.clone_from(&lanes.block);
-            trace_block(lens, &mut traced, Direction::Reverse);
+            lens.trace(&mut traced, Direction::Reverse);
             let t1 = Instant::now();
             let b = &traced;
             let mut radiance = [[0.0f32; 3]; BLOCK];
@@ -433,7 +438,7 @@ pub fn render_with_stats(
             }
         }
     }
-    let flat_lenses = main_lens_traces(camera, settings.dispersion)?;
+    let flat_lenses = main_lens_traces(camera, settings.dispersion, settings.trace_precision)?;
     let per_px = u64::from(settings.spp);
     let samples_total = (width * height) as u64 * per_px;
     let counter = AtomicU64::new(
@@ -487,9 +492,13 @@ pub fn render_with_stats(
 
 /// The block tracers of the main lens: one at the index line, or (dispersion) one per channel at
 /// the wavelengths of [`crate::optics::dispersion::IndexLine::rgb_nm`].
-fn main_lens_traces(camera: &Camera, dispersion: bool) -> Result<Vec<FlatLens>, RenderError> {
+fn main_lens_traces(
+    camera: &Camera,
+    dispersion: bool,
+    precision: Precision,
+) -> Result<Vec<BlockTracer>, RenderError> {
     if !dispersion {
-        return Ok(vec![FlatLens::new(&camera.state)]);
+        return Ok(vec![BlockTracer::new(&camera.state, precision)]);
     }
     use crate::optics::dispersion::{state_at_wavelength, IndexLine};
     let line = IndexLine::named(&camera.lens.index_line).ok_or_else(|| {
@@ -502,7 +511,7 @@ fn main_lens_traces(camera: &Camera, dispersion: bool) -> Result<Vec<FlatLens>, 
         .iter()
         .map(|&nm| {
             state_at_wavelength(&camera.lens, &camera.state, nm)
-                .map(|s| FlatLens::new(&s))
+                .map(|s| BlockTracer::new(&s, precision))
                 .map_err(|e| RenderError::Settings(format!("dispersion at {nm} nm: {e}")))
         })
         .collect()

@@ -7,6 +7,7 @@ use anyhow::Context;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use plenosim::camera::Camera;
+use plenosim::optics::batch::Precision;
 use plenosim::render::{
     self, output, Housed, RenderError, RenderSettings, SceneRadiance, UniformEmitter,
 };
@@ -39,6 +40,10 @@ pub struct RenderArgs {
     /// cost). The microlens array does not disperse.
     #[arg(long)]
     pub dispersion: bool,
+    /// Arithmetic of the main-lens trace: f64 (exact) or f32 (about twice the lens throughput;
+    /// positions off by ~1e-5 mm, see BENCHMARKS.md).
+    #[arg(long, value_enum, default_value_t = TracePrecision::F64)]
+    pub trace_precision: TracePrecision,
     /// White image: a uniform emitter instead of the scene (for vignetting normalisation).
     #[arg(long)]
     pub white: bool,
@@ -132,9 +137,14 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         hasher.update(file_bytes(h)?);
     }
     hasher.update(format!(
-        "white={} dispersion={} spp={} seed={} version={}",
+        "white={} dispersion={}{} spp={} seed={} version={}",
         args.white,
         args.dispersion,
+        // f64 renders keep the hash they had before the option existed
+        match args.trace_precision {
+            TracePrecision::F64 => "",
+            TracePrecision::F32 => " trace=f32",
+        },
         args.spp,
         args.seed,
         env!("CARGO_PKG_VERSION")
@@ -150,6 +160,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         inputs_hash: inputs_hash.clone(),
         resume: args.resume,
         dispersion: args.dispersion,
+        trace_precision: args.trace_precision.into(),
         ..RenderSettings::default()
     };
     if !args.resume && ckpt.exists() {
@@ -208,6 +219,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
             plenosim::optics::dispersion::IndexLine::named(&camera.lens.index_line)
                 .map(|l| l.rgb_nm())
         }),
+        "trace_precision": args.trace_precision,
         "housing_file": args.housing,
         "spp": args.spp,
         "seed": args.seed,
@@ -234,4 +246,23 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+/// `--trace-precision`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TracePrecision {
+    /// Exact f64 block trace.
+    F64,
+    /// f32 block trace.
+    F32,
+}
+
+impl From<TracePrecision> for Precision {
+    fn from(p: TracePrecision) -> Self {
+        match p {
+            TracePrecision::F64 => Precision::F64,
+            TracePrecision::F32 => Precision::F32,
+        }
+    }
 }
