@@ -230,6 +230,7 @@ struct Geometry<'g> {
 /// `a·b + c` into an FMA (Rust never does without fast-math), so every clone returns the same bits.
 // Named lifetime: multiversion 0.8 cannot expand an elided one (`'_`) in the arguments.
 #[allow(clippy::needless_lifetimes)]
+// widest first: multiversion takes the first listed target the CPU supports
 #[multiversion::multiversion(targets(
     "x86_64+avx512f+avx512vl+avx512dq+avx2+fma",
     "x86_64+avx2+fma"
@@ -528,6 +529,7 @@ struct PhaseSum<'p> {
 /// build as the portable fallback, AVX2 / AVX-512 clones chosen at run time; same bits in all).
 // Named lifetime: multiversion 0.8 cannot expand an elided one (`'_`) in the arguments.
 #[allow(clippy::needless_lifetimes)]
+// widest first: multiversion takes the first listed target the CPU supports
 #[multiversion::multiversion(targets(
     "x86_64+avx512f+avx512vl+avx512dq+avx2+fma",
     "x86_64+avx2+fma"

@@ -226,7 +226,8 @@ macro_rules! soa_tracer {
             }
 
             /// Traces every live lane of `b` through all surfaces in `direction`. Compiled for the
-            /// baseline CPU plus AVX2+FMA and AVX-512 clones, chosen at run time (`multiversion`).
+            /// baseline CPU plus AVX2+FMA and AVX-512 clones, chosen at run time (`multiversion`
+            /// takes the first listed target the CPU supports, so the widest comes first).
             #[multiversion::multiversion(targets(
                 "x86_64+avx512f+avx512vl+avx512dq+avx2+fma",
                 "x86_64+avx2+fma"
