@@ -175,6 +175,27 @@ macro_rules! soa_tracer {
                 (c * rho / (1.0 + q) + p * rho * rho, 0.5 * c / q + dp * rho)
             }
 
+            /// Root of the sphere (or plane, c = 0) through the vertex z = 0 for the ray p + t d
+            /// (|d| = 1), by the stable quadratic: returns (t, disc, q). Of the two roots
+            /// `t_a(q)` (the caller's q / c, or q · (1/c) with the reciprocal hoisted) and e / q,
+            /// pbrt's rule picks the one on the vertex side. The caller decides validity from
+            /// `disc ≥ 0` and the finiteness of t.
+            #[inline(always)]
+            fn sphere_root(
+                (px, py, pz): ($t, $t, $t),
+                (dx, dy, dz): ($t, $t, $t),
+                c: $t,
+                t_a: impl Fn($t) -> $t,
+            ) -> ($t, $t, $t) {
+                let bb = c * (px * dx + py * dy + pz * dz) - dz;
+                let e = c * (px * px + py * py + pz * pz) - 2.0 * pz;
+                let disc = bb * bb - c * e;
+                let q = -(bb + disc.max(0.0).sqrt().copysign(bb));
+                let (ta, tb) = (t_a(q), e / q);
+                let closer = (dz > 0.0) ^ (c < 0.0);
+                (if closer { ta.min(tb) } else { ta.max(tb) }, disc, q)
+            }
+
             /// Fused plane/sphere step over all lanes: intersect, clip, refract in one pass (inlined
             /// into each clone of [`trace_block`]). The sphere normal (−c x, −c y, 1 − c z) has unit
             /// length on the surface. `REFRACT = false` (stop, dummies) keeps the directions.
@@ -192,13 +213,7 @@ macro_rules! soa_tracer {
                 for l in 0..BLOCK {
                     let (px, py, pz) = (b.ox[l], b.oy[l], b.oz[l] - z0);
                     let (dx, dy, dz) = (b.dx[l], b.dy[l], b.dz[l]);
-                    let bb = c * (px * dx + py * dy + pz * dz) - dz;
-                    let e = c * (px * px + py * py + pz * pz) - 2.0 * pz;
-                    let disc = bb * bb - c * e;
-                    let q = -(bb + disc.max(0.0).sqrt().copysign(bb));
-                    let (ta, tb) = (q * inv_c, e / q);
-                    let closer = (dz > 0.0) ^ (c < 0.0);
-                    let t = if closer { ta.min(tb) } else { ta.max(tb) };
+                    let (t, disc, _) = sphere_root((px, py, pz), (dx, dy, dz), c, |q| q * inv_c);
                     let hit = disc >= 0.0 && t.is_finite();
                     let t = sel(hit, t, 0.0);
                     let (hx, hy, hz) = (px + t * dx, py + t * dy, pz + t * dz);
@@ -246,7 +261,7 @@ macro_rules! soa_tracer {
                     };
                     let code = |kind: u32| (kind << 16) | i as u32;
                     let (c, z0, sd2) = (s.c, s.z, s.sd2);
-                    if s.asphere.is_none() {
+                    let Some((kk, ref a, _)) = s.asphere else {
                         let codes = (code(MISSED), code(VIGNETTED), code(TIR));
                         // Two copies of the loop: the stop and index-matched dummies skip the
                         // refraction arithmetic (same results: their directions pass unchanged).
@@ -256,84 +271,71 @@ macro_rules! soa_tracer {
                             sphere_step::<false>(b, c, z0, sd2, eta, codes);
                         }
                         continue;
-                    }
+                    };
+                    // Newton start: the base sphere / plane (t = 0 where it has no root; the status
+                    // comes from the convergence below)
                     let mut t = [0.0 as $t; BLOCK];
-                    // base sphere / plane
                     for l in 0..BLOCK {
-                        let (px, py, pz) = (b.ox[l], b.oy[l], b.oz[l] - z0);
-                        let (dx, dy, dz) = (b.dx[l], b.dy[l], b.dz[l]);
-                        let bb = c * (px * dx + py * dy + pz * dz) - dz;
-                        let e = c * (px * px + py * py + pz * pz) - 2.0 * pz;
-                        let disc = bb * bb - c * e;
-                        let q = -(bb + disc.max(0.0).sqrt().copysign(bb));
-                        let (ta, tb) = (q / c, e / q);
-                        let closer = (dz > 0.0) ^ (c < 0.0);
-                        let tt = if closer { ta.min(tb) } else { ta.max(tb) };
+                        let p = (b.ox[l], b.oy[l], b.oz[l] - z0);
+                        let (tt, disc, q) =
+                            sphere_root(p, (b.dx[l], b.dy[l], b.dz[l]), c, |q| q / c);
                         let ok = disc >= 0.0 && q != 0.0 && tt.is_finite();
                         t[l] = sel(ok, tt, 0.0);
-                        let alive = b.status[l] == ALIVE;
-                        b.status[l] = if alive && !ok && s.asphere.is_none() {
-                            code(MISSED)
-                        } else {
-                            b.status[l]
-                        };
                     }
-                    if let Some((kk, ref a, _)) = s.asphere {
-                        let mut converged = [false; BLOCK];
-                        for _ in 0..lens.max_iterations {
-                            // a count, not `all &= conv`: an integer sum reduction vectorises
-                            let mut n_conv = 0usize;
-                            for l in 0..BLOCK {
-                                let qx = b.ox[l] + t[l] * b.dx[l];
-                                let qy = b.oy[l] + t[l] * b.dy[l];
-                                let qz = b.oz[l] - z0 + t[l] * b.dz[l];
-                                let rho = qx * qx + qy * qy;
-                                let (sg, ds) = asph(c, kk, a, rho);
-                                let f = qz - sg;
-                                let df = b.dz[l] - 2.0 * ds * (qx * b.dx[l] + qy * b.dy[l]);
-                                let stp = f / df;
-                                let done = converged[l] || b.status[l] != ALIVE;
-                                t[l] = sel(done, t[l], t[l] - stp);
-                                let conv = done || stp.abs() <= $tol;
-                                converged[l] = conv;
-                                n_conv += conv as usize;
-                            }
-                            if n_conv == BLOCK {
-                                break;
-                            }
-                        }
-                        // fused: convergence status, hit point, clip, asphere normal, refraction
-                        let (cn, cv, ct) = (code(NO_CONVERGENCE), code(VIGNETTED), code(TIR));
-                        let refract = s.refract;
+                    let mut converged = [false; BLOCK];
+                    for _ in 0..lens.max_iterations {
+                        // a count, not `all &= conv`: an integer sum reduction vectorises
+                        let mut n_conv = 0usize;
                         for l in 0..BLOCK {
-                            let ok = converged[l] && t[l].is_finite();
-                            let tl = sel(ok, t[l], 0.0);
-                            let (dx, dy, dz) = (b.dx[l], b.dy[l], b.dz[l]);
-                            let hx = b.ox[l] + tl * dx;
-                            let hy = b.oy[l] + tl * dy;
-                            let hz = b.oz[l] - z0 + tl * dz;
-                            let r2 = hx * hx + hy * hy;
-                            let inside = r2 <= sd2;
-                            let (_, ds) = asph(c, kk, a, r2);
-                            let (nx, ny) = (-2.0 * hx * ds, -2.0 * hy * ds);
-                            let inv = 1.0 / (nx * nx + ny * ny + 1.0).sqrt();
-                            let (nx, ny, nz) = (nx * inv, ny * inv, inv);
-                            let cos = nx * dx + ny * dy + nz * dz;
-                            let k = 1.0 - eta * eta * (1.0 - cos * cos);
-                            let g = k.max(0.0).sqrt().copysign(cos) - eta * cos;
-                            let tir = refract && k < 0.0;
-                            b.ox[l] = hx;
-                            b.oy[l] = hy;
-                            b.oz[l] = hz + z0;
-                            b.dx[l] = sel(refract, eta * dx + g * nx, dx);
-                            b.dy[l] = sel(refract, eta * dy + g * ny, dy);
-                            b.dz[l] = sel(refract, eta * dz + g * nz, dz);
-                            let st = b.status[l];
-                            let f = selu(tir, ct, ALIVE);
-                            let f = selu(inside, f, cv);
-                            let f = selu(ok, f, cn);
-                            b.status[l] = selu(st == ALIVE, f, st);
+                            let qx = b.ox[l] + t[l] * b.dx[l];
+                            let qy = b.oy[l] + t[l] * b.dy[l];
+                            let qz = b.oz[l] - z0 + t[l] * b.dz[l];
+                            let rho = qx * qx + qy * qy;
+                            let (sg, ds) = asph(c, kk, a, rho);
+                            let f = qz - sg;
+                            let df = b.dz[l] - 2.0 * ds * (qx * b.dx[l] + qy * b.dy[l]);
+                            let stp = f / df;
+                            let done = converged[l] || b.status[l] != ALIVE;
+                            t[l] = sel(done, t[l], t[l] - stp);
+                            let conv = done || stp.abs() <= $tol;
+                            converged[l] = conv;
+                            n_conv += conv as usize;
                         }
+                        if n_conv == BLOCK {
+                            break;
+                        }
+                    }
+                    // fused: convergence status, hit point, clip, asphere normal, refraction
+                    let (cn, cv, ct) = (code(NO_CONVERGENCE), code(VIGNETTED), code(TIR));
+                    let refract = s.refract;
+                    for l in 0..BLOCK {
+                        let ok = converged[l] && t[l].is_finite();
+                        let tl = sel(ok, t[l], 0.0);
+                        let (dx, dy, dz) = (b.dx[l], b.dy[l], b.dz[l]);
+                        let hx = b.ox[l] + tl * dx;
+                        let hy = b.oy[l] + tl * dy;
+                        let hz = b.oz[l] - z0 + tl * dz;
+                        let r2 = hx * hx + hy * hy;
+                        let inside = r2 <= sd2;
+                        let (_, ds) = asph(c, kk, a, r2);
+                        let (nx, ny) = (-2.0 * hx * ds, -2.0 * hy * ds);
+                        let inv = 1.0 / (nx * nx + ny * ny + 1.0).sqrt();
+                        let (nx, ny, nz) = (nx * inv, ny * inv, inv);
+                        let cos = nx * dx + ny * dy + nz * dz;
+                        let k = 1.0 - eta * eta * (1.0 - cos * cos);
+                        let g = k.max(0.0).sqrt().copysign(cos) - eta * cos;
+                        let tir = refract && k < 0.0;
+                        b.ox[l] = hx;
+                        b.oy[l] = hy;
+                        b.oz[l] = hz + z0;
+                        b.dx[l] = sel(refract, eta * dx + g * nx, dx);
+                        b.dy[l] = sel(refract, eta * dy + g * ny, dy);
+                        b.dz[l] = sel(refract, eta * dz + g * nz, dz);
+                        let st = b.status[l];
+                        let f = selu(tir, ct, ALIVE);
+                        let f = selu(inside, f, cv);
+                        let f = selu(ok, f, cn);
+                        b.status[l] = selu(st == ALIVE, f, st);
                     }
                 }
             }
