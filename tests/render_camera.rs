@@ -400,3 +400,103 @@ fn impossible_cameras_fail_before_rendering() {
         .to_string();
     assert!(e.contains("/nonexistent/camera.toml"), "{e}");
 }
+
+/// The renderer's vectorised microlens step (untilted rectangular array) repeats the per-sample
+/// one bit for bit: rays, weights and losses, thick and thin, rotated or not, on and off the array.
+#[test]
+fn block_microlens_step_matches_the_per_sample_one() {
+    use plenosim::camera::raygen::{
+        RayGenerator, SampleBlock, SampleLoss, STATUS_MISSED_MLA, STATUS_MLA_TIR,
+    };
+    use plenosim::camera::MicrolensModel;
+    use plenosim::optics::batch::f64x::Block;
+    use plenosim::optics::batch::{ALIVE, BLOCK};
+    let base = spc(
+        "rodenstock-sironar-n-100mm-f5.6",
+        FocusSetting::INFINITY,
+        Some(5.6),
+        Sensor::preset("paper").unwrap(),
+        43,
+    );
+    let mut rng = 0x2545_f491_4f6c_dd1d_u64;
+    let mut next = move || {
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        (rng >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let (half_w, half_h) = (
+        0.6 * base.sensor.width_px as f64 * base.sensor.s_px_mm,
+        0.6 * base.sensor.height_px as f64 * base.sensor.s_px_mm,
+    );
+    let mut counts = [0usize; 3];
+    for (model, rotation_rad) in [
+        (MicrolensModel::Thick, 0.0),
+        (MicrolensModel::Thick, 0.013),
+        (MicrolensModel::Thin, 0.0),
+        (MicrolensModel::Thin, -0.02),
+    ] {
+        let mut camera = base.clone();
+        let placed = camera.mla.as_mut().unwrap();
+        placed.mla.model = model;
+        placed.mla.rotation_rad = rotation_rad;
+        let generator = RayGenerator::new(&camera);
+        for _ in 0..8 {
+            let mut samples = SampleBlock::default();
+            for l in 0..BLOCK {
+                // past the array's edge too (1.2 × the sensor), and now and then on a cell border
+                samples.x_mm[l] = (2.0 * next() - 1.0) * half_w;
+                samples.y_mm[l] = (2.0 * next() - 1.0) * half_h;
+                (samples.u[l], samples.v[l]) = (next(), if l % 17 == 0 { 0.0 } else { next() });
+            }
+            let mut block = Block::default();
+            let mut weight = [f64::NAN; BLOCK];
+            generator.to_main_lens_block(&samples, BLOCK, &mut block, &mut weight);
+            for l in 0..BLOCK {
+                let xy = glam::DVec2::new(samples.x_mm[l], samples.y_mm[l]);
+                let uv = glam::DVec2::new(samples.u[l], samples.v[l]);
+                match generator.to_main_lens(xy, uv) {
+                    Ok(cr) => {
+                        counts[0] += 1;
+                        assert_eq!(block.status[l], ALIVE, "{model:?} lane {l}");
+                        let got = [
+                            block.ox[l],
+                            block.oy[l],
+                            block.oz[l],
+                            block.dx[l],
+                            block.dy[l],
+                            block.dz[l],
+                            weight[l],
+                        ];
+                        let want = [
+                            cr.ray.origin.x,
+                            cr.ray.origin.y,
+                            cr.ray.origin.z,
+                            cr.ray.direction.x,
+                            cr.ray.direction.y,
+                            cr.ray.direction.z,
+                            cr.weight,
+                        ];
+                        for (g, w) in got.iter().zip(want) {
+                            assert_eq!(
+                                g.to_bits(),
+                                w.to_bits(),
+                                "{model:?} lane {l}: {got:?} vs {want:?}"
+                            );
+                        }
+                    }
+                    Err(loss) => {
+                        let want = match loss {
+                            SampleLoss::MlaTir => STATUS_MLA_TIR,
+                            _ => STATUS_MISSED_MLA,
+                        };
+                        counts[1 + usize::from(loss == SampleLoss::MlaTir)] += 1;
+                        assert_eq!(block.status[l], want, "{model:?} lane {l}: {loss:?}");
+                    }
+                }
+            }
+        }
+    }
+    // both outcomes occur (about a third of the points lie off the array)
+    assert!(counts[0] > 2000 && counts[1] > 500, "{counts:?}");
+}

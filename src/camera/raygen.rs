@@ -9,6 +9,8 @@ use glam::{DVec2, DVec3};
 
 use super::config::{Camera, PlacedMla};
 use super::mla::{Lattice, MicrolensModel};
+use crate::optics::batch::f64x::Block;
+use crate::optics::batch::{ALIVE, BLOCK, MISSED, TIR};
 use crate::optics::trace::{refract, trace, Direction, Ray, TraceOutcome};
 
 /// A camera ray that left the main lens toward the scene.
@@ -314,5 +316,269 @@ impl RayGenerator<'_> {
                 ))
             }
         }
+    }
+}
+
+/// Lane status of a sample that missed every microlens (or the microlens sphere), in the block
+/// status convention of [`crate::optics::batch`] (surface field 0xFFFF: not a main-lens surface).
+pub const STATUS_MISSED_MLA: u32 = (MISSED << 16) | 0xFFFF;
+/// Lane status of a sample lost to total internal reflection inside a microlens.
+pub const STATUS_MLA_TIR: u32 = (TIR << 16) | 0xFFFF;
+
+/// Inputs of [`RayGenerator::to_main_lens_block`], one lane per camera sample: the pixel-plane
+/// point (sensor frame, mm) and the aperture sample in [0, 1)².
+#[derive(Debug, Clone)]
+pub struct SampleBlock {
+    /// Pixel-plane x, mm.
+    pub x_mm: [f64; BLOCK],
+    /// Pixel-plane y, mm.
+    pub y_mm: [f64; BLOCK],
+    /// Aperture sample u.
+    pub u: [f64; BLOCK],
+    /// Aperture sample v.
+    pub v: [f64; BLOCK],
+}
+
+impl Default for SampleBlock {
+    fn default() -> Self {
+        Self {
+            x_mm: [0.0; BLOCK],
+            y_mm: [0.0; BLOCK],
+            u: [0.5; BLOCK],
+            v: [0.5; BLOCK],
+        }
+    }
+}
+
+impl RayGenerator<'_> {
+    /// [`RayGenerator::to_main_lens`] for the first `fill` lanes of `samples`: writes each lane's
+    /// ray into `out` (status [`ALIVE`], or [`STATUS_MISSED_MLA`] / [`STATUS_MLA_TIR`] /
+    /// [`STATUS_MISSED_MLA`] without an MLA path) and its weight into `weight`. Bit-identical to
+    /// the per-sample call; an untilted rectangular array (every experiment's camera) runs as one
+    /// vectorised structure-of-arrays pass, the other layouts lane by lane.
+    pub fn to_main_lens_block(
+        &self,
+        samples: &SampleBlock,
+        fill: usize,
+        out: &mut Block,
+        weight: &mut [f64; BLOCK],
+    ) {
+        if let Some(step) = self.rect_step() {
+            rect_block(&step, samples, out, weight);
+            return;
+        }
+        for l in 0..fill.min(BLOCK) {
+            let xy = DVec2::new(samples.x_mm[l], samples.y_mm[l]);
+            let uv = DVec2::new(samples.u[l], samples.v[l]);
+            match self.to_main_lens(xy, uv) {
+                Ok(cr) => {
+                    (out.ox[l], out.oy[l], out.oz[l]) = cr.ray.origin.into();
+                    (out.dx[l], out.dy[l], out.dz[l]) = cr.ray.direction.into();
+                    weight[l] = cr.weight;
+                    out.status[l] = ALIVE;
+                }
+                Err(loss) => {
+                    weight[l] = 0.0;
+                    out.status[l] = match loss {
+                        SampleLoss::MlaTir => STATUS_MLA_TIR,
+                        _ => STATUS_MISSED_MLA,
+                    };
+                }
+            }
+        }
+    }
+
+    /// The constants of the vectorised path, for an untilted rectangular array.
+    fn rect_step(&self) -> Option<RectStep> {
+        let placed = self.camera.mla?;
+        let m = placed.mla;
+        if self.tilt.is_some() || m.lattice != Lattice::Rectangular {
+            return None;
+        }
+        Some(RectStep {
+            mic_k: self.mic_k,
+            sensor_z: self.camera.sensor_z_mm,
+            offset: (m.offset_mm[0], m.offset_mm[1]),
+            lattice_rot: if m.rotation_rad == 0.0 {
+                (0.0, 1.0)
+            } else {
+                m.rotation_rad.sin_cos()
+            },
+            aperture_rot: self.rot,
+            count: (f64::from(m.count_x), f64::from(m.count_y)),
+            centre_index: (
+                0.5 * (f64::from(m.count_x) - 1.0),
+                0.5 * (f64::from(m.count_y) - 1.0),
+            ),
+            d_ml: m.d_ml_mm,
+            diameter: m.diameter_mm,
+            area: m.diameter_mm * m.diameter_mm,
+            back_z: placed.back_z_mm,
+            sphere_centre_z: placed.front_z_mm + m.front_radius_mm(),
+            radius: m.front_radius_mm(),
+            n: m.n,
+            eta_in: 1.0 / m.n,
+            thin_z: placed.front_z_mm + m.thickness_mm * (1.0 - 1.0 / m.n),
+            f_m: m.f_m_mm,
+            thick: m.model == MicrolensModel::Thick,
+        })
+    }
+}
+
+/// Per-render constants of the microlens step for an untilted rectangular array. Each is the
+/// value the scalar path ([`RayGenerator::through_microlens`] with [`Mla::nearest`] and
+/// [`Mla::centre_mm`]) computes, so the lane arithmetic below repeats it operation for operation.
+///
+/// [`Mla::nearest`]: super::mla::Mla::nearest
+/// [`Mla::centre_mm`]: super::mla::Mla::centre_mm
+#[derive(Debug, Clone, Copy)]
+struct RectStep {
+    mic_k: f64,
+    sensor_z: f64,
+    offset: (f64, f64),
+    /// (sin, cos) of the lattice rotation as `Mla` takes it (exactly (0, 1) when unrotated).
+    lattice_rot: (f64, f64),
+    /// (sin, cos) of the rotation of the square aperture sample.
+    aperture_rot: (f64, f64),
+    count: (f64, f64),
+    centre_index: (f64, f64),
+    d_ml: f64,
+    diameter: f64,
+    area: f64,
+    back_z: f64,
+    sphere_centre_z: f64,
+    radius: f64,
+    n: f64,
+    eta_in: f64,
+    thin_z: f64,
+    f_m: f64,
+    thick: bool,
+}
+
+#[inline(always)]
+fn sel(c: bool, a: f64, b: f64) -> f64 {
+    if c {
+        a
+    } else {
+        b
+    }
+}
+
+/// [`refract`] without branches: (refracted direction, total internal reflection).
+#[inline(always)]
+fn refract_lane(d: (f64, f64, f64), n: (f64, f64, f64), eta: f64) -> ((f64, f64, f64), bool) {
+    let cos0 = n.0 * d.0 + n.1 * d.1 + n.2 * d.2;
+    let flip = cos0 < 0.0;
+    let cos_i = sel(flip, -cos0, cos0);
+    let nn = (
+        sel(flip, -n.0, n.0),
+        sel(flip, -n.1, n.1),
+        sel(flip, -n.2, n.2),
+    );
+    let k = 1.0 - eta * eta * (1.0 - cos_i * cos_i);
+    let tir = k < 0.0;
+    let g = sel(tir, 0.0, k).sqrt() - eta * cos_i;
+    (
+        (
+            eta * d.0 + g * nn.0,
+            eta * d.1 + g * nn.1,
+            eta * d.2 + g * nn.2,
+        ),
+        tir,
+    )
+}
+
+/// One lane of the rectangular-array microlens step: (origin, direction, weight, status).
+#[inline(always)]
+fn rect_lane<const THICK: bool>(
+    s: &RectStep,
+    (px, py): (f64, f64),
+    (u, v): (f64, f64),
+) -> ((f64, f64, f64), (f64, f64, f64), f64, u32) {
+    let pz = s.sensor_z;
+    // Mla::nearest(p / k)
+    let (ls, lc) = s.lattice_rot;
+    let (dx, dy) = (px / s.mic_k - s.offset.0, py / s.mic_k - s.offset.1);
+    let (lx, ly) = (lc * dx + ls * dy, -ls * dx + lc * dy);
+    let (cxi, cyi) = s.centre_index;
+    let i = (lx / s.d_ml + cxi).round();
+    let j = (cyi - ly / s.d_ml).round();
+    let found = i >= 0.0 && j >= 0.0 && i < s.count.0 && j < s.count.1;
+    let (i, j) = (sel(found, i, 0.0), sel(found, j, 0.0));
+    // Mla::centre_mm(i, j)
+    let (gx, gy) = ((i - cxi) * s.d_ml, (cyi - j) * s.d_ml);
+    let (cx, cy) = (
+        lc * gx - ls * gy + s.offset.0,
+        ls * gx + lc * gy + s.offset.1,
+    );
+    // the point on the square aperture
+    let (rs, rc) = s.aperture_rot;
+    let (ax, ay) = ((u - 0.5) * s.diameter, (v - 0.5) * s.diameter);
+    let (loc_x, loc_y) = (rc * ax - rs * ay, rs * ax + rc * ay);
+    let target_z = if THICK { s.back_z } else { s.thin_z };
+    let (bx, by, bz) = (cx + loc_x, cy + loc_y, target_z);
+    let (vx, vy, vz) = (bx - px, by - py, bz - pz);
+    let r2 = vx * vx + vy * vy + vz * vz;
+    let len = r2.sqrt();
+    let (wx, wy, wz) = (vx / len, vy / len, vz / len);
+    let weight = s.area * wz * wz / r2;
+    if THICK {
+        let (w1, tir1) = refract_lane((wx, wy, wz), (0.0, 0.0, 1.0), s.eta_in);
+        let (ox, oy, oz) = (bx - cx, by - cy, bz - s.sphere_centre_z);
+        let bq = ox * w1.0 + oy * w1.1 + oz * w1.2;
+        let disc = bq * bq - ((ox * ox + oy * oy + oz * oz) - s.radius * s.radius);
+        let missed = disc < 0.0;
+        let t = -bq + sel(missed, 0.0, disc).sqrt();
+        let (hx, hy, hz) = (bx + t * w1.0, by + t * w1.1, bz + t * w1.2);
+        let normal = (
+            (hx - cx) / s.radius,
+            (hy - cy) / s.radius,
+            (hz - s.sphere_centre_z) / s.radius,
+        );
+        let (w2, tir2) = refract_lane(w1, normal, s.n);
+        let status = if !found || (!tir1 && missed) {
+            STATUS_MISSED_MLA
+        } else if tir1 || tir2 {
+            STATUS_MLA_TIR
+        } else {
+            ALIVE
+        };
+        ((hx, hy, hz), w2, weight, status)
+    } else {
+        let (sx, sy) = (wx / -wz, wy / -wz);
+        let (ox, oy) = (sx - loc_x / s.f_m, sy - loc_y / s.f_m);
+        let inv = 1.0 / (ox * ox + oy * oy + 1.0).sqrt();
+        let status = if found { ALIVE } else { STATUS_MISSED_MLA };
+        ((bx, by, bz), (ox * inv, oy * inv, -inv), weight, status)
+    }
+}
+
+/// The rectangular-array step over all lanes of a block (compiled for the baseline CPU and
+/// AVX-512 / AVX2 clones; `multiversion` takes the first the CPU supports).
+#[multiversion::multiversion(targets(
+    "x86_64+avx512f+avx512vl+avx512dq+avx2+fma",
+    "x86_64+avx2+fma"
+))]
+fn rect_block(s: &RectStep, samples: &SampleBlock, out: &mut Block, weight: &mut [f64; BLOCK]) {
+    #[inline(always)]
+    fn lanes<const THICK: bool>(
+        s: &RectStep,
+        samples: &SampleBlock,
+        out: &mut Block,
+        weight: &mut [f64; BLOCK],
+    ) {
+        for l in 0..BLOCK {
+            let xy = (samples.x_mm[l], samples.y_mm[l]);
+            let (o, d, w, st) = rect_lane::<THICK>(s, xy, (samples.u[l], samples.v[l]));
+            (out.ox[l], out.oy[l], out.oz[l]) = o;
+            (out.dx[l], out.dy[l], out.dz[l]) = d;
+            weight[l] = w;
+            out.status[l] = st;
+        }
+    }
+    if s.thick {
+        lanes::<true>(s, samples, out, weight);
+    } else {
+        lanes::<false>(s, samples, out, weight);
     }
 }

@@ -19,11 +19,11 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Instant;
 
-use glam::{DVec2, DVec3};
+use glam::DVec3;
 use rayon::prelude::*;
 
 use crate::camera::config::Camera;
-use crate::camera::raygen::RayGenerator;
+use crate::camera::raygen::{RayGenerator, SampleBlock};
 use crate::optics::batch::f64x::Block;
 use crate::optics::batch::{BlockTracer, Precision};
 use crate::optics::batch::{ALIVE, BLOCK};
@@ -296,12 +296,17 @@ fn render_tile(
         }
         stats.passed.fetch_add(passed, Ordering::Relaxed);
         lanes.fill = 0;
-        lanes.block.status = [ALIVE; BLOCK];
         ns(flush_start.elapsed())
     };
     // Sampling time is the tile's time minus the block flushes (no clock reads per pixel).
     let tile_start = Instant::now();
     let mut flush_ns = 0u64;
+    let mut samples = SampleBlock::default();
+    let mut step = |lanes: &mut Lanes, samples: &SampleBlock, acc: &mut [[f64; 3]]| {
+        // the microlens step for the whole block, then the main lens and the scene
+        generator.to_main_lens_block(samples, lanes.fill, &mut lanes.block, &mut lanes.weight);
+        flush(lanes, acc)
+    };
     for r in 0..t.h {
         for c in 0..t.w {
             let (row, col) = (t.row0 + r, t.col0 + c);
@@ -312,25 +317,19 @@ fn render_tile(
                 let (x, y) = camera
                     .sensor
                     .position_mm(col as f64 + p.x, row as f64 + p.y);
-                if let Ok(cr) = generator.to_main_lens(DVec2::new(x, y), a) {
-                    let l = lanes.fill;
-                    let b = &mut lanes.block;
-                    (b.ox[l], b.oy[l], b.oz[l]) =
-                        (cr.ray.origin.x, cr.ray.origin.y, cr.ray.origin.z);
-                    (b.dx[l], b.dy[l], b.dz[l]) =
-                        (cr.ray.direction.x, cr.ray.direction.y, cr.ray.direction.z);
-                    lanes.pixel[l] = local;
-                    lanes.weight[l] = cr.weight;
-                    lanes.fill += 1;
-                    if lanes.fill == BLOCK {
-                        flush_ns += flush(&mut lanes, &mut acc);
-                    }
+                let l = lanes.fill;
+                (samples.x_mm[l], samples.y_mm[l]) = (x, y);
+                (samples.u[l], samples.v[l]) = (a.x, a.y);
+                lanes.pixel[l] = local;
+                lanes.fill += 1;
+                if lanes.fill == BLOCK {
+                    flush_ns += step(&mut lanes, &samples, &mut acc);
                 }
             }
         }
     }
     if lanes.fill > 0 {
-        flush_ns += flush(&mut lanes, &mut acc);
+        flush_ns += step(&mut lanes, &samples, &mut acc);
     }
     let tile_ns = tile_start.elapsed().as_nanos() as u64;
     stats
