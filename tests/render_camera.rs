@@ -404,6 +404,8 @@ fn impossible_cameras_fail_before_rendering() {
 /// The renderer's vectorised microlens step (untilted rectangular array) repeats the per-sample
 /// one bit for bit: rays, weights and losses, thick and thin, rotated or not, on and off the array.
 #[test]
+// lanes index several structure-of-arrays fields at once
+#[allow(clippy::needless_range_loop)]
 fn block_microlens_step_matches_the_per_sample_one() {
     use plenosim::camera::raygen::{
         RayGenerator, SampleBlock, SampleLoss, STATUS_MISSED_MLA, STATUS_MLA_TIR,

@@ -356,6 +356,8 @@ impl RayGenerator<'_> {
     /// [`STATUS_MISSED_MLA`] without an MLA path) and its weight into `weight`. Bit-identical to
     /// the per-sample call; an untilted rectangular array (every experiment's camera) runs as one
     /// vectorised structure-of-arrays pass, the other layouts lane by lane.
+    // Lanes index several structure-of-arrays fields at once, so index loops read best here.
+    #[allow(clippy::needless_range_loop)]
     pub fn to_main_lens_block(
         &self,
         samples: &SampleBlock,
@@ -455,6 +457,9 @@ struct RectStep {
     thick: bool,
 }
 
+/// A point or direction as lane scalars (x, y, z).
+type Xyz = (f64, f64, f64);
+
 #[inline(always)]
 fn sel(c: bool, a: f64, b: f64) -> f64 {
     if c {
@@ -466,7 +471,7 @@ fn sel(c: bool, a: f64, b: f64) -> f64 {
 
 /// [`refract`] without branches: (refracted direction, total internal reflection).
 #[inline(always)]
-fn refract_lane(d: (f64, f64, f64), n: (f64, f64, f64), eta: f64) -> ((f64, f64, f64), bool) {
+fn refract_lane(d: Xyz, n: Xyz, eta: f64) -> (Xyz, bool) {
     let cos0 = n.0 * d.0 + n.1 * d.1 + n.2 * d.2;
     let flip = cos0 < 0.0;
     let cos_i = sel(flip, -cos0, cos0);
@@ -494,7 +499,7 @@ fn rect_lane<const THICK: bool>(
     s: &RectStep,
     (px, py): (f64, f64),
     (u, v): (f64, f64),
-) -> ((f64, f64, f64), (f64, f64, f64), f64, u32) {
+) -> (Xyz, Xyz, f64, u32) {
     let pz = s.sensor_z;
     // Mla::nearest(p / k)
     let (ls, lc) = s.lattice_rot;
@@ -561,6 +566,7 @@ fn rect_lane<const THICK: bool>(
 ))]
 fn rect_block(s: &RectStep, samples: &SampleBlock, out: &mut Block, weight: &mut [f64; BLOCK]) {
     #[inline(always)]
+    #[allow(clippy::needless_range_loop)]
     fn lanes<const THICK: bool>(
         s: &RectStep,
         samples: &SampleBlock,
