@@ -13,6 +13,8 @@
 //! projections at the 8–64 samples per pixel the experiments use.)
 use glam::DVec2;
 
+use crate::optics::batch::BLOCK;
+
 /// SplitMix64 finaliser: a well-mixed 64-bit hash.
 #[inline]
 pub fn mix64(mut z: u64) -> u64 {
@@ -24,6 +26,8 @@ pub fn mix64(mut z: u64) -> u64 {
 
 /// Direction numbers (32 bits) of Sobol' dimension 1, polynomial x + 1: v_0 = ½,
 /// v_k = v_(k−1) ⊕ (v_(k−1) >> 1). (Dimension 0 is the van der Corput sequence: bit reversal.)
+/// The textbook construction, kept as the tests' reference for [`sobol_dim1`].
+#[cfg(test)]
 const SOBOL_DIM1: [u32; 32] = {
     let mut v = [0u32; 32];
     v[0] = 1 << 31;
@@ -35,44 +39,48 @@ const SOBOL_DIM1: [u32; 32] = {
     v
 };
 
-/// [`SOBOL_DIM1`] folded per index byte: `SOBOL_DIM1_BYTES[b][x]` is the XOR of the directions
-/// 8b + k for the set bits k of x. Four lookups replace a data-dependent loop over the (scrambled,
-/// so effectively random) 32 index bits, whose branches mispredicted on every other bit.
-const SOBOL_DIM1_BYTES: [[u32; 256]; 4] = {
-    let mut t = [[0u32; 256]; 4];
-    let mut b = 0;
-    while b < 4 {
-        let mut x = 0;
-        while x < 256 {
-            let mut y = 0u32;
-            let mut k = 0;
-            while k < 8 {
-                if (x >> k) & 1 == 1 {
-                    y ^= SOBOL_DIM1[8 * b + k];
-                }
-                k += 1;
-            }
-            t[b][x] = y;
-            x += 1;
-        }
-        b += 1;
-    }
-    t
-};
+/// Bit j (from the least significant) of the result is the parity of the bits k ⊇ j of `index`
+/// (k's binary digits include j's): the superset transform over the 5-bit bit positions, one
+/// shift-mask-XOR step per position bit.
+#[inline(always)]
+fn superset_parity(index: u32) -> u32 {
+    let mut a = index;
+    a ^= (a >> 1) & 0x5555_5555;
+    a ^= (a >> 2) & 0x3333_3333;
+    a ^= (a >> 4) & 0x0F0F_0F0F;
+    a ^= (a >> 8) & 0x00FF_00FF;
+    a ^= (a >> 16) & 0x0000_FFFF;
+    a
+}
+
+/// Sobol' dimension 1 of `index`, as 32 fraction bits. Its generator matrix is Pascal's triangle
+/// mod 2 (fraction bit j of direction k is C(k, j) mod 2), and by Lucas's theorem C(k, j) is odd
+/// iff j ⊆ k: so fraction bit j is [`superset_parity`] bit j, 2⁻⁽ʲ⁺¹⁾ being bit 31 − j. Ten
+/// integer operations and no loads, so lane loops over it vectorise.
+#[cfg(test)]
+fn sobol_dim1(index: u32) -> u32 {
+    superset_parity(index).reverse_bits()
+}
 
 /// Unscrambled 2-D Sobol' point `index` (dimensions 0 and 1), as 32 fraction bits each.
-#[inline]
+#[cfg(test)]
 fn sobol_2d(index: u32) -> (u32, u32) {
-    let [b0, b1, b2, b3] = index.to_le_bytes();
-    let y = SOBOL_DIM1_BYTES[0][b0 as usize]
-        ^ SOBOL_DIM1_BYTES[1][b1 as usize]
-        ^ SOBOL_DIM1_BYTES[2][b2 as usize]
-        ^ SOBOL_DIM1_BYTES[3][b3 as usize];
-    (index.reverse_bits(), y)
+    (index.reverse_bits(), sobol_dim1(index))
+}
+
+/// The scrambled, shuffled pair's fraction bits for seeds (shuffle, scramble x, scramble y).
+/// Dimension 0 of index i is reverse(i), and its Owen scramble reverse(LK(reverse(reverse(i))))
+/// = reverse(LK(i)); dimension 1 likewise scrambles to reverse(LK(superset_parity(i))).
+#[inline(always)]
+fn pair_bits(n: u32, (s0, s1, s2): (u32, u32, u32)) -> (u32, u32) {
+    let index = owen_scramble(n, s0);
+    let x = laine_karras(index, s1).reverse_bits();
+    let y = laine_karras(superset_parity(index), s2).reverse_bits();
+    (x, y)
 }
 
 /// Laine–Karras style hash: each output bit depends only on the same and lower input bits.
-#[inline]
+#[inline(always)]
 fn laine_karras(mut x: u32, seed: u32) -> u32 {
     x = x.wrapping_add(seed);
     x ^= x.wrapping_mul(0x6c50_b47c);
@@ -83,13 +91,13 @@ fn laine_karras(mut x: u32, seed: u32) -> u32 {
 }
 
 /// Nested uniform (Owen) scramble of a 32-bit fraction: each bit flipped by a hash of the bits above.
-#[inline]
+#[inline(always)]
 fn owen_scramble(x: u32, seed: u32) -> u32 {
     laine_karras(x.reverse_bits(), seed).reverse_bits()
 }
 
 /// 32 fraction bits to [0, 1), centred in their 2⁻³² cell.
-#[inline]
+#[inline(always)]
 fn to_unit(x: u32) -> f64 {
     (f64::from(x) + 0.5) * (1.0 / 4_294_967_296.0)
 }
@@ -112,11 +120,8 @@ impl PixelSampler {
     /// One Owen-scrambled, index-shuffled 2-D Sobol' point from seeds `s`.
     #[inline]
     fn pair(n: u32, s: &[u32]) -> DVec2 {
-        let (x, y) = sobol_2d(owen_scramble(n, s[0]));
-        DVec2::new(
-            to_unit(owen_scramble(x, s[1])),
-            to_unit(owen_scramble(y, s[2])),
-        )
+        let (x, y) = pair_bits(n, (s[0], s[1], s[2]));
+        DVec2::new(to_unit(x), to_unit(y))
     }
 
     /// Sample `n` (n < 2³²): (position on the pixel, position on the aperture), both in (0, 1)².
@@ -127,6 +132,55 @@ impl PixelSampler {
             Self::pair(n, &self.seeds[0..3]),
             Self::pair(n, &self.seeds[3..6]),
         )
+    }
+}
+
+/// Sample requests of one block, one lane per camera sample: the pixel stream's seeds and the
+/// sample index. [`sample_block`] turns them into the numbers of [`PixelSampler::sample`].
+#[derive(Debug, Clone)]
+pub struct SampleRequests {
+    seeds: [[u32; BLOCK]; 6],
+    index: [u32; BLOCK],
+}
+
+impl Default for SampleRequests {
+    fn default() -> Self {
+        Self {
+            seeds: [[0; BLOCK]; 6],
+            index: [0; BLOCK],
+        }
+    }
+}
+
+impl SampleRequests {
+    /// Lane `lane` asks for sample `n` (n < 2³²) of `sampler`'s stream.
+    #[inline]
+    pub fn set(&mut self, lane: usize, sampler: &PixelSampler, n: u64) {
+        for (d, s) in sampler.seeds.iter().enumerate() {
+            self.seeds[d][lane] = *s;
+        }
+        self.index[lane] = n as u32;
+    }
+}
+
+/// [`PixelSampler::sample`] for every lane of `req`, bit for bit, as (pixel x, pixel y, aperture
+/// u, aperture v). Integer lane arithmetic: 16 lanes per AVX-512 register.
+#[multiversion::multiversion(targets(
+    "x86_64+avx512f+avx512vl+avx512dq+avx512bw+avx2+fma",
+    "x86_64+avx2+fma"
+))]
+// lanes index several structure-of-arrays fields at once
+#[allow(clippy::needless_range_loop)]
+pub fn sample_block(req: &SampleRequests, out: &mut [[f64; BLOCK]; 4]) {
+    let s = &req.seeds;
+    for l in 0..BLOCK {
+        let n = req.index[l];
+        let (px, py) = pair_bits(n, (s[0][l], s[1][l], s[2][l]));
+        let (ax, ay) = pair_bits(n, (s[3][l], s[4][l], s[5][l]));
+        out[0][l] = to_unit(px);
+        out[1][l] = to_unit(py);
+        out[2][l] = to_unit(ax);
+        out[3][l] = to_unit(ay);
     }
 }
 
@@ -148,11 +202,27 @@ mod tests {
         }
     }
 
+    /// The bit-parallel generator against the textbook one: the XOR of the direction numbers of
+    /// the index's set bits.
+    #[test]
+    fn dimension_one_matches_direction_numbers() {
+        let mut h = 3u64;
+        for i in (0..4096u32).chain((0..20_000).map(|_| {
+            h = mix64(h);
+            (h >> 32) as u32
+        })) {
+            let want = (0..32)
+                .filter(|k| (i >> k) & 1 == 1)
+                .fold(0u32, |y, k| y ^ SOBOL_DIM1[k]);
+            assert_eq!(sobol_dim1(i), want, "index {i:#x}");
+        }
+    }
+
     /// Counts of `pts` (dims `d1`, `d2`) in every elementary box 2^-a × 2^-(m-t-a), for every a.
-    /// The byte-table generator against the matrix form: by Lucas's theorem C(k, j) is odd iff the
+    /// The bit-parallel generator against the matrix form, bit by bit: by Lucas's theorem C(k, j) is odd iff the
     /// bits of j are a subset of those of k, so output bit j is the parity of the index bits k ⊇ j.
     #[test]
-    fn byte_tables_match_the_generator_matrix() {
+    fn dimension_one_matches_the_generator_matrix() {
         let mut h = 1u64;
         for _ in 0..20_000 {
             h = mix64(h);
@@ -230,6 +300,37 @@ mod tests {
                 "mean {}",
                 m / n as f64
             );
+        }
+    }
+
+    /// The block form repeats the per-sample one bit for bit, over pixels, seeds and indices up
+    /// to 2³².
+    #[test]
+    fn block_samples_match_per_sample_ones() {
+        let mut h = 5u64;
+        for _ in 0..20 {
+            let mut req = SampleRequests::default();
+            let mut want = Vec::new();
+            for l in 0..BLOCK {
+                h = mix64(h);
+                let sampler = PixelSampler::new(h % 7, h >> 40);
+                let n = if l % 3 == 0 {
+                    (h >> 7) & 0xFFFF_FFFF
+                } else {
+                    (l % 64) as u64
+                };
+                req.set(l, &sampler, n);
+                want.push(sampler.sample(n));
+            }
+            let mut out = [[0.0; BLOCK]; 4];
+            sample_block(&req, &mut out);
+            for (l, (p, a)) in want.iter().enumerate() {
+                let got = [out[0][l], out[1][l], out[2][l], out[3][l]];
+                assert_eq!(
+                    got.map(f64::to_bits),
+                    [p.x, p.y, a.x, a.y].map(f64::to_bits)
+                );
+            }
         }
     }
 
