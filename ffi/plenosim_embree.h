@@ -109,7 +109,7 @@ int32_t pse_scene_commit(pse_scene *scene);
 /** Closest hit of one ray (committed scene; thread-safe). */
 void pse_intersect1(const pse_scene *scene, const pse_ray *ray, pse_hit *hit_out);
 
-/** Closest hits of n rays (committed scene; thread-safe). */
+/** Closest hits of n rays (committed scene; thread-safe), as coherent packets of 16. */
 void pse_intersect_batch(const pse_scene *scene, const pse_ray *rays, pse_hit *hits_out, size_t n);
 
 /** 1 when anything blocks the ray within [tnear, tfar], else 0 (committed scene; thread-safe). */

@@ -29,7 +29,7 @@ use crate::optics::batch::{BlockTracer, Precision};
 use crate::optics::batch::{ALIVE, BLOCK};
 use crate::optics::Direction;
 pub use output::Image;
-use sampler::PixelSampler;
+use sampler::{sample_block, PixelSampler, SampleRequests};
 
 /// Errors of rendering and output.
 #[derive(Debug, thiserror::Error)]
@@ -85,6 +85,14 @@ pub enum RenderError {
 pub trait SceneRadiance: Sync {
     /// Radiance arriving at `origin` from direction −`direction` (i.e. seen looking along `direction`).
     fn radiance(&self, origin: DVec3, direction: DVec3) -> [f32; 3];
+
+    /// [`radiance`](Self::radiance) of many rays (origin, direction): `out[i]` for `rays[i]`
+    /// (equal lengths). Scenes that answer batches faster (Embree packets) override it.
+    fn radiance_batch(&self, rays: &[(DVec3, DVec3)], out: &mut [[f32; 3]]) {
+        for (o, &(origin, direction)) in out.iter_mut().zip(rays) {
+            *o = self.radiance(origin, direction);
+        }
+    }
 }
 
 /// A uniform emitter filling every direction: rendering it gives the white image (vignetting).
@@ -266,18 +274,28 @@ fn render_tile(
             lens.trace(&mut traced, Direction::Reverse);
             let t1 = Instant::now();
             let b = &traced;
-            let mut radiance = [[0.0f32; 3]; BLOCK];
+            // the live lanes' rays in the scene frame, queried as one batch
+            let mut rays = [(DVec3::ZERO, DVec3::Z); BLOCK];
+            let mut live = [0u16; BLOCK];
+            let mut n_live = 0;
             for l in 0..lanes.fill {
                 if b.status[l] == ALIVE {
-                    let (o, d) = scene_from_lens(
+                    rays[n_live] = scene_from_lens(
                         camera.sensor_z_mm,
                         DVec3::new(b.ox[l], b.oy[l], b.oz[l]),
                         DVec3::new(b.dx[l], b.dy[l], b.dz[l]),
                     );
-                    radiance[l] = scene.radiance(o, d);
-                    passed += u64::from(k == counted);
+                    live[n_live] = l as u16;
+                    n_live += 1;
                 }
             }
+            let mut seen = [[0.0f32; 3]; BLOCK];
+            scene.radiance_batch(&rays[..n_live], &mut seen[..n_live]);
+            let mut radiance = [[0.0f32; 3]; BLOCK];
+            for (&l, r) in live[..n_live].iter().zip(&seen) {
+                radiance[usize::from(l)] = *r;
+            }
+            passed += if k == counted { n_live as u64 } else { 0 };
             let t2 = Instant::now();
             for l in 0..lanes.fill {
                 if b.status[l] == ALIVE {
@@ -302,8 +320,21 @@ fn render_tile(
     let tile_start = Instant::now();
     let mut flush_ns = 0u64;
     let mut samples = SampleBlock::default();
-    let mut step = |lanes: &mut Lanes, samples: &SampleBlock, acc: &mut [[f64; 3]]| {
-        // the microlens step for the whole block, then the main lens and the scene
+    let mut requests = SampleRequests::default();
+    let mut drawn = [[0.0f64; BLOCK]; 4];
+    let sensor = &camera.sensor;
+    let mut step = |lanes: &mut Lanes,
+                    requests: &SampleRequests,
+                    samples: &mut SampleBlock,
+                    acc: &mut [[f64; 3]]| {
+        // the sample streams, the pixel-plane points and the microlens step for the whole block
+        // (`samples` holds each lane's pixel column and row until here), then lens and scene
+        sample_block(requests, &mut drawn);
+        for l in 0..lanes.fill {
+            (samples.x_mm[l], samples.y_mm[l]) =
+                sensor.position_mm(samples.x_mm[l] + drawn[0][l], samples.y_mm[l] + drawn[1][l]);
+        }
+        (samples.u, samples.v) = (drawn[2], drawn[3]);
         generator.to_main_lens_block(samples, lanes.fill, &mut lanes.block, &mut lanes.weight);
         flush(lanes, acc)
     };
@@ -313,23 +344,19 @@ fn render_tile(
             let sampler = PixelSampler::new(settings.seed, (row * width + col) as u64);
             let local = (r * t.w + c) as u32;
             for n in 0..u64::from(settings.spp) {
-                let (p, a) = sampler.sample(n);
-                let (x, y) = camera
-                    .sensor
-                    .position_mm(col as f64 + p.x, row as f64 + p.y);
                 let l = lanes.fill;
-                (samples.x_mm[l], samples.y_mm[l]) = (x, y);
-                (samples.u[l], samples.v[l]) = (a.x, a.y);
+                requests.set(l, &sampler, n);
+                (samples.x_mm[l], samples.y_mm[l]) = (col as f64, row as f64);
                 lanes.pixel[l] = local;
                 lanes.fill += 1;
                 if lanes.fill == BLOCK {
-                    flush_ns += step(&mut lanes, &samples, &mut acc);
+                    flush_ns += step(&mut lanes, &requests, &mut samples, &mut acc);
                 }
             }
         }
     }
     if lanes.fill > 0 {
-        flush_ns += step(&mut lanes, &samples, &mut acc);
+        flush_ns += step(&mut lanes, &requests, &mut samples, &mut acc);
     }
     let tile_ns = tile_start.elapsed().as_nanos() as u64;
     stats
@@ -544,5 +571,33 @@ impl SceneRadiance for crate::scene::world::World {
     fn radiance(&self, origin: DVec3, direction: DVec3) -> [f32; 3] {
         let ray = crate::scene::embree::Ray::new(origin, direction);
         self.hit_radiance(self.scene.intersect(&ray).as_ref())
+    }
+
+    /// Embree packets of 16 (the same hits as single queries, about twice as fast).
+    fn radiance_batch(&self, rays: &[(DVec3, DVec3)], out: &mut [[f32; 3]]) {
+        use crate::scene::embree::Ray;
+        const CHUNK: usize = 64;
+        let mut in_buf = [Ray::new(DVec3::ZERO, DVec3::Z); CHUNK];
+        let mut hits = [None; CHUNK];
+        for (rs, os) in rays.chunks(CHUNK).zip(out.chunks_mut(CHUNK)) {
+            for (dst, &(origin, direction)) in in_buf.iter_mut().zip(rs) {
+                *dst = Ray::new(origin, direction);
+            }
+            let n = rs.len();
+            if self
+                .scene
+                .intersect_batch(&in_buf[..n], &mut hits[..n])
+                .is_err()
+            {
+                // a device error of this batch: answer it ray by ray, as `radiance` does
+                for (o, r) in os.iter_mut().zip(&in_buf[..n]) {
+                    *o = self.hit_radiance(self.scene.intersect(r).as_ref());
+                }
+                continue;
+            }
+            for (o, h) in os.iter_mut().zip(&hits[..n]) {
+                *o = self.hit_radiance(h.as_ref());
+            }
+        }
     }
 }

@@ -115,19 +115,24 @@ impl SiemensStar {
         let p = uv - DVec2::splat(0.5);
         let r = p.length();
         let sector = PI / self.spokes.max(1) as f64;
-        let theta = p.y.atan2(p.x).rem_euclid(2.0 * PI);
+        // θ in [0, 2π): atan2 gives (−π, π], where `rem_euclid(2π)` is exactly this branch (the
+        // remainder of |θ| < 2π is θ itself) without its fmod call
+        let theta = p.y.atan2(p.x);
+        let theta = if theta < 0.0 { theta + 2.0 * PI } else { theta };
         let k = (theta / sector).floor();
         let own_bright = k as i64 % 2 == 1;
-        // Nearest sector boundary (a ray from the centre at angle θb) and the distance to it.
+        // Nearest sector boundary (a ray from the centre at angle θb) and the distance to it:
+        // |n · p| for its unit normal n, equal to r sin|θ − θb| as |θ − θb| ≤ sector / 2 ≤ π/2
+        // puts the foot of the perpendicular on the ray (one sine and cosine, not three sines)
         let phi = theta - k * sector;
         let theta_b = if phi < 0.5 * sector {
             k * sector
         } else {
             (k + 1.0) * sector
         };
-        let delta = (theta - theta_b).abs().min(0.5 * PI);
-        let d = r * delta.sin();
-        let n = DVec2::new(-theta_b.sin(), theta_b.cos());
+        let (sin_b, cos_b) = theta_b.sin_cos();
+        let n = DVec2::new(-sin_b, cos_b);
+        let d = n.dot(p).abs();
         let own = box_edge_coverage(d, n, w);
         let inside = if own_bright { own } else { 1.0 - own };
         // Outer rim: the disc edge, normal radial.
