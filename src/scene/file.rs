@@ -26,7 +26,7 @@ use super::embree::EmbreeError;
 use super::mesh::TriangleMesh;
 use super::obj::{load_obj, ObjError};
 use super::target::{ResolutionChart, SiemensStar};
-use super::texture::{ImageTexture, Texture, TextureError};
+use super::texture::{ImageTexture, StarTexture, Texture, TextureError};
 use super::transform::Transform;
 use super::world::{SceneObject, SceneSummary, Surface, World};
 use glam::DVec3;
@@ -326,7 +326,11 @@ impl SceneFile {
                             if spokes < 2 {
                                 return Err(obj_err(index, "spokes", format!("need at least 2, got {spokes}")));
                             }
-                            Some(Texture::SiemensStar(SiemensStar { spokes, dark, bright }))
+                            Some(Texture::SiemensStar(StarTexture::new(SiemensStar {
+                                spokes,
+                                dark,
+                                bright,
+                            })))
                         }
                         "resolution-chart" => Some(Texture::ResolutionChart(ResolutionChart { dark, bright })),
                         "plane" => None,

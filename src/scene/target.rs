@@ -111,6 +111,45 @@ impl SiemensStar {
     /// `uv`. Exact where at most one edge crosses the footprint; within a footprint of the centre
     /// (where all spokes meet) it tends to 0.5.
     pub fn bright_fraction(&self, uv: DVec2, footprint_uv: f64) -> f64 {
+        let sector = PI / self.spokes.max(1) as f64;
+        self.bright_fraction_by(uv, footprint_uv, |m| (m * sector).sin_cos())
+    }
+
+    /// (sin, cos) of the sector boundaries m·π/N for m = 0 ..= 2N + 1, for
+    /// [`SiemensStar::bright_fraction_tabulated`].
+    pub fn boundary_table(&self) -> Vec<(f64, f64)> {
+        let sector = PI / self.spokes.max(1) as f64;
+        (0..=2 * u64::from(self.spokes.max(1)) + 1)
+            .map(|m| (m as f64 * sector).sin_cos())
+            .collect()
+    }
+
+    /// [`SiemensStar::bright_fraction`] with the boundaries' sines and cosines looked up in
+    /// `table` (from [`SiemensStar::boundary_table`]; computed where it has no entry): the same
+    /// bits without trigonometry per call.
+    pub fn bright_fraction_tabulated(
+        &self,
+        uv: DVec2,
+        footprint_uv: f64,
+        table: &[(f64, f64)],
+    ) -> f64 {
+        let sector = PI / self.spokes.max(1) as f64;
+        self.bright_fraction_by(uv, footprint_uv, |m| {
+            table
+                .get(m as usize)
+                .copied()
+                .unwrap_or_else(|| (m * sector).sin_cos())
+        })
+    }
+
+    /// The box-filtered fraction with `boundary(m)` = (sin, cos) of m·π/N (m a whole number).
+    #[inline(always)]
+    fn bright_fraction_by(
+        &self,
+        uv: DVec2,
+        footprint_uv: f64,
+        boundary: impl Fn(f64) -> (f64, f64),
+    ) -> f64 {
         let w = footprint_uv.max(1e-12);
         let p = uv - DVec2::splat(0.5);
         let r = p.length();
@@ -122,15 +161,11 @@ impl SiemensStar {
         let k = (theta / sector).floor();
         let own_bright = k as i64 % 2 == 1;
         // Nearest sector boundary (a ray from the centre at angle θb) and the distance to it:
-        // |n · p| for its unit normal n, equal to r sin|θ − θb| as |θ − θb| ≤ sector / 2 ≤ π/2
-        // puts the foot of the perpendicular on the ray (one sine and cosine, not three sines)
+        // |n · p| for its unit normal n at θb = m · sector, equal to r sin|θ − θb| as
+        // |θ − θb| ≤ sector / 2 ≤ π/2 puts the foot of the perpendicular on the ray
         let phi = theta - k * sector;
-        let theta_b = if phi < 0.5 * sector {
-            k * sector
-        } else {
-            (k + 1.0) * sector
-        };
-        let (sin_b, cos_b) = theta_b.sin_cos();
+        let m = if phi < 0.5 * sector { k } else { k + 1.0 };
+        let (sin_b, cos_b) = boundary(m);
         let n = DVec2::new(-sin_b, cos_b);
         let d = n.dot(p).abs();
         let own = box_edge_coverage(d, n, w);
@@ -143,8 +178,17 @@ impl SiemensStar {
 
     /// Filtered radiance at `uv`.
     pub fn radiance(&self, uv: DVec2, footprint_uv: f64) -> f32 {
-        let f = self.bright_fraction(uv, footprint_uv) as f32;
-        self.dark + (self.bright - self.dark) * f
+        self.radiance_of_fraction(self.bright_fraction(uv, footprint_uv))
+    }
+
+    /// [`SiemensStar::radiance`] with the boundaries from `table` (see
+    /// [`SiemensStar::bright_fraction_tabulated`]).
+    pub fn radiance_tabulated(&self, uv: DVec2, footprint_uv: f64, table: &[(f64, f64)]) -> f32 {
+        self.radiance_of_fraction(self.bright_fraction_tabulated(uv, footprint_uv, table))
+    }
+
+    fn radiance_of_fraction(&self, bright_fraction: f64) -> f32 {
+        self.dark + (self.bright - self.dark) * bright_fraction as f32
     }
 }
 
@@ -271,6 +315,41 @@ mod tests {
                     (exact - ss).abs() < 4e-3,
                     "ang {ang} d {d}: {exact} vs {ss}"
                 );
+            }
+        }
+    }
+
+    /// The tabulated boundaries give the same bits as computing them, for any spoke count, at
+    /// random points and on the boundaries themselves (including θ just below 2π).
+    #[test]
+    fn tabulated_star_equals_direct() {
+        let mut h = 0x9E37_79B9_u64;
+        let mut next = || {
+            h ^= h << 13;
+            h ^= h >> 7;
+            h ^= h << 17;
+            (h >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for spokes in [1u32, 3, 4, 7, 36] {
+            let star = SiemensStar {
+                spokes,
+                ..SiemensStar::default()
+            };
+            let table = star.boundary_table();
+            let mut points: Vec<DVec2> = (0..2000).map(|_| DVec2::new(next(), next())).collect();
+            for m in 0..=2 * spokes {
+                let a = m as f64 * PI / spokes as f64;
+                points.push(DVec2::splat(0.5) + 0.3 * DVec2::new(a.cos(), a.sin()));
+            }
+            points.push(DVec2::new(0.9, 0.5 - 1e-17));
+            for uv in points {
+                for w in [1e-3, 0.02] {
+                    let (a, b) = (
+                        star.bright_fraction(uv, w),
+                        star.bright_fraction_tabulated(uv, w, &table),
+                    );
+                    assert_eq!(a.to_bits(), b.to_bits(), "{spokes} spokes at {uv}");
+                }
             }
         }
     }

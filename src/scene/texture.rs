@@ -200,13 +200,32 @@ impl ImageTexture {
     }
 }
 
+/// A Siemens star with its sector boundaries' sines and cosines tabulated (the shading then needs
+/// no trigonometry beyond one atan2; the same values as [`SiemensStar::radiance`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct StarTexture {
+    /// The star.
+    pub star: SiemensStar,
+    boundaries: Vec<(f64, f64)>,
+}
+
+impl StarTexture {
+    /// Tabulates `star`.
+    pub fn new(star: SiemensStar) -> Self {
+        Self {
+            boundaries: star.boundary_table(),
+            star,
+        }
+    }
+}
+
 /// A texture: an image or a procedural target.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Texture {
     /// An image file.
     Image(ImageTexture),
     /// A Siemens star (grey).
-    SiemensStar(SiemensStar),
+    SiemensStar(StarTexture),
     /// plenosim's resolution chart (grey).
     ResolutionChart(ResolutionChart),
 }
@@ -222,7 +241,9 @@ impl Texture {
     pub fn eval_filtered(&self, uv: DVec2, footprint_uv: f64) -> [f32; 3] {
         match self {
             Texture::Image(img) => img.lookup(uv),
-            Texture::SiemensStar(s) => [s.radiance(uv, footprint_uv); 3],
+            Texture::SiemensStar(s) => {
+                [s.star.radiance_tabulated(uv, footprint_uv, &s.boundaries); 3]
+            }
             Texture::ResolutionChart(c) => [c.radiance(uv, footprint_uv); 3],
         }
     }
