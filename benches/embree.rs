@@ -1,5 +1,5 @@
 //! Embree ray throughput (rays/s): a target quad and a ~100k-triangle sphere, coherent and random
-//! rays, single vs batch queries, rayon pools of 1 and 2 threads; plus a pure-Rust analytic
+//! rays, single vs batch (one query per ray) vs coherent packets of 16, rayon pools of 1 and 2 threads; plus a pure-Rust analytic
 //! ray–plane intersection of the same quad, to show what Embree costs on the simplest scene.
 //!
 //! Run: `cargo bench --bench embree -- --warm-up-time 1 --measurement-time 2`
@@ -118,6 +118,16 @@ fn bench(c: &mut Criterion) {
                             rs.par_chunks(CHUNK)
                                 .zip(hits.par_chunks_mut(CHUNK))
                                 .for_each(|(r, h)| scene.intersect_batch(r, h).expect("batch"))
+                        });
+                        black_box(&hits);
+                    })
+                });
+                g.bench_function(BenchmarkId::new("packets", &id), |b| {
+                    b.iter(|| {
+                        pool.install(|| {
+                            rs.par_chunks(CHUNK)
+                                .zip(hits.par_chunks_mut(CHUNK))
+                                .for_each(|(r, h)| scene.intersect_coherent(r, h).expect("packets"))
                         });
                         black_box(&hits);
                     })

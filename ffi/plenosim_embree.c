@@ -279,8 +279,9 @@ void pse_intersect1(const pse_scene *scene, const pse_ray *ray, pse_hit *hit_out
   pse_intersect_one(scene->scene, ray, hit_out);
 }
 
-/* Up to 16 rays as one Embree packet, flagged coherent (packet traversal: about twice the rays/s
- * of single queries for camera rays, with the same hits bit for bit in robust mode). */
+/* Up to 16 rays as one Embree packet, flagged coherent (packet traversal): the same hits as single
+ * queries bit for bit in robust mode; about twice their rate for coherent rays, but several times
+ * slower for random rays into a large mesh (see BENCHMARKS.md). */
 static void pse_intersect_packet(RTCScene scene, const pse_ray *rays, pse_hit *out, size_t n) {
   struct RTCRayHit16 rh __attribute__((aligned(64)));
   int valid[16];
@@ -328,6 +329,13 @@ static void pse_intersect_packet(RTCScene scene, const pse_ray *rays, pse_hit *o
 }
 
 void pse_intersect_batch(const pse_scene *scene, const pse_ray *rays, pse_hit *hits_out, size_t n) {
+  for (size_t i = 0; i < n; ++i) {
+    pse_intersect_one(scene->scene, &rays[i], &hits_out[i]);
+  }
+}
+
+void pse_intersect_packets(const pse_scene *scene, const pse_ray *rays, pse_hit *hits_out,
+                           size_t n) {
   for (size_t i = 0; i < n; i += 16) {
     pse_intersect_packet(scene->scene, &rays[i], &hits_out[i], n - i < 16 ? n - i : 16);
   }

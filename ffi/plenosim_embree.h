@@ -109,8 +109,13 @@ int32_t pse_scene_commit(pse_scene *scene);
 /** Closest hit of one ray (committed scene; thread-safe). */
 void pse_intersect1(const pse_scene *scene, const pse_ray *ray, pse_hit *hit_out);
 
-/** Closest hits of n rays (committed scene; thread-safe), as coherent packets of 16. */
+/** Closest hits of n rays (committed scene; thread-safe), one query per ray. */
 void pse_intersect_batch(const pse_scene *scene, const pse_ray *rays, pse_hit *hits_out, size_t n);
+
+/** Closest hits of n coherent rays (committed scene; thread-safe), as packets of 16 flagged coherent;
+ * the same hits as pse_intersect_batch. */
+void pse_intersect_packets(const pse_scene *scene, const pse_ray *rays, pse_hit *hits_out,
+                           size_t n);
 
 /** 1 when anything blocks the ray within [tnear, tfar], else 0 (committed scene; thread-safe). */
 int32_t pse_occluded1(const pse_scene *scene, const pse_ray *ray);

@@ -212,6 +212,10 @@ fn batch_equals_single_and_ranges_are_respected() {
     let mut batch = vec![None; rays.len()];
     scene.intersect_batch(&rays, &mut batch).unwrap();
     assert_eq!(single, batch);
+    // coherent packets of 16 (3001 rays: a partial last packet), same hits bit for bit
+    let mut packets = vec![None; rays.len()];
+    scene.intersect_coherent(&rays, &mut packets).unwrap();
+    assert_eq!(single, packets);
     let occ_single: Vec<bool> = rays.iter().map(|r| scene.occluded(r)).collect();
     let mut occ_batch = vec![false; rays.len()];
     scene.occluded_batch(&rays, &mut occ_batch).unwrap();

@@ -573,7 +573,8 @@ impl SceneRadiance for crate::scene::world::World {
         self.hit_radiance(self.scene.intersect(&ray).as_ref())
     }
 
-    /// Embree packets of 16 (the same hits as single queries, about twice as fast).
+    /// Embree packets of 16 (camera rays of a block are coherent: the same hits as single
+    /// queries, about twice as fast).
     fn radiance_batch(&self, rays: &[(DVec3, DVec3)], out: &mut [[f32; 3]]) {
         use crate::scene::embree::Ray;
         const CHUNK: usize = 64;

@@ -134,6 +134,15 @@ impl Ray {
     }
 }
 
+/// How [`Scene::query_chunks`] asks Embree.
+#[derive(Clone, Copy)]
+enum Query {
+    /// One `rtcIntersect1` per ray.
+    Single,
+    /// `rtcIntersect16` packets flagged coherent.
+    Packets,
+}
+
 /// The closest hit of a ray.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Hit {
@@ -453,11 +462,33 @@ impl Scene {
         self.convert(&h)
     }
 
-    /// Closest hits of many rays: `hits[i]` for `rays[i]`. Errors are checked once per batch.
+    /// Closest hits of many rays: `hits[i]` for `rays[i]`, one query per ray. Errors are checked
+    /// once per batch.
     pub fn intersect_batch(
         &self,
         rays: &[Ray],
         hits: &mut [Option<Hit>],
+    ) -> Result<(), EmbreeError> {
+        self.query_chunks(rays, hits, Query::Single)
+    }
+
+    /// [`intersect_batch`](Self::intersect_batch) for coherent rays (neighbouring origins and
+    /// directions, such as a camera's): Embree packets of 16 flagged coherent, the same hits bit
+    /// for bit. About twice the rate of single queries on camera rays; for random rays into a
+    /// large mesh it is several times slower (`BENCHMARKS.md`), so use `intersect_batch` there.
+    pub fn intersect_coherent(
+        &self,
+        rays: &[Ray],
+        hits: &mut [Option<Hit>],
+    ) -> Result<(), EmbreeError> {
+        self.query_chunks(rays, hits, Query::Packets)
+    }
+
+    fn query_chunks(
+        &self,
+        rays: &[Ray],
+        hits: &mut [Option<Hit>],
+        query: Query,
     ) -> Result<(), EmbreeError> {
         if rays.len() != hits.len() {
             return Err(EmbreeError::LengthMismatch {
@@ -476,13 +507,17 @@ impl Scene {
         };
         let mut in_buf = [Ray::new(DVec3::ZERO, DVec3::Z).to_sys(); CHUNK];
         let mut out_buf = [blank; CHUNK];
+        let kernel = match query {
+            Query::Single => sys::pse_intersect_batch,
+            Query::Packets => sys::pse_intersect_packets,
+        };
         for (rs, hs) in rays.chunks(CHUNK).zip(hits.chunks_mut(CHUNK)) {
             for (dst, src) in in_buf.iter_mut().zip(rs) {
                 *dst = src.to_sys();
             }
             // SAFETY: committed scene; `in_buf` / `out_buf` hold at least `rs.len()` elements.
             unsafe {
-                sys::pse_intersect_batch(
+                kernel(
                     self.scene.as_ptr(),
                     in_buf.as_ptr(),
                     out_buf.as_mut_ptr(),
