@@ -587,7 +587,7 @@ impl SceneRadiance for crate::scene::world::World {
             let n = rs.len();
             if self
                 .scene
-                .intersect_batch(&in_buf[..n], &mut hits[..n])
+                .intersect_coherent(&in_buf[..n], &mut hits[..n])
                 .is_err()
             {
                 // a device error of this batch: answer it ray by ray, as `radiance` does
