@@ -352,10 +352,11 @@ impl Default for SampleBlock {
 
 impl RayGenerator<'_> {
     /// [`RayGenerator::to_main_lens`] for the first `fill` lanes of `samples`: writes each lane's
-    /// ray into `out` (status [`ALIVE`], or [`STATUS_MISSED_MLA`] / [`STATUS_MLA_TIR`] /
-    /// [`STATUS_MISSED_MLA`] without an MLA path) and its weight into `weight`. Bit-identical to
-    /// the per-sample call; an untilted rectangular array (every experiment's camera) runs as one
-    /// vectorised structure-of-arrays pass, the other layouts lane by lane.
+    /// ray into `out` with status [`ALIVE`] (a lost sample gets [`STATUS_MISSED_MLA`] or
+    /// [`STATUS_MLA_TIR`] and meaningless ray numbers) and its weight into `weight`. Bit-identical
+    /// to the per-sample call; an untilted rectangular array (every experiment's camera) runs as
+    /// one vectorised structure-of-arrays pass over all [`BLOCK`] lanes, the other layouts lane by
+    /// lane over the first `fill`.
     // Lanes index several structure-of-arrays fields at once, so index loops read best here.
     #[allow(clippy::needless_range_loop)]
     pub fn to_main_lens_block(
