@@ -6,7 +6,7 @@
 use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use glam::DVec3;
 use plenosim::scene::housing::uv_sphere;
-use plenosim::scene::{Hit, Ray, Scene, SceneBuilder, Transform, TriangleMesh};
+use plenosim::scene::{EmbreeError, Hit, Ray, Scene, SceneBuilder, Transform, TriangleMesh};
 use rayon::prelude::*;
 
 const N_RAYS: usize = 1 << 16;
@@ -112,26 +112,23 @@ fn bench(c: &mut Criterion) {
                     })
                 });
                 let mut hits: Vec<Option<Hit>> = vec![None; rs.len()];
-                g.bench_function(BenchmarkId::new("batch", &id), |b| {
-                    b.iter(|| {
-                        pool.install(|| {
-                            rs.par_chunks(CHUNK)
-                                .zip(hits.par_chunks_mut(CHUNK))
-                                .for_each(|(r, h)| scene.intersect_batch(r, h).expect("batch"))
-                        });
-                        black_box(&hits);
-                    })
-                });
-                g.bench_function(BenchmarkId::new("packets", &id), |b| {
-                    b.iter(|| {
-                        pool.install(|| {
-                            rs.par_chunks(CHUNK)
-                                .zip(hits.par_chunks_mut(CHUNK))
-                                .for_each(|(r, h)| scene.intersect_coherent(r, h).expect("packets"))
-                        });
-                        black_box(&hits);
-                    })
-                });
+                type Query = fn(&Scene, &[Ray], &mut [Option<Hit>]) -> Result<(), EmbreeError>;
+                let queries: [(&str, Query); 2] = [
+                    ("batch", Scene::intersect_batch),
+                    ("packets", Scene::intersect_coherent),
+                ];
+                for (name, query) in queries {
+                    g.bench_function(BenchmarkId::new(name, &id), |b| {
+                        b.iter(|| {
+                            pool.install(|| {
+                                rs.par_chunks(CHUNK)
+                                    .zip(hits.par_chunks_mut(CHUNK))
+                                    .for_each(|(r, h)| query(scene, r, h).expect(name))
+                            });
+                            black_box(&hits);
+                        })
+                    });
+                }
             }
         }
     }

@@ -9,7 +9,7 @@ use glam::{DVec2, DVec3};
 
 use super::config::{Camera, PlacedMla};
 use super::mla::{Lattice, MicrolensModel};
-use crate::optics::batch::f64x::Block;
+use crate::optics::batch::f64x::{sel, Block};
 use crate::optics::batch::{ALIVE, BLOCK, MISSED, TIR};
 use crate::optics::trace::{refract, trace, Direction, Ray, TraceOutcome};
 
@@ -44,6 +44,8 @@ pub struct RayGenerator<'a> {
     rot: (f64, f64),
     /// The array's tilt, `None` when it is parallel to the sensor.
     tilt: Option<TiltFrame>,
+    /// Constants of the vectorised microlens step (untilted rectangular arrays only).
+    rect: Option<RectStep>,
 }
 
 /// A tilted MLA's local frame: the lens frame rotated about `pivot` so that the array is
@@ -91,12 +93,15 @@ impl<'a> RayGenerator<'a> {
                 f.local_from_lens(DVec3::new(0.0, 0.0, camera.first_order.exit_pupil_z_mm));
             f
         });
-        Self {
+        let mut generator = Self {
             camera,
             mic_k: mic_magnification(camera).unwrap_or(1.0),
             rot,
             tilt,
-        }
+            rect: None,
+        };
+        generator.rect = generator.rect_step();
+        generator
     }
 
     /// The first half of [`generate`]: the ray that leaves the MLA (or, without an MLA, the sensor)
@@ -366,8 +371,8 @@ impl RayGenerator<'_> {
         out: &mut Block,
         weight: &mut [f64; BLOCK],
     ) {
-        if let Some(step) = self.rect_step() {
-            rect_block(&step, samples, out, weight);
+        if let Some(step) = &self.rect {
+            rect_block(step, samples, out, weight);
             return;
         }
         for l in 0..fill.min(BLOCK) {
@@ -460,15 +465,6 @@ struct RectStep {
 
 /// A point or direction as lane scalars (x, y, z).
 type Xyz = (f64, f64, f64);
-
-#[inline(always)]
-fn sel(c: bool, a: f64, b: f64) -> f64 {
-    if c {
-        a
-    } else {
-        b
-    }
-}
 
 /// [`refract`] without branches: (refracted direction, total internal reflection).
 #[inline(always)]

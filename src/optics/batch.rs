@@ -140,8 +140,9 @@ macro_rules! soa_tracer {
                 }
             }
 
+            /// `if c { a } else { b }`, written for lane loops (it compiles to a select).
             #[inline(always)]
-            fn sel(c: bool, a: $t, b: $t) -> $t {
+            pub(crate) fn sel(c: bool, a: $t, b: $t) -> $t {
                 if c {
                     a
                 } else {

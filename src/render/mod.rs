@@ -291,18 +291,14 @@ fn render_tile(
             }
             let mut seen = [[0.0f32; 3]; BLOCK];
             scene.radiance_batch(&rays[..n_live], &mut seen[..n_live]);
-            let mut radiance = [[0.0f32; 3]; BLOCK];
-            for (&l, r) in live[..n_live].iter().zip(&seen) {
-                radiance[usize::from(l)] = *r;
-            }
             passed += if k == counted { n_live as u64 } else { 0 };
             let t2 = Instant::now();
-            for l in 0..lanes.fill {
-                if b.status[l] == ALIVE {
-                    let a = &mut acc[lanes.pixel[l] as usize];
-                    for c in range.0..range.1 {
-                        a[c] += f64::from(radiance[l][c]) * lanes.weight[l];
-                    }
+            // live lanes in lane order, so each pixel still sums its samples in ascending order
+            for (&l, radiance) in live[..n_live].iter().zip(&seen) {
+                let l = usize::from(l);
+                let a = &mut acc[lanes.pixel[l] as usize];
+                for c in range.0..range.1 {
+                    a[c] += f64::from(radiance[c]) * lanes.weight[l];
                 }
             }
             let t3 = Instant::now();
