@@ -166,39 +166,44 @@ macro_rules! soa_tracer {
             /// ρ gives NaN either way, through `q`).
             #[inline(always)]
             fn asph(c: $t, kk: $t, a: &[$t; 9], rho: $t) -> ($t, $t) {
-                let q = (1.0 - kk * c * c * rho).sqrt();
+                let q = (-(kk * c * c)).mul_add(rho, 1.0).sqrt();
                 let mut p: $t = 0.0;
                 let mut dp: $t = 0.0;
                 for j in (0..9).rev() {
-                    p = p * rho + a[j];
-                    dp = dp * rho + ((j + 2) as $t) * a[j];
+                    p = p.mul_add(rho, a[j]);
+                    dp = dp.mul_add(rho, ((j + 2) as $t) * a[j]);
                 }
-                (c * rho / (1.0 + q) + p * rho * rho, 0.5 * c / q + dp * rho)
+                // one divide for both 1/(1 + q) and 1/q
+                let inv = 1.0 / (q * (1.0 + q));
+                (
+                    (p * rho).mul_add(rho, c * rho * (q * inv)),
+                    dp.mul_add(rho, 0.5 * c * ((1.0 + q) * inv)),
+                )
             }
 
             /// Root of the sphere (or plane, c = 0) through the vertex z = 0 for the ray p + t d
             /// (|d| = 1), by the stable quadratic: returns (t, disc, q). Of the two roots
-            /// `t_a(q)` (the caller's q / c, or q · (1/c) with the reciprocal hoisted) and e / q,
-            /// pbrt's rule picks the one on the vertex side. The caller decides validity from
+            /// q · (1/c) (`inv_c`, hoisted by the caller) and e / q, pbrt's rule picks the one on
+            /// the vertex side. The caller decides validity from
             /// `disc ≥ 0` and the finiteness of t.
             #[inline(always)]
             fn sphere_root(
                 (px, py, pz): ($t, $t, $t),
                 (dx, dy, dz): ($t, $t, $t),
                 c: $t,
-                t_a: impl Fn($t) -> $t,
+                inv_c: $t,
             ) -> ($t, $t, $t) {
-                let bb = c * (px * dx + py * dy + pz * dz) - dz;
-                let e = c * (px * px + py * py + pz * pz) - 2.0 * pz;
-                let disc = bb * bb - c * e;
+                let bb = c.mul_add(px.mul_add(dx, py.mul_add(dy, pz * dz)), -dz);
+                let e = c.mul_add(px.mul_add(px, py.mul_add(py, pz * pz)), -2.0 * pz);
+                let disc = bb.mul_add(bb, -(c * e));
                 let q = -(bb + disc.max(0.0).sqrt().copysign(bb));
-                let (ta, tb) = (t_a(q), e / q);
+                let (ta, tb) = (q * inv_c, e / q);
                 let closer = (dz > 0.0) ^ (c < 0.0);
                 (if closer { ta.min(tb) } else { ta.max(tb) }, disc, q)
             }
 
-            /// Fused plane/sphere step over all lanes: intersect, clip, refract in one pass (inlined
-            /// into each clone of [`trace_block`]). The sphere normal (−c x, −c y, 1 − c z) has unit
+            /// Plane/sphere step over all lanes: intersect and clip in one pass, refract in a second
+            /// (inlined into each clone of [`trace_block`]). The sphere normal (−c x, −c y, 1 − c z) has unit
             /// length on the surface. `REFRACT = false` (stop, dummies) keeps the directions.
             #[inline(always)]
             fn sphere_step<const REFRACT: bool>(
@@ -211,33 +216,43 @@ macro_rules! soa_tracer {
             ) {
                 // 1/c (±∞ for a plane: then t_a = ±∞ and the plane root t_b is chosen)
                 let inv_c = 1.0 / c;
+                let eta2 = eta * eta;
+                // Two passes, intersection then refraction: each lane's chain of two square roots
+                // and a divide is split in two, so more lanes are in flight at once (one fused
+                // loop left the divider waiting on latency).
+                let mut hz_rel = [0.0 as $t; BLOCK];
                 for l in 0..BLOCK {
                     let (px, py, pz) = (b.ox[l], b.oy[l], b.oz[l] - z0);
                     let (dx, dy, dz) = (b.dx[l], b.dy[l], b.dz[l]);
-                    let (t, disc, _) = sphere_root((px, py, pz), (dx, dy, dz), c, |q| q * inv_c);
+                    let (t, disc, _) = sphere_root((px, py, pz), (dx, dy, dz), c, inv_c);
                     let hit = disc >= 0.0 && t.is_finite();
                     let t = sel(hit, t, 0.0);
-                    let (hx, hy, hz) = (px + t * dx, py + t * dy, pz + t * dz);
-                    let inside = hx * hx + hy * hy <= sd2;
+                    let (hx, hy, hz) = (t.mul_add(dx, px), t.mul_add(dy, py), t.mul_add(dz, pz));
+                    let inside = hx.mul_add(hx, hy * hy) <= sd2;
                     b.ox[l] = hx;
                     b.oy[l] = hy;
                     b.oz[l] = hz + z0;
-                    let mut tir = false;
-                    if REFRACT {
-                        let (nx, ny, nz) = (-c * hx, -c * hy, 1.0 - c * hz);
-                        let cos = nx * dx + ny * dy + nz * dz;
-                        let k = 1.0 - eta * eta * (1.0 - cos * cos);
-                        let g = k.max(0.0).sqrt().copysign(cos) - eta * cos;
-                        tir = k < 0.0;
-                        b.dx[l] = eta * dx + g * nx;
-                        b.dy[l] = eta * dy + g * ny;
-                        b.dz[l] = eta * dz + g * nz;
-                    }
+                    hz_rel[l] = hz;
                     let st = b.status[l];
-                    let f = selu(tir, ct, ALIVE);
-                    let f = selu(inside, f, cv);
+                    let f = selu(inside, ALIVE, cv);
                     let f = selu(hit, f, cm);
                     b.status[l] = selu(st == ALIVE, f, st);
+                }
+                if !REFRACT {
+                    return;
+                }
+                for l in 0..BLOCK {
+                    let (hx, hy, hz) = (b.ox[l], b.oy[l], hz_rel[l]);
+                    let (dx, dy, dz) = (b.dx[l], b.dy[l], b.dz[l]);
+                    let (nx, ny, nz) = (-c * hx, -c * hy, (-c).mul_add(hz, 1.0));
+                    let cos = nx.mul_add(dx, ny.mul_add(dy, nz * dz));
+                    let k = (-eta2).mul_add((-cos).mul_add(cos, 1.0), 1.0);
+                    let g = (-eta).mul_add(cos, k.max(0.0).sqrt().copysign(cos));
+                    b.dx[l] = g.mul_add(nx, eta * dx);
+                    b.dy[l] = g.mul_add(ny, eta * dy);
+                    b.dz[l] = g.mul_add(nz, eta * dz);
+                    let st = b.status[l];
+                    b.status[l] = selu(st == ALIVE && k < 0.0, ct, st);
                 }
             }
 
@@ -276,10 +291,10 @@ macro_rules! soa_tracer {
                     // Newton start: the base sphere / plane (t = 0 where it has no root; the status
                     // comes from the convergence below)
                     let mut t = [0.0 as $t; BLOCK];
+                    let inv_c = 1.0 / c;
                     for l in 0..BLOCK {
                         let p = (b.ox[l], b.oy[l], b.oz[l] - z0);
-                        let (tt, disc, q) =
-                            sphere_root(p, (b.dx[l], b.dy[l], b.dz[l]), c, |q| q / c);
+                        let (tt, disc, q) = sphere_root(p, (b.dx[l], b.dy[l], b.dz[l]), c, inv_c);
                         let ok = disc >= 0.0 && q != 0.0 && tt.is_finite();
                         t[l] = sel(ok, tt, 0.0);
                     }
@@ -288,13 +303,14 @@ macro_rules! soa_tracer {
                         // a count, not `all &= conv`: an integer sum reduction vectorises
                         let mut n_conv = 0usize;
                         for l in 0..BLOCK {
-                            let qx = b.ox[l] + t[l] * b.dx[l];
-                            let qy = b.oy[l] + t[l] * b.dy[l];
-                            let qz = b.oz[l] - z0 + t[l] * b.dz[l];
-                            let rho = qx * qx + qy * qy;
+                            let qx = t[l].mul_add(b.dx[l], b.ox[l]);
+                            let qy = t[l].mul_add(b.dy[l], b.oy[l]);
+                            let qz = t[l].mul_add(b.dz[l], b.oz[l] - z0);
+                            let rho = qx.mul_add(qx, qy * qy);
                             let (sg, ds) = asph(c, kk, a, rho);
                             let f = qz - sg;
-                            let df = b.dz[l] - 2.0 * ds * (qx * b.dx[l] + qy * b.dy[l]);
+                            let df =
+                                (-2.0 * ds).mul_add(qx.mul_add(b.dx[l], qy * b.dy[l]), b.dz[l]);
                             let stp = f / df;
                             let done = converged[l] || b.status[l] != ALIVE;
                             t[l] = sel(done, t[l], t[l] - stp);
@@ -313,25 +329,25 @@ macro_rules! soa_tracer {
                         let ok = converged[l] && t[l].is_finite();
                         let tl = sel(ok, t[l], 0.0);
                         let (dx, dy, dz) = (b.dx[l], b.dy[l], b.dz[l]);
-                        let hx = b.ox[l] + tl * dx;
-                        let hy = b.oy[l] + tl * dy;
-                        let hz = b.oz[l] - z0 + tl * dz;
-                        let r2 = hx * hx + hy * hy;
+                        let hx = tl.mul_add(dx, b.ox[l]);
+                        let hy = tl.mul_add(dy, b.oy[l]);
+                        let hz = tl.mul_add(dz, b.oz[l] - z0);
+                        let r2 = hx.mul_add(hx, hy * hy);
                         let inside = r2 <= sd2;
                         let (_, ds) = asph(c, kk, a, r2);
                         let (nx, ny) = (-2.0 * hx * ds, -2.0 * hy * ds);
-                        let inv = 1.0 / (nx * nx + ny * ny + 1.0).sqrt();
+                        let inv = 1.0 / nx.mul_add(nx, ny.mul_add(ny, 1.0)).sqrt();
                         let (nx, ny, nz) = (nx * inv, ny * inv, inv);
-                        let cos = nx * dx + ny * dy + nz * dz;
-                        let k = 1.0 - eta * eta * (1.0 - cos * cos);
-                        let g = k.max(0.0).sqrt().copysign(cos) - eta * cos;
+                        let cos = nx.mul_add(dx, ny.mul_add(dy, nz * dz));
+                        let k = (-(eta * eta)).mul_add((-cos).mul_add(cos, 1.0), 1.0);
+                        let g = (-eta).mul_add(cos, k.max(0.0).sqrt().copysign(cos));
                         let tir = refract && k < 0.0;
                         b.ox[l] = hx;
                         b.oy[l] = hy;
                         b.oz[l] = hz + z0;
-                        b.dx[l] = sel(refract, eta * dx + g * nx, dx);
-                        b.dy[l] = sel(refract, eta * dy + g * ny, dy);
-                        b.dz[l] = sel(refract, eta * dz + g * nz, dz);
+                        b.dx[l] = sel(refract, g.mul_add(nx, eta * dx), dx);
+                        b.dy[l] = sel(refract, g.mul_add(ny, eta * dy), dy);
+                        b.dz[l] = sel(refract, g.mul_add(nz, eta * dz), dz);
                         let st = b.status[l];
                         let f = selu(tir, ct, ALIVE);
                         let f = selu(inside, f, cv);
