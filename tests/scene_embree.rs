@@ -216,6 +216,29 @@ fn batch_equals_single_and_ranges_are_respected() {
     let mut packets = vec![None; rays.len()];
     scene.intersect_coherent(&rays, &mut packets).unwrap();
     assert_eq!(single, packets);
+    // the renderer's query (rays over [0, ∞), surface points only): the same hits as single
+    // queries of those rays
+    let unbounded: Vec<Ray> = rays
+        .iter()
+        .map(|r| Ray::new(r.origin, r.direction))
+        .collect();
+    let pairs: Vec<(DVec3, DVec3)> = rays.iter().map(|r| (r.origin, r.direction)).collect();
+    let mut points = vec![None; rays.len()];
+    scene.surface_points_coherent(&pairs, &mut points).unwrap();
+    let mut n_points = 0;
+    for (r, p) in unbounded.iter().zip(&points) {
+        let h = scene.intersect(r);
+        assert_eq!(
+            h.map(|h| (h.object, h.primitive, h.u, h.v)),
+            p.map(|p| (p.object, p.primitive, p.u, p.v))
+        );
+        n_points += p.is_some() as usize;
+    }
+    assert!(
+        n_points > rays.len() / 10,
+        "{n_points} of {} rays hit",
+        rays.len()
+    );
     let occ_single: Vec<bool> = rays.iter().map(|r| scene.occluded(r)).collect();
     let mut occ_batch = vec![false; rays.len()];
     scene.occluded_batch(&rays, &mut occ_batch).unwrap();

@@ -572,28 +572,22 @@ impl SceneRadiance for crate::scene::world::World {
     /// Embree packets of 16 (camera rays of a block are coherent: the same hits as single
     /// queries, about twice as fast).
     fn radiance_batch(&self, rays: &[(DVec3, DVec3)], out: &mut [[f32; 3]]) {
-        use crate::scene::embree::Ray;
-        const CHUNK: usize = 64;
-        let mut in_buf = [Ray::new(DVec3::ZERO, DVec3::Z); CHUNK];
-        let mut hits = [None; CHUNK];
+        const CHUNK: usize = crate::optics::batch::BLOCK;
+        let mut points = [None; CHUNK];
         for (rs, os) in rays.chunks(CHUNK).zip(out.chunks_mut(CHUNK)) {
-            for (dst, &(origin, direction)) in in_buf.iter_mut().zip(rs) {
-                *dst = Ray::new(origin, direction);
-            }
-            let n = rs.len();
-            if self
-                .scene
-                .intersect_coherent(&in_buf[..n], &mut hits[..n])
-                .is_err()
-            {
+            let points = &mut points[..rs.len()];
+            if self.scene.surface_points_coherent(rs, points).is_err() {
                 // a device error of this batch: answer it ray by ray, as `radiance` does
-                for (o, r) in os.iter_mut().zip(&in_buf[..n]) {
-                    *o = self.hit_radiance(self.scene.intersect(r).as_ref());
+                for (o, &(origin, direction)) in os.iter_mut().zip(rs) {
+                    *o = SceneRadiance::radiance(self, origin, direction);
                 }
                 continue;
             }
-            for (o, h) in os.iter_mut().zip(&hits[..n]) {
-                *o = self.hit_radiance(h.as_ref());
+            for (o, p) in os.iter_mut().zip(points.iter()) {
+                *o = match p {
+                    Some(p) => self.radiance_at(p),
+                    None => self.background,
+                };
             }
         }
     }

@@ -143,6 +143,20 @@ enum Query {
     Packets,
 }
 
+/// Where a ray hit, as far as shading needs: the object, its triangle and the barycentrics (see
+/// [`Hit`] for their meaning).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SurfacePoint {
+    /// Object that was hit.
+    pub object: ObjectId,
+    /// Triangle index within that object's mesh.
+    pub primitive: u32,
+    /// Barycentric weight of the triangle's second vertex.
+    pub u: f64,
+    /// Barycentric weight of the triangle's third vertex.
+    pub v: f64,
+}
+
 /// The closest hit of a ray.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Hit {
@@ -429,18 +443,27 @@ impl Scene {
         self.triangle_count
     }
 
-    fn convert(&self, h: &sys::pse_hit) -> Option<Hit> {
+    fn surface_point(&self, h: &sys::pse_hit) -> Option<SurfacePoint> {
         if h.geom_id == sys::PSE_INVALID_ID {
             return None;
         }
-        let object = (*self.object_of_geometry.get(h.geom_id as usize)?)?;
-        let ng = DVec3::new(h.ng[0] as f64, h.ng[1] as f64, h.ng[2] as f64);
-        Some(Hit {
-            t: h.t as f64,
-            object,
+        Some(SurfacePoint {
+            object: (*self.object_of_geometry.get(h.geom_id as usize)?)?,
             primitive: h.prim_id,
             u: h.u as f64,
             v: h.v as f64,
+        })
+    }
+
+    fn convert(&self, h: &sys::pse_hit) -> Option<Hit> {
+        let p = self.surface_point(h)?;
+        let ng = DVec3::new(h.ng[0] as f64, h.ng[1] as f64, h.ng[2] as f64);
+        Some(Hit {
+            t: h.t as f64,
+            object: p.object,
+            primitive: p.primitive,
+            u: p.u,
+            v: p.v,
             normal: ng.normalize_or_zero(),
         })
     }
@@ -469,7 +492,13 @@ impl Scene {
         rays: &[Ray],
         hits: &mut [Option<Hit>],
     ) -> Result<(), EmbreeError> {
-        self.query_chunks(rays, hits, Query::Single)
+        self.query_chunks(
+            rays,
+            hits,
+            Query::Single,
+            |r| r.to_sys(),
+            |h| self.convert(h),
+        )
     }
 
     /// [`intersect_batch`](Self::intersect_batch) for coherent rays (neighbouring origins and
@@ -481,14 +510,40 @@ impl Scene {
         rays: &[Ray],
         hits: &mut [Option<Hit>],
     ) -> Result<(), EmbreeError> {
-        self.query_chunks(rays, hits, Query::Packets)
+        self.query_chunks(
+            rays,
+            hits,
+            Query::Packets,
+            |r| r.to_sys(),
+            |h| self.convert(h),
+        )
     }
 
-    fn query_chunks(
+    /// The renderer's query: [`intersect_coherent`](Self::intersect_coherent) for rays over
+    /// `[0, ∞)` given as (origin, direction), answering only what shading needs
+    /// ([`SurfacePoint`]: no distance, no normal to normalise). The same hits.
+    pub fn surface_points_coherent(
         &self,
-        rays: &[Ray],
-        hits: &mut [Option<Hit>],
+        rays: &[(DVec3, DVec3)],
+        points: &mut [Option<SurfacePoint>],
+    ) -> Result<(), EmbreeError> {
+        self.query_chunks(
+            rays,
+            points,
+            Query::Packets,
+            |&(o, d)| Ray::new(o, d).to_sys(),
+            |h| self.surface_point(h),
+        )
+    }
+
+    /// Asks Embree about `rays` in chunks, `to_sys` making each query and `from_sys` each answer.
+    fn query_chunks<R, H>(
+        &self,
+        rays: &[R],
+        hits: &mut [H],
         query: Query,
+        to_sys: impl Fn(&R) -> sys::pse_ray,
+        from_sys: impl Fn(&sys::pse_hit) -> H,
     ) -> Result<(), EmbreeError> {
         if rays.len() != hits.len() {
             return Err(EmbreeError::LengthMismatch {
@@ -513,7 +568,7 @@ impl Scene {
         };
         for (rs, hs) in rays.chunks(CHUNK).zip(hits.chunks_mut(CHUNK)) {
             for (dst, src) in in_buf.iter_mut().zip(rs) {
-                *dst = src.to_sys();
+                *dst = to_sys(src);
             }
             // SAFETY: committed scene; `in_buf` / `out_buf` hold at least `rs.len()` elements.
             unsafe {
@@ -525,7 +580,7 @@ impl Scene {
                 )
             };
             for (dst, src) in hs.iter_mut().zip(&out_buf) {
-                *dst = self.convert(src);
+                *dst = from_sys(src);
             }
         }
         self.device.take_error("intersecting a batch of rays")

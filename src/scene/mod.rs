@@ -23,7 +23,9 @@ pub mod texture;
 pub mod transform;
 pub mod world;
 
-pub use embree::{embree_major_version, EmbreeError, Hit, ObjectId, Ray, Scene, SceneBuilder};
+pub use embree::{
+    embree_major_version, EmbreeError, Hit, ObjectId, Ray, Scene, SceneBuilder, SurfacePoint,
+};
 pub use file::{check_scene_file, default_world, load_scene_file, SceneFile, SceneFileError};
 pub use mesh::{Bounds, TriangleMesh};
 pub use texture::Texture;

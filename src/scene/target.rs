@@ -72,6 +72,34 @@ fn interval_coverage(x: f64, w: f64, x0: f64, x1: f64) -> f64 {
     ((hi - lo) / w).max(0.0)
 }
 
+/// Per-star tables of [`SiemensStar::bright_fraction_fast`]: the sector boundaries' (sin, cos)
+/// and, over the diamond angle in bins, the sector at each bin's start.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StarTables {
+    /// (sin, cos) of m·π/N, m = 0 .. 2N.
+    boundaries: Vec<(f64, f64)>,
+    /// Bins per unit of diamond angle.
+    bins_per_unit: f64,
+    /// Sector at the start of each bin (4 · `bins_per_unit` bins).
+    first_sector: Vec<u32>,
+}
+
+/// Diamond angle of `p` in [0, 4): the position of p/(|x| + |y|) along the unit diamond,
+/// counter-clockwise from +x; increasing with θ, one divide, no trigonometry (0 at the origin).
+#[inline(always)]
+fn diamond_angle(p: DVec2) -> f64 {
+    let s = p.x.abs() + p.y.abs();
+    if s == 0.0 {
+        return 0.0;
+    }
+    let x = p.x / s;
+    if p.y >= 0.0 {
+        1.0 - x
+    } else {
+        3.0 + x
+    }
+}
+
 /// A Siemens star: `spokes` dark sectors alternating with `spokes` bright ones, each of angular
 /// width π/`spokes`, inside the disc of radius 0.5 centred at (0.5, 0.5); bright outside the disc.
 /// Angle θ is measured from +u toward +v; the dark sectors are `θ mod (2π/N) ∈ [0, π/N)`.
@@ -111,48 +139,8 @@ impl SiemensStar {
     /// `uv`. Exact where at most one edge crosses the footprint; within a footprint of the centre
     /// (where all spokes meet) it tends to 0.5.
     pub fn bright_fraction(&self, uv: DVec2, footprint_uv: f64) -> f64 {
-        let sector = PI / self.spokes.max(1) as f64;
-        self.bright_fraction_by(uv, footprint_uv, |m| (m * sector).sin_cos())
-    }
-
-    /// (sin, cos) of the sector boundaries m·π/N for m = 0 ..= 2N + 1, for
-    /// [`SiemensStar::bright_fraction_tabulated`].
-    pub fn boundary_table(&self) -> Vec<(f64, f64)> {
-        let sector = PI / self.spokes.max(1) as f64;
-        (0..=2 * u64::from(self.spokes.max(1)) + 1)
-            .map(|m| (m as f64 * sector).sin_cos())
-            .collect()
-    }
-
-    /// [`SiemensStar::bright_fraction`] with the boundaries' sines and cosines looked up in
-    /// `table` (from [`SiemensStar::boundary_table`]; computed where it has no entry): the same
-    /// bits without trigonometry per call.
-    pub fn bright_fraction_tabulated(
-        &self,
-        uv: DVec2,
-        footprint_uv: f64,
-        table: &[(f64, f64)],
-    ) -> f64 {
-        let sector = PI / self.spokes.max(1) as f64;
-        self.bright_fraction_by(uv, footprint_uv, |m| {
-            table
-                .get(m as usize)
-                .copied()
-                .unwrap_or_else(|| (m * sector).sin_cos())
-        })
-    }
-
-    /// The box-filtered fraction with `boundary(m)` = (sin, cos) of m·π/N (m a whole number).
-    #[inline(always)]
-    fn bright_fraction_by(
-        &self,
-        uv: DVec2,
-        footprint_uv: f64,
-        boundary: impl Fn(f64) -> (f64, f64),
-    ) -> f64 {
         let w = footprint_uv.max(1e-12);
         let p = uv - DVec2::splat(0.5);
-        let r = p.length();
         let sector = PI / self.spokes.max(1) as f64;
         // θ in [0, 2π): atan2 gives (−π, π], where `rem_euclid(2π)` is exactly this branch (the
         // remainder of |θ| < 2π is θ itself) without its fmod call
@@ -165,12 +153,90 @@ impl SiemensStar {
         // |θ − θb| ≤ sector / 2 ≤ π/2 puts the foot of the perpendicular on the ray
         let phi = theta - k * sector;
         let m = if phi < 0.5 * sector { k } else { k + 1.0 };
-        let (sin_b, cos_b) = boundary(m);
+        let (sin_b, cos_b) = (m * sector).sin_cos();
         let n = DVec2::new(-sin_b, cos_b);
-        let d = n.dot(p).abs();
+        self.combine(own_bright, n.dot(p).abs(), n, p, w)
+    }
+
+    /// Tables for [`SiemensStar::bright_fraction_fast`].
+    pub fn tables(&self) -> StarTables {
+        let n_sectors = 2 * self.spokes.max(1) as usize;
+        let sector = PI / self.spokes.max(1) as f64;
+        // A sector spans at least 0.5·sector in diamond-angle units (dθ/d(diamond) ≤ 2), so 4·N
+        // bins per unit make every bin narrower than half a sector: at most one boundary per bin.
+        let bins_per_unit = (4 * self.spokes.max(1)).max(256) as usize;
+        let first_sector = (0..4 * bins_per_unit)
+            .map(|b| {
+                let d = b as f64 / bins_per_unit as f64;
+                let (x, y) = if d < 2.0 {
+                    (1.0 - d, 1.0 - (1.0 - d).abs())
+                } else {
+                    (d - 3.0, -(1.0 - (d - 3.0).abs()))
+                };
+                let theta = y.atan2(x).rem_euclid(2.0 * PI);
+                ((theta / sector).floor() as usize).min(n_sectors - 1) as u32
+            })
+            .collect();
+        StarTables {
+            boundaries: (0..n_sectors)
+                .map(|m| (m as f64 * sector).sin_cos())
+                .collect(),
+            bins_per_unit: bins_per_unit as f64,
+            first_sector,
+        }
+    }
+
+    /// [`SiemensStar::bright_fraction`] without trigonometry: the sector from a table indexed by
+    /// the diamond angle (one divide) and corrected by the signs of the two boundaries' cross
+    /// products with the point, the boundaries' sines and cosines from `tables` (made by
+    /// [`SiemensStar::tables`] for this star). It agrees with `bright_fraction` to rounding: the
+    /// two can disagree on the sector only within rounding of a boundary, where both give the
+    /// edge's coverage of one half.
+    pub fn bright_fraction_fast(&self, uv: DVec2, footprint_uv: f64, tables: &StarTables) -> f64 {
+        let w = footprint_uv.max(1e-12);
+        let p = uv - DVec2::splat(0.5);
+        let n_sectors = tables.boundaries.len();
+        // m mod 2N for m < 4N (a compare, not an integer divide)
+        let wrap = |m: usize| if m >= n_sectors { m - n_sectors } else { m };
+        // n_m · p for the unit normal n_m = (−sin, cos) of boundary m: ≥ 0 on its sector's side
+        let side = |m: usize| {
+            let (s, c) = tables.boundaries[wrap(m)];
+            c * p.y - s * p.x
+        };
+        let bin = (diamond_angle(p) * tables.bins_per_unit) as usize;
+        let k0 = tables.first_sector[bin.min(tables.first_sector.len() - 1)] as usize;
+        let k = wrap(if side(k0) < 0.0 {
+            k0 + n_sectors - 1
+        } else if side(k0 + 1) >= 0.0 {
+            k0 + 1
+        } else {
+            k0
+        });
+        let (to_start, to_end) = (side(k), -side(k + 1));
+        let m = if to_start <= to_end { k } else { k + 1 };
+        let (sin_b, cos_b) = tables.boundaries[wrap(m)];
+        let n = DVec2::new(-sin_b, cos_b);
+        self.combine(k % 2 == 1, to_start.min(to_end).abs(), n, p, w)
+    }
+
+    /// [`SiemensStar::radiance`] through [`SiemensStar::bright_fraction_fast`].
+    pub fn radiance_fast(&self, uv: DVec2, footprint_uv: f64, tables: &StarTables) -> f32 {
+        self.radiance_of_fraction(self.bright_fraction_fast(uv, footprint_uv, tables))
+    }
+
+    /// The bright fraction at `p` (from the centre) in a sector (`own_bright`) whose nearest
+    /// boundary, of unit normal `n`, is at distance `d`, with the disc's rim.
+    #[inline(always)]
+    fn combine(&self, own_bright: bool, d: f64, n: DVec2, p: DVec2, w: f64) -> f64 {
         let own = box_edge_coverage(d, n, w);
         let inside = if own_bright { own } else { 1.0 - own };
-        // Outer rim: the disc edge, normal radial.
+        // Outer rim: the disc edge, normal radial. Well inside it (0.5 − r ≥ w, beyond the
+        // footprint's reach w·(|n_x| + |n_y|)/2 ≤ w/√2) the coverage is 1 without the root.
+        let r2 = p.length_squared();
+        if w < 0.5 && r2 <= (0.5 - w) * (0.5 - w) {
+            return inside;
+        }
+        let r = r2.sqrt();
         let radial = if r > 0.0 { p / r } else { DVec2::X };
         let in_disc = box_edge_coverage(0.5 - r, radial, w);
         in_disc * inside + (1.0 - in_disc)
@@ -179,12 +245,6 @@ impl SiemensStar {
     /// Filtered radiance at `uv`.
     pub fn radiance(&self, uv: DVec2, footprint_uv: f64) -> f32 {
         self.radiance_of_fraction(self.bright_fraction(uv, footprint_uv))
-    }
-
-    /// [`SiemensStar::radiance`] with the boundaries from `table` (see
-    /// [`SiemensStar::bright_fraction_tabulated`]).
-    pub fn radiance_tabulated(&self, uv: DVec2, footprint_uv: f64, table: &[(f64, f64)]) -> f32 {
-        self.radiance_of_fraction(self.bright_fraction_tabulated(uv, footprint_uv, table))
     }
 
     fn radiance_of_fraction(&self, bright_fraction: f64) -> f32 {
@@ -319,10 +379,11 @@ mod tests {
         }
     }
 
-    /// The tabulated boundaries give the same bits as computing them, for any spoke count, at
-    /// random points and on the boundaries themselves (including θ just below 2π).
+    /// The table-driven star agrees with the atan2 one for any spoke count, at random points,
+    /// on and beside the boundaries (including θ just below 2π) and near the rim: the sector
+    /// lookup matches atan2's except within rounding of a boundary.
     #[test]
-    fn tabulated_star_equals_direct() {
+    fn fast_star_equals_direct() {
         let mut h = 0x9E37_79B9_u64;
         let mut next = || {
             h ^= h << 13;
@@ -330,27 +391,52 @@ mod tests {
             h ^= h << 17;
             (h >> 11) as f64 / (1u64 << 53) as f64
         };
-        for spokes in [1u32, 3, 4, 7, 36] {
+        for spokes in [1u32, 2, 3, 4, 7, 36, 500] {
             let star = SiemensStar {
                 spokes,
                 ..SiemensStar::default()
             };
-            let table = star.boundary_table();
-            let mut points: Vec<DVec2> = (0..2000).map(|_| DVec2::new(next(), next())).collect();
+            let tables = star.tables();
+            let mut points: Vec<DVec2> = (0..4000).map(|_| DVec2::new(next(), next())).collect();
             for m in 0..=2 * spokes {
                 let a = m as f64 * PI / spokes as f64;
-                points.push(DVec2::splat(0.5) + 0.3 * DVec2::new(a.cos(), a.sin()));
+                for da in [0.0, 1e-13, -1e-13, 1e-7, -1e-7] {
+                    for r in [0.3, 0.4995, 0.5] {
+                        points.push(
+                            DVec2::splat(0.5) + r * DVec2::new((a + da).cos(), (a + da).sin()),
+                        );
+                    }
+                }
             }
             points.push(DVec2::new(0.9, 0.5 - 1e-17));
+            points.push(DVec2::splat(0.5));
+            let (mut differ, total) = (0, 2 * points.len());
             for uv in points {
                 for w in [1e-3, 0.02] {
                     let (a, b) = (
                         star.bright_fraction(uv, w),
-                        star.bright_fraction_tabulated(uv, w, &table),
+                        star.bright_fraction_fast(uv, w, &tables),
                     );
-                    assert_eq!(a.to_bits(), b.to_bits(), "{spokes} spokes at {uv}");
+                    assert!(
+                        (a - b).abs() < 1e-12,
+                        "{spokes} spokes at {uv}, w {w}: {a} vs {b}"
+                    );
+                    differ += (a != b) as usize;
+                }
+                let hard = star.bright_fraction_fast(uv, 1e-14, &tables) > 0.5;
+                let p = uv - DVec2::splat(0.5);
+                let theta = p.y.atan2(p.x).rem_euclid(2.0 * PI);
+                let off = (theta / (PI / spokes as f64)).fract();
+                if p.length() < 0.49 && off > 1e-9 && off < 1.0 - 1e-9 {
+                    assert_eq!(hard, star.is_bright(uv), "{spokes} spokes at {uv}");
                 }
             }
+            // most values are the same bits (the two differ in which of two equal boundary
+            // distances they take, and on the boundaries' rounding)
+            assert!(
+                20 * differ < total,
+                "{spokes} spokes: {differ} of {total} values differ"
+            );
         }
     }
 

@@ -3,7 +3,7 @@
 //! Values are linear radiance, RGB `f32`. 8- and 16-bit images are decoded from sRGB to linear;
 //! EXR and 32-bit float images are taken as linear. Lookup is bilinear with repeat wrapping;
 //! `v` is up (OBJ convention), so image row 0 is at v = 1.
-use super::target::{ResolutionChart, SiemensStar, DEFAULT_FOOTPRINT_UV};
+use super::target::{ResolutionChart, SiemensStar, StarTables, DEFAULT_FOOTPRINT_UV};
 use crate::limits::{LimitError, Limits};
 use glam::DVec2;
 use std::path::{Path, PathBuf};
@@ -200,20 +200,20 @@ impl ImageTexture {
     }
 }
 
-/// A Siemens star with its sector boundaries' sines and cosines tabulated (the shading then needs
-/// no trigonometry beyond one atan2; the same values as [`SiemensStar::radiance`]).
+/// A Siemens star with its shading tables (no trigonometry per lookup; the values of
+/// [`SiemensStar::radiance`] to rounding, see [`SiemensStar::bright_fraction_fast`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct StarTexture {
     /// The star.
     pub star: SiemensStar,
-    boundaries: Vec<(f64, f64)>,
+    tables: StarTables,
 }
 
 impl StarTexture {
     /// Tabulates `star`.
     pub fn new(star: SiemensStar) -> Self {
         Self {
-            boundaries: star.boundary_table(),
+            tables: star.tables(),
             star,
         }
     }
@@ -241,9 +241,7 @@ impl Texture {
     pub fn eval_filtered(&self, uv: DVec2, footprint_uv: f64) -> [f32; 3] {
         match self {
             Texture::Image(img) => img.lookup(uv),
-            Texture::SiemensStar(s) => {
-                [s.star.radiance_tabulated(uv, footprint_uv, &s.boundaries); 3]
-            }
+            Texture::SiemensStar(s) => [s.star.radiance_fast(uv, footprint_uv, &s.tables); 3],
             Texture::ResolutionChart(c) => [c.radiance(uv, footprint_uv); 3],
         }
     }

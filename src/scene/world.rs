@@ -1,7 +1,7 @@
 //! A renderable scene: objects (mesh + surface), background radiance, and the committed Embree
 //! [`Scene`] built from them. Surface values are emitted radiance (RGB, linear); the renderer
 //! looks them up per hit with [`World::radiance`].
-use super::embree::{EmbreeError, Hit, ObjectId, Scene, SceneBuilder};
+use super::embree::{EmbreeError, Hit, ObjectId, Scene, SceneBuilder, SurfacePoint};
 use super::mesh::{Bounds, TriangleMesh};
 use super::target::DEFAULT_FOOTPRINT_UV;
 use super::texture::Texture;
@@ -121,6 +121,11 @@ impl World {
                 None => self.background,
             },
         }
+    }
+
+    /// Radiance of a surface point (from [`super::embree::Scene::surface_points_coherent`]).
+    pub fn radiance_at(&self, p: &SurfacePoint) -> [f32; 3] {
+        self.radiance(p.object, p.primitive, p.u, p.v)
     }
 
     /// Radiance seen along a ray with this hit (or the background for `None`).
