@@ -114,3 +114,54 @@ fn lens_hood_vignettes_as_the_cylinder_predicts() {
         "the hood must cut the corners: {edge_loss}"
     );
 }
+
+/// The housing's batch query (occlusion for the batch, then the inner scene's packets for the
+/// rays that pass) answers what it answers ray by ray, with a hood that blocks some of the rays.
+#[test]
+fn housed_batch_equals_ray_by_ray() {
+    use plenosim::render::SceneRadiance;
+    let world = plenosim::scene::default_world().unwrap();
+    // hood around the axis, z 0..80 mm, inner radius 20 mm; the default scene lies beyond it
+    let housing = World::build(
+        [0.0; 3],
+        vec![SceneObject {
+            name: "hood".into(),
+            mesh: lens_barrel(20.0, 23.0, 80.0, 90),
+            surface: Surface::Emission([0.0; 3]),
+        }],
+    )
+    .unwrap();
+    let housed = Housed {
+        housing: &housing,
+        inner: &world,
+    };
+    let mut h = 0x2545_F491_4F6C_DD1Du64;
+    let mut next = || {
+        h ^= h << 13;
+        h ^= h >> 7;
+        h ^= h << 17;
+        (h >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    // 600 rays from a 10 mm disc at z = 5 mm, directions up to ±0.5 rad: some leave through the
+    // hood's open end, some hit its wall
+    let rays: Vec<(DVec3, DVec3)> = (0..600)
+        .map(|_| {
+            let o = DVec3::new(20.0 * next(), 20.0 * next(), 5.0);
+            (o, DVec3::new(next(), next(), 1.0).normalize())
+        })
+        .collect();
+    let mut batch = vec![[f32::NAN; 3]; rays.len()];
+    housed.radiance_batch(&rays, &mut batch);
+    let single: Vec<[f32; 3]> = rays.iter().map(|&(o, d)| housed.radiance(o, d)).collect();
+    assert_eq!(batch, single);
+    let blocked = rays
+        .iter()
+        .filter(|&&(o, d)| housing.scene.occluded(&plenosim::scene::Ray::new(o, d)))
+        .count();
+    assert!(
+        blocked > 50 && blocked < 550,
+        "{blocked} of 600 rays blocked"
+    );
+    let lit = single.iter().filter(|v| v[0] > 0.0).count();
+    assert!(lit > 20, "{lit} rays see a bright part of the scene");
+}

@@ -125,6 +125,48 @@ impl SceneRadiance for Housed<'_> {
             self.inner.radiance(origin, direction)
         }
     }
+
+    /// Occlusion tests for the whole batch, then the inner scene's batch query for the rays that
+    /// pass (the same values as [`radiance`](Self::radiance) ray by ray).
+    fn radiance_batch(&self, rays: &[(DVec3, DVec3)], out: &mut [[f32; 3]]) {
+        use crate::scene::embree::Ray;
+        const CHUNK: usize = crate::optics::batch::BLOCK;
+        let mut queries = [Ray::new(DVec3::ZERO, DVec3::Z); CHUNK];
+        let mut blocked = [false; CHUNK];
+        let mut open = [(DVec3::ZERO, DVec3::Z); CHUNK];
+        let mut seen = [[0.0f32; 3]; CHUNK];
+        for (rs, os) in rays.chunks(CHUNK).zip(out.chunks_mut(CHUNK)) {
+            let n = rs.len();
+            for (q, &(origin, direction)) in queries.iter_mut().zip(rs) {
+                *q = Ray::new(origin, direction);
+            }
+            let blocked = &mut blocked[..n];
+            if self
+                .housing
+                .scene
+                .occluded_batch(&queries[..n], blocked)
+                .is_err()
+            {
+                // a device error of this batch: answer it ray by ray
+                for (o, &(origin, direction)) in os.iter_mut().zip(rs) {
+                    *o = self.radiance(origin, direction);
+                }
+                continue;
+            }
+            let mut n_open = 0;
+            for (&r, &b) in rs.iter().zip(blocked.iter()) {
+                open[n_open] = r;
+                n_open += !b as usize;
+            }
+            self.inner
+                .radiance_batch(&open[..n_open], &mut seen[..n_open]);
+            let mut k = 0;
+            for (o, &b) in os.iter_mut().zip(blocked.iter()) {
+                *o = if b { [0.0; 3] } else { seen[k] };
+                k += !b as usize;
+            }
+        }
+    }
 }
 
 /// Render settings.
