@@ -2,7 +2,9 @@
 //! over all lanes, written branch-free (selects instead of branches, masks for dead lanes) so the
 //! compiler vectorises it. Same physics as [`super::trace`]: vertex-cap sphere root (pbrt's rule), Newton for
 //! aspheres (all lanes iterate until every live lane converged or the cap), vector Snell, TIR,
-//! clear-aperture and stop tests. Generated for `f64` ([`f64x`]) and `f32` ([`f32x`]).
+//! clear-aperture and stop tests. Generated for `f64` ([`f64x`]) and `f32` ([`f32x`]). The kernels
+//! use fused multiply-adds (`mul_add`: one rounding, `vfmadd` in the AVX2/AVX-512 clones), so their
+//! numbers differ from the scalar tracer's in the last bits.
 //!
 //! Lane status after a trace: [`ALIVE`] (passed) or `kind << 16 | surface` with kind one of
 //! [`VIGNETTED`], [`TIR`], [`MISSED`], [`NO_CONVERGENCE`]. Dead lanes may hold garbage numbers; only
@@ -184,8 +186,8 @@ macro_rules! soa_tracer {
             /// Root of the sphere (or plane, c = 0) through the vertex z = 0 for the ray p + t d
             /// (|d| = 1), by the stable quadratic: returns (t, disc, q). Of the two roots
             /// q · (1/c) (`inv_c`, hoisted by the caller) and e / q, pbrt's rule picks the one on
-            /// the vertex side. The caller decides validity from
-            /// `disc ≥ 0` and the finiteness of t.
+            /// the vertex side. The caller decides validity from `disc ≥ 0` and the finiteness
+            /// of t.
             #[inline(always)]
             fn sphere_root(
                 (px, py, pz): ($t, $t, $t),
@@ -202,9 +204,10 @@ macro_rules! soa_tracer {
                 (if closer { ta.min(tb) } else { ta.max(tb) }, disc, q)
             }
 
-            /// Plane/sphere step over all lanes: intersect and clip in one pass, refract in a second
-            /// (inlined into each clone of [`trace_block`]). The sphere normal (−c x, −c y, 1 − c z) has unit
-            /// length on the surface. `REFRACT = false` (stop, dummies) keeps the directions.
+            /// Plane/sphere step over all lanes: intersect and clip in one pass, refract in a
+            /// second (inlined into each clone of [`trace_block`]). The sphere normal
+            /// (−c x, −c y, 1 − c z) has unit length on the surface. `REFRACT = false` (stop,
+            /// dummies) keeps the directions.
             #[inline(always)]
             fn sphere_step<const REFRACT: bool>(
                 b: &mut Block,
