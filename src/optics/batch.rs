@@ -204,6 +204,28 @@ macro_rules! soa_tracer {
                 (if closer { ta.min(tb) } else { ta.max(tb) }, disc, q)
             }
 
+            /// Vector Snell at unit normal n (either orientation) for unit direction d and
+            /// `eta` = n_before / n_after: the refracted direction and k = cos²θt (k < 0: total
+            /// internal reflection; the direction is then meaningless).
+            #[inline(always)]
+            fn snell(
+                (dx, dy, dz): ($t, $t, $t),
+                (nx, ny, nz): ($t, $t, $t),
+                eta: $t,
+            ) -> (($t, $t, $t), $t) {
+                let cos = nx.mul_add(dx, ny.mul_add(dy, nz * dz));
+                let k = (-(eta * eta)).mul_add((-cos).mul_add(cos, 1.0), 1.0);
+                let g = (-eta).mul_add(cos, k.max(0.0).sqrt().copysign(cos));
+                (
+                    (
+                        g.mul_add(nx, eta * dx),
+                        g.mul_add(ny, eta * dy),
+                        g.mul_add(nz, eta * dz),
+                    ),
+                    k,
+                )
+            }
+
             /// Plane/sphere step over all lanes: intersect and clip in one pass, refract in a
             /// second (inlined into each clone of [`trace_block`]). The sphere normal
             /// (−c x, −c y, 1 − c z) has unit length on the surface. `REFRACT = false` (stop,
@@ -219,7 +241,6 @@ macro_rules! soa_tracer {
             ) {
                 // 1/c (±∞ for a plane: then t_a = ±∞ and the plane root t_b is chosen)
                 let inv_c = 1.0 / c;
-                let eta2 = eta * eta;
                 // Two passes, intersection then refraction: each lane's chain of two square roots
                 // and a divide is split in two, so more lanes are in flight at once (one fused
                 // loop left the divider waiting on latency).
@@ -247,13 +268,9 @@ macro_rules! soa_tracer {
                 for l in 0..BLOCK {
                     let (hx, hy, hz) = (b.ox[l], b.oy[l], hz_rel[l]);
                     let (dx, dy, dz) = (b.dx[l], b.dy[l], b.dz[l]);
-                    let (nx, ny, nz) = (-c * hx, -c * hy, (-c).mul_add(hz, 1.0));
-                    let cos = nx.mul_add(dx, ny.mul_add(dy, nz * dz));
-                    let k = (-eta2).mul_add((-cos).mul_add(cos, 1.0), 1.0);
-                    let g = (-eta).mul_add(cos, k.max(0.0).sqrt().copysign(cos));
-                    b.dx[l] = g.mul_add(nx, eta * dx);
-                    b.dy[l] = g.mul_add(ny, eta * dy);
-                    b.dz[l] = g.mul_add(nz, eta * dz);
+                    let n = (-c * hx, -c * hy, (-c).mul_add(hz, 1.0));
+                    let (d, k) = snell((dx, dy, dz), n, eta);
+                    (b.dx[l], b.dy[l], b.dz[l]) = d;
                     let st = b.status[l];
                     b.status[l] = selu(st == ALIVE && k < 0.0, ct, st);
                 }
@@ -340,17 +357,14 @@ macro_rules! soa_tracer {
                         let (_, ds) = asph(c, kk, a, r2);
                         let (nx, ny) = (-2.0 * hx * ds, -2.0 * hy * ds);
                         let inv = 1.0 / nx.mul_add(nx, ny.mul_add(ny, 1.0)).sqrt();
-                        let (nx, ny, nz) = (nx * inv, ny * inv, inv);
-                        let cos = nx.mul_add(dx, ny.mul_add(dy, nz * dz));
-                        let k = (-(eta * eta)).mul_add((-cos).mul_add(cos, 1.0), 1.0);
-                        let g = (-eta).mul_add(cos, k.max(0.0).sqrt().copysign(cos));
+                        let ((rx, ry, rz), k) = snell((dx, dy, dz), (nx * inv, ny * inv, inv), eta);
                         let tir = refract && k < 0.0;
                         b.ox[l] = hx;
                         b.oy[l] = hy;
                         b.oz[l] = hz + z0;
-                        b.dx[l] = sel(refract, g.mul_add(nx, eta * dx), dx);
-                        b.dy[l] = sel(refract, g.mul_add(ny, eta * dy), dy);
-                        b.dz[l] = sel(refract, g.mul_add(nz, eta * dz), dz);
+                        b.dx[l] = sel(refract, rx, dx);
+                        b.dy[l] = sel(refract, ry, dy);
+                        b.dz[l] = sel(refract, rz, dz);
                         let st = b.status[l];
                         let f = selu(tir, ct, ALIVE);
                         let f = selu(inside, f, cv);

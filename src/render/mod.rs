@@ -626,10 +626,7 @@ impl SceneRadiance for crate::scene::world::World {
                 continue;
             }
             for (o, p) in os.iter_mut().zip(points.iter()) {
-                *o = match p {
-                    Some(p) => self.radiance_at(p),
-                    None => self.background,
-                };
+                *o = self.radiance_at(p.as_ref());
             }
         }
     }

@@ -174,6 +174,18 @@ pub struct Hit {
     pub normal: DVec3,
 }
 
+impl Hit {
+    /// The hit without its distance and normal.
+    pub fn surface_point(&self) -> SurfacePoint {
+        SurfacePoint {
+            object: self.object,
+            primitive: self.primitive,
+            u: self.u,
+            v: self.v,
+        }
+    }
+}
+
 /// Owns a `pse_device` (an Embree device plus the error state its callback writes).
 struct Device {
     raw: NonNull<sys::pse_device>,
@@ -492,13 +504,7 @@ impl Scene {
         rays: &[Ray],
         hits: &mut [Option<Hit>],
     ) -> Result<(), EmbreeError> {
-        self.query_chunks(
-            rays,
-            hits,
-            Query::Single,
-            |r| r.to_sys(),
-            |h| self.convert(h),
-        )
+        self.hits(rays, hits, Query::Single)
     }
 
     /// [`intersect_batch`](Self::intersect_batch) for coherent rays (neighbouring origins and
@@ -510,13 +516,17 @@ impl Scene {
         rays: &[Ray],
         hits: &mut [Option<Hit>],
     ) -> Result<(), EmbreeError> {
-        self.query_chunks(
-            rays,
-            hits,
-            Query::Packets,
-            |r| r.to_sys(),
-            |h| self.convert(h),
-        )
+        self.hits(rays, hits, Query::Packets)
+    }
+
+    /// Full [`Hit`]s of [`Ray`]s through [`query_chunks`](Self::query_chunks).
+    fn hits(
+        &self,
+        rays: &[Ray],
+        hits: &mut [Option<Hit>],
+        query: Query,
+    ) -> Result<(), EmbreeError> {
+        self.query_chunks(rays, hits, query, |r| r.to_sys(), |h| self.convert(h))
     }
 
     /// The renderer's query: [`intersect_coherent`](Self::intersect_coherent) for rays over

@@ -123,17 +123,18 @@ impl World {
         }
     }
 
-    /// Radiance of a surface point (from [`super::embree::Scene::surface_points_coherent`]).
-    pub fn radiance_at(&self, p: &SurfacePoint) -> [f32; 3] {
-        self.radiance(p.object, p.primitive, p.u, p.v)
+    /// Radiance seen along a ray that hit this surface point (from
+    /// [`super::embree::Scene::surface_points_coherent`]), or the background for `None`.
+    pub fn radiance_at(&self, point: Option<&SurfacePoint>) -> [f32; 3] {
+        match point {
+            Some(p) => self.radiance(p.object, p.primitive, p.u, p.v),
+            None => self.background,
+        }
     }
 
     /// Radiance seen along a ray with this hit (or the background for `None`).
     pub fn hit_radiance(&self, hit: Option<&Hit>) -> [f32; 3] {
-        match hit {
-            Some(h) => self.radiance(h.object, h.primitive, h.u, h.v),
-            None => self.background,
-        }
+        self.radiance_at(hit.map(Hit::surface_point).as_ref())
     }
 
     /// Objects, triangle count and bounds.
