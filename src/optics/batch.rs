@@ -183,6 +183,40 @@ macro_rules! soa_tracer {
                 )
             }
 
+            /// Newton step f/f' for the sag equation f(t) = z(t) − sag(ρ(t)) at the point
+            /// (qx, qy, qz) of the ray with direction d, with one divide: f and f' share the
+            /// denominator q(1 + q) of [`asph`], so the step is the ratio of the two numerators
+            /// (f = z − cρ/(1 + q) − pρ², f' = d_z − 2 (q_x d_x + q_y d_y) (c/(2q) + p'ρ)).
+            #[inline(always)]
+            #[allow(clippy::too_many_arguments)]
+            fn newton_step(
+                c: $t,
+                kk: $t,
+                a: &[$t; 9],
+                rho: $t,
+                qz: $t,
+                (qx, qy): ($t, $t),
+                dx: $t,
+                dy: $t,
+                dz: $t,
+            ) -> $t {
+                let q = (-(kk * c * c)).mul_add(rho, 1.0).sqrt();
+                let mut p: $t = 0.0;
+                let mut dp: $t = 0.0;
+                for j in (0..9).rev() {
+                    p = p.mul_add(rho, a[j]);
+                    dp = dp.mul_add(rho, ((j + 2) as $t) * a[j]);
+                }
+                let den = q * (1.0 + q);
+                // f · den and f' · den
+                let f_num = (-(p * rho)).mul_add(rho * den, qz.mul_add(den, -(c * rho * q)));
+                let slope = 0.5 * c * (1.0 + q) + dp * rho * den;
+                let df_num = (-2.0 * slope).mul_add(qx.mul_add(dx, qy * dy), dz * den);
+                // q = 0 (the conic's rim, where both blow up) gives NaN, as the two-divide form
+                // does: never a zero step that would pass for convergence
+                sel(den > 0.0, f_num / df_num, <$t>::NAN)
+            }
+
             /// Root of the sphere (or plane, c = 0) through the vertex z = 0 for the ray p + t d
             /// (|d| = 1), by the stable quadratic: returns (t, disc, q). Of the two roots
             /// q · (1/c) (`inv_c`, hoisted by the caller) and e / q, pbrt's rule picks the one on
@@ -327,11 +361,8 @@ macro_rules! soa_tracer {
                             let qy = t[l].mul_add(b.dy[l], b.oy[l]);
                             let qz = t[l].mul_add(b.dz[l], b.oz[l] - z0);
                             let rho = qx.mul_add(qx, qy * qy);
-                            let (sg, ds) = asph(c, kk, a, rho);
-                            let f = qz - sg;
-                            let df =
-                                (-2.0 * ds).mul_add(qx.mul_add(b.dx[l], qy * b.dy[l]), b.dz[l]);
-                            let stp = f / df;
+                            let stp =
+                                newton_step(c, kk, a, rho, qz, (qx, qy), b.dx[l], b.dy[l], b.dz[l]);
                             let done = converged[l] || b.status[l] != ALIVE;
                             t[l] = sel(done, t[l], t[l] - stp);
                             let conv = done || stp.abs() <= $tol;
