@@ -199,3 +199,62 @@ fn mismatched_or_bad_inputs_fail_clearly() {
     assert!(e.contains("views"), "{e}");
     assert!(PlanarImage::new(10, 10, 1, vec![0.0; 99]).is_err());
 }
+
+#[test]
+fn exact_decode_normalises_each_channel_by_its_own_white() {
+    // RGB raw over a one-channel white (every channel shares it) and over an RGB white with
+    // channel c = 2^c · white (each channel has its own): lf channel c must come out as
+    // (c + 1)·g and g / 2^c.
+    let t = Truth {
+        c0: [202.0, 202.0],
+        theta: 0.0,
+    };
+    let (raw, white) = images(&t);
+    let stack = |planes: [Vec<f32>; 3]| PlanarImage::new(SIZE, SIZE, 3, planes.concat()).unwrap();
+    let scaled = |img: &PlanarImage, s: f32| img.data.iter().map(|v| v * s).collect::<Vec<_>>();
+    let opts = DecodeOptions {
+        white_floor: 1e-6,
+        ..Default::default()
+    };
+    let cases = [
+        (
+            stack([scaled(&raw, 1.0), scaled(&raw, 2.0), scaled(&raw, 3.0)]),
+            white.clone(),
+            [1.0, 2.0, 3.0],
+        ),
+        (
+            stack([raw.data.clone(), raw.data.clone(), raw.data.clone()]),
+            stack([
+                scaled(&white, 1.0),
+                scaled(&white, 2.0),
+                scaled(&white, 4.0),
+            ]),
+            [1.0, 0.5, 0.25],
+        ),
+    ];
+    for (raw3, white_n, factor) in cases {
+        let (lf, dec) = decode_raw(&raw3, &white_n, &opts).unwrap();
+        assert_eq!(dec.mode(), ExtractionMode::Exact);
+        let (_, a0, b0) = check_mics(&dec, &t);
+        let mut worst: f64 = 0.0;
+        for (ch, f) in factor.iter().enumerate() {
+            for l in 0..9 {
+                for k in 0..9 {
+                    for j in 0..45 {
+                        for i in 0..45 {
+                            let want =
+                                f * g(a0 + i as i64, b0 + j as i64, k as f64 - 4.0, l as f64 - 4.0);
+                            let got = lf.get(ch, i, j, k, l) as f64;
+                            worst = worst.max((got - want).abs() / want.abs());
+                        }
+                    }
+                }
+            }
+        }
+        println!(
+            "{}-channel white: max relative error {worst:.2e}",
+            white_n.channels
+        );
+        assert!(worst < 1e-6, "{worst}");
+    }
+}

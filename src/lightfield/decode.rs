@@ -494,7 +494,10 @@ pub struct Decoder {
     width: usize,
     height: usize,
     white_channels: usize,
+    /// `1/max(white, floor)`, image order (interpolated modes; empty in the exact ones).
     inv_white: Vec<f32>,
+    /// `1/max(white, floor)` in light-field order, `(channel, l, k, j, i)` (exact modes; else empty).
+    inv_white_lf: Vec<f32>,
     n_i: usize,
     n_j: usize,
     n_views: usize,
@@ -630,20 +633,69 @@ impl Decoder {
         };
         let wmax = white.data.iter().cloned().fold(0.0f32, f32::max);
         let floor = opts.white_floor * wmax;
-        let inv_white = white.data.iter().map(|v| 1.0 / v.max(floor)).collect();
-        Ok(Self {
+        let inv_white: Vec<f32> = white.data.iter().map(|v| 1.0 / v.max(floor)).collect();
+        let mut dec = Self {
             grid,
             width: w,
             height: h,
             white_channels: white.channels,
             inv_white,
+            inv_white_lf: Vec::new(),
             n_i,
             n_j,
             n_views,
             a0,
             b0,
             mode,
-        })
+        };
+        if matches!(dec.mode, Mode::Exact(_) | Mode::ExactRegular { .. }) {
+            // the exact modes read 1/white in light-field order, sequentially beside the output
+            let bl = n_views * n_j * n_i;
+            let plane = w * h;
+            let mut lf = vec![0.0f32; bl * n_views * white.channels];
+            lf.par_chunks_mut(bl).enumerate().for_each(|(cl, block)| {
+                let (ch, l) = (cl / n_views, cl % n_views);
+                dec.gather_exact(&dec.inv_white[ch * plane..(ch + 1) * plane], l, block);
+            });
+            dec.inv_white_lf = lf;
+            dec.inv_white = Vec::new();
+        }
+        Ok(dec)
+    }
+
+    /// Exact extraction of view row `l` of one channel plane, without normalisation:
+    /// `block[(k·n_j + j)·n_i + i] = plane[MIC (i, j) + (k, l) − half]`.
+    fn gather_exact(&self, plane: &[f32], l: usize, block: &mut [f32]) {
+        let (ni, nj, nv, w) = (self.n_i, self.n_j, self.n_views, self.width);
+        let half = (nv - 1) / 2;
+        match &self.mode {
+            Mode::Exact(table) => {
+                for j in 0..nj {
+                    let tj = &table[j * ni..(j + 1) * ni];
+                    for k in 0..nv {
+                        let dst = &mut block[(k * nj + j) * ni..(k * nj + j + 1) * ni];
+                        for (d, &(mx, my)) in dst.iter_mut().zip(tj) {
+                            *d = plane[(my + l - half) * w + mx + k - half];
+                        }
+                    }
+                }
+            }
+            &Mode::ExactRegular { x0, y0, pitch } => {
+                let len = pitch * (ni - 1) + nv;
+                for j in 0..nj {
+                    let start = (y0 + pitch * j + l - half) * w + x0 - half;
+                    deinterleave_row(
+                        &plane[start..start + len],
+                        (pitch, nv),
+                        &mut block[j * ni..],
+                        nj * ni,
+                    );
+                }
+            }
+            Mode::Bilinear | Mode::Bicubic => {
+                unreachable!("gather_exact called in an interpolated mode")
+            }
+        }
     }
 
     /// The fitted lattice.
@@ -747,41 +799,15 @@ impl Decoder {
                 let ch = cl / nv;
                 let l = cl % nv;
                 match &self.mode {
-                    Mode::Exact(table) => {
-                        let rawp = &raw.data[ch * plane..(ch + 1) * plane];
+                    Mode::Exact(_) | Mode::ExactRegular { .. } => {
                         let wc = if self.white_channels == 1 { 0 } else { ch };
-                        let invw = &self.inv_white[wc * plane..(wc + 1) * plane];
-                        for j in 0..nj {
-                            let tj = &table[j * ni..(j + 1) * ni];
-                            for k in 0..nv {
-                                let dst = &mut block[(k * nj + j) * ni..(k * nj + j + 1) * ni];
-                                for (d, &(mx, my)) in dst.iter_mut().zip(tj) {
-                                    let idx = (my + l - half) * w + mx + k - half;
-                                    *d = rawp[idx] * invw[idx];
-                                }
-                            }
-                        }
-                    }
-                    &Mode::ExactRegular { x0, y0, pitch } => {
-                        let rawp = &raw.data[ch * plane..(ch + 1) * plane];
-                        let wc = if self.white_channels == 1 { 0 } else { ch };
-                        let invw = &self.inv_white[wc * plane..(wc + 1) * plane];
-                        let plane_len = nj * ni;
-                        let len = pitch * (ni - 1) + nv;
-                        for j in 0..nj {
-                            let start = (y0 + pitch * j + l - half) * w + x0 - half;
-                            let (r, q) = (&rawp[start..start + len], &invw[start..start + len]);
-                            for k in 0..nv {
-                                let dst = &mut block
-                                    [k * plane_len + j * ni..k * plane_len + (j + 1) * ni];
-                                let src = r[k..]
-                                    .iter()
-                                    .step_by(pitch)
-                                    .zip(q[k..].iter().step_by(pitch));
-                                for (d, (a, b)) in dst.iter_mut().zip(src) {
-                                    *d = a * b;
-                                }
-                            }
+                        let bl = nv * nj * ni;
+                        let weight = &self.inv_white_lf[(wc * nv + l) * bl..(wc * nv + l + 1) * bl];
+                        // gather, then normalise in a separate vectorised pass (the block is still
+                        // in cache): reading 1/white beside the strided raw loads ran slower
+                        self.gather_exact(&raw.data[ch * plane..(ch + 1) * plane], l, block);
+                        for (d, q) in block.iter_mut().zip(weight) {
+                            *d *= q;
                         }
                     }
                     mode => {
@@ -862,6 +888,21 @@ impl Decoder {
             ));
         }
         Ok(())
+    }
+}
+
+/// De-interleaves one raw row of regularly spaced MICs (`pitch` px apart, `nv` views each):
+/// `dst[k·plane_len + i] = raw[k + i·pitch]` for `k < nv` and every lens `i` in the row (their
+/// count follows from the row length). Scalar strided loads: LLVM does not gather them, and
+/// AVX clones of this loop measured the same.
+fn deinterleave_row(raw: &[f32], (pitch, nv): (usize, usize), dst: &mut [f32], plane_len: usize) {
+    let ni = (raw.len() - nv) / pitch + 1;
+    for k in 0..nv {
+        let r = &raw[k..k + (ni - 1) * pitch + 1];
+        let d = &mut dst[k * plane_len..k * plane_len + ni];
+        for i in 0..ni {
+            d[i] = r[i * pitch];
+        }
     }
 }
 
