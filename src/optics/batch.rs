@@ -159,22 +159,30 @@ macro_rules! soa_tracer {
                 (a & m) | (b & !m)
             }
 
-            /// Even-asphere sag and dsag/dρ (ρ = r²); NaN outside the domain.
+            /// The even-asphere polynomial over ρ²: p = Σ A_{2j+4} ρ^j and dp = Σ (j + 2) A_{2j+4} ρ^j
+            /// (so the sag's polynomial part is p ρ² and its ρ-derivative dp ρ).
             ///
             /// Horner over all nine coefficients, a fixed trip count: the loop unrolls and the lane
             /// loops around it vectorise (a per-surface trip count kept them scalar). The
             /// coefficients past the last non-zero one are zero, so `p` and `dp` stay exactly +0
             /// until then: the same bits as stopping there, for every finite ρ (an infinite or NaN
-            /// ρ gives NaN either way, through `q`).
+            /// ρ gives NaN either way, through the conic's `q`).
             #[inline(always)]
-            fn asph(c: $t, kk: $t, a: &[$t; 9], rho: $t) -> ($t, $t) {
-                let q = (-(kk * c * c)).mul_add(rho, 1.0).sqrt();
+            fn poly(a: &[$t; 9], rho: $t) -> ($t, $t) {
                 let mut p: $t = 0.0;
                 let mut dp: $t = 0.0;
                 for j in (0..9).rev() {
                     p = p.mul_add(rho, a[j]);
                     dp = dp.mul_add(rho, ((j + 2) as $t) * a[j]);
                 }
+                (p, dp)
+            }
+
+            /// Even-asphere sag and dsag/dρ (ρ = r²); NaN outside the domain.
+            #[inline(always)]
+            fn asph(c: $t, kk: $t, a: &[$t; 9], rho: $t) -> ($t, $t) {
+                let q = (-(kk * c * c)).mul_add(rho, 1.0).sqrt();
+                let (p, dp) = poly(a, rho);
                 // one divide for both 1/(1 + q) and 1/q
                 let inv = 1.0 / (q * (1.0 + q));
                 (
@@ -186,7 +194,8 @@ macro_rules! soa_tracer {
             /// Newton step f/f' for the sag equation f(t) = z(t) − sag(ρ(t)) at the point
             /// (qx, qy, qz) of the ray with direction d, with one divide: f and f' share the
             /// denominator q(1 + q) of [`asph`], so the step is the ratio of the two numerators
-            /// (f = z − cρ/(1 + q) − pρ², f' = d_z − 2 (q_x d_x + q_y d_y) (c/(2q) + p'ρ)).
+            /// (f = z − cρ/(1 + q) − pρ², f' = d_z − 2 (q_x d_x + q_y d_y) dsag/dρ with
+            /// dsag/dρ = c/(2q) + dp ρ; p and dp from [`poly`]).
             #[inline(always)]
             #[allow(clippy::too_many_arguments)]
             fn newton_step(
@@ -201,12 +210,7 @@ macro_rules! soa_tracer {
                 dz: $t,
             ) -> $t {
                 let q = (-(kk * c * c)).mul_add(rho, 1.0).sqrt();
-                let mut p: $t = 0.0;
-                let mut dp: $t = 0.0;
-                for j in (0..9).rev() {
-                    p = p.mul_add(rho, a[j]);
-                    dp = dp.mul_add(rho, ((j + 2) as $t) * a[j]);
-                }
+                let (p, dp) = poly(a, rho);
                 let den = q * (1.0 + q);
                 // f · den and f' · den
                 let f_num = (-(p * rho)).mul_add(rho * den, qz.mul_add(den, -(c * rho * q)));
