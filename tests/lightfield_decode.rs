@@ -1,7 +1,7 @@
 //! Decoding synthetic raw images with known MICs: a regular grid on pixel centres (exact
 //! extraction) and a grid rotated by 0.5° with a sub-pixel offset (interpolated extraction).
 use plenosim::lightfield::decode::{decode_raw, ExtractionMode};
-use plenosim::lightfield::{DecodeOptions, Decoder, Interpolation, PlanarImage};
+use plenosim::lightfield::{DecodeOptions, Decoder, Interpolation, LightField, PlanarImage};
 
 const PITCH: f64 = 9.0;
 const SIZE: usize = 405; // 45 × 45 microlens images
@@ -75,6 +75,25 @@ fn check_mics(dec: &Decoder, t: &Truth) -> (f64, i64, i64) {
     (worst, a0, b0)
 }
 
+/// Max relative error of channel `ch` of an exact 45 × 45 × 9 × 9 decode against `factor · g`,
+/// light-field lens (0, 0) being lattice lens (a0, b0).
+fn max_relative_error(lf: &LightField, ch: usize, (a0, b0): (i64, i64), factor: f64) -> f64 {
+    let mut worst: f64 = 0.0;
+    for l in 0..9 {
+        for k in 0..9 {
+            for j in 0..45 {
+                for i in 0..45 {
+                    let want =
+                        factor * g(a0 + i as i64, b0 + j as i64, k as f64 - 4.0, l as f64 - 4.0);
+                    let got = lf.get(ch, i, j, k, l) as f64;
+                    worst = worst.max((got - want).abs() / want.abs());
+                }
+            }
+        }
+    }
+    worst
+}
+
 #[test]
 fn regular_grid_on_pixel_centres_decodes_exactly() {
     let t = Truth {
@@ -94,18 +113,7 @@ fn regular_grid_on_pixel_centres_decodes_exactly() {
     let (mic_err, a0, b0) = check_mics(&dec, &t);
     println!("regular grid: max MIC error {mic_err:.2e} px");
     assert!(mic_err < 0.01, "{mic_err}");
-    let mut worst: f64 = 0.0;
-    for l in 0..9 {
-        for k in 0..9 {
-            for j in 0..45 {
-                for i in 0..45 {
-                    let want = g(a0 + i as i64, b0 + j as i64, k as f64 - 4.0, l as f64 - 4.0);
-                    let got = lf.get(0, i, j, k, l) as f64;
-                    worst = worst.max((got - want).abs() / want.abs());
-                }
-            }
-        }
-    }
+    let worst = max_relative_error(&lf, 0, (a0, b0), 1.0);
     println!("regular grid: max relative light-field error {worst:.2e}");
     assert!(worst < 1e-6, "{worst}"); // only f32 rounding of (white·g)·(1/white)
 }
@@ -236,21 +244,11 @@ fn exact_decode_normalises_each_channel_by_its_own_white() {
         let (lf, dec) = decode_raw(&raw3, &white_n, &opts).unwrap();
         assert_eq!(dec.mode(), ExtractionMode::Exact);
         let (_, a0, b0) = check_mics(&dec, &t);
-        let mut worst: f64 = 0.0;
-        for (ch, f) in factor.iter().enumerate() {
-            for l in 0..9 {
-                for k in 0..9 {
-                    for j in 0..45 {
-                        for i in 0..45 {
-                            let want =
-                                f * g(a0 + i as i64, b0 + j as i64, k as f64 - 4.0, l as f64 - 4.0);
-                            let got = lf.get(ch, i, j, k, l) as f64;
-                            worst = worst.max((got - want).abs() / want.abs());
-                        }
-                    }
-                }
-            }
-        }
+        let worst = factor
+            .iter()
+            .enumerate()
+            .map(|(ch, &f)| max_relative_error(&lf, ch, (a0, b0), f))
+            .fold(0.0, f64::max);
         println!(
             "{}-channel white: max relative error {worst:.2e}",
             white_n.channels
