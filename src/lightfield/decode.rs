@@ -494,10 +494,8 @@ pub struct Decoder {
     width: usize,
     height: usize,
     white_channels: usize,
-    /// `1/max(white, floor)`, image order (interpolated modes; empty in the exact ones).
+    /// `1/max(white, floor)`, image order (planar, `white_channels` planes).
     inv_white: Vec<f32>,
-    /// `1/max(white, floor)` in light-field order, `(channel, l, k, j, i)` (exact modes; else empty).
-    inv_white_lf: Vec<f32>,
     n_i: usize,
     n_j: usize,
     n_views: usize,
@@ -634,38 +632,25 @@ impl Decoder {
         let wmax = white.data.iter().cloned().fold(0.0f32, f32::max);
         let floor = opts.white_floor * wmax;
         let inv_white: Vec<f32> = white.data.iter().map(|v| 1.0 / v.max(floor)).collect();
-        let mut dec = Self {
+        Ok(Self {
             grid,
             width: w,
             height: h,
             white_channels: white.channels,
             inv_white,
-            inv_white_lf: Vec::new(),
             n_i,
             n_j,
             n_views,
             a0,
             b0,
             mode,
-        };
-        if matches!(dec.mode, Mode::Exact(_) | Mode::ExactRegular { .. }) {
-            // the exact modes read 1/white in light-field order, sequentially beside the output
-            let bl = n_views * n_j * n_i;
-            let plane = w * h;
-            let mut lf = vec![0.0f32; bl * n_views * white.channels];
-            lf.par_chunks_mut(bl).enumerate().for_each(|(cl, block)| {
-                let (ch, l) = (cl / n_views, cl % n_views);
-                dec.gather_exact(&dec.inv_white[ch * plane..(ch + 1) * plane], l, block);
-            });
-            dec.inv_white_lf = lf;
-            dec.inv_white = Vec::new();
-        }
-        Ok(dec)
+        })
     }
 
-    /// Exact extraction of view row `l` of one channel plane, without normalisation:
-    /// `block[(k·n_j + j)·n_i + i] = plane[MIC (i, j) + (k, l) − half]`.
-    fn gather_exact(&self, plane: &[f32], l: usize, block: &mut [f32]) {
+    /// Exact extraction of view row `l` of one channel plane, normalised by the white plane
+    /// `inv_white` (same image order): `block[(k·n_j + j)·n_i + i] = (plane · inv_white)[p]` at
+    /// `p = MIC (i, j) + (k, l) − half`. Returns whether some sample is not finite.
+    fn gather_exact(&self, plane: &[f32], inv_white: &[f32], l: usize, block: &mut [f32]) -> bool {
         let (ni, nj, nv, w) = (self.n_i, self.n_j, self.n_views, self.width);
         let half = (nv - 1) / 2;
         match &self.mode {
@@ -675,22 +660,32 @@ impl Decoder {
                     for k in 0..nv {
                         let dst = &mut block[(k * nj + j) * ni..(k * nj + j + 1) * ni];
                         for (d, &(mx, my)) in dst.iter_mut().zip(tj) {
-                            *d = plane[(my + l - half) * w + mx + k - half];
+                            let p = (my + l - half) * w + mx + k - half;
+                            *d = plane[p] * inv_white[p];
                         }
                     }
                 }
+                any_non_finite(block)
             }
             &Mode::ExactRegular { x0, y0, pitch } => {
                 let len = pitch * (ni - 1) + nv;
+                // normalise the row's span sequentially (vectorised), then de-interleave it
+                // from L1: this reads 1/white once, in image order
+                let mut row = vec![0.0f32; len];
+                let mut bad = false;
                 for j in 0..nj {
                     let start = (y0 + pitch * j + l - half) * w + x0 - half;
-                    deinterleave_row(
-                        &plane[start..start + len],
-                        (pitch, nv),
-                        &mut block[j * ni..],
-                        nj * ni,
-                    );
+                    let span = start..start + len;
+                    multiply_into(&mut row, &plane[span.clone()], &inv_white[span]);
+                    deinterleave_row(&row, (pitch, nv), &mut block[j * ni..], nj * ni);
+                    // test the de-interleaved runs while they are in L1 (gap pixels between
+                    // MICs may hold anything: only samples are tested)
+                    for k in 0..nv {
+                        let run = &block[k * nj * ni + j * ni..k * nj * ni + (j + 1) * ni];
+                        bad |= any_non_finite(run);
+                    }
                 }
+                bad
             }
             Mode::Bilinear | Mode::Bicubic => {
                 unreachable!("gather_exact called in an interpolated mode")
@@ -774,8 +769,8 @@ impl Decoder {
         let out = lf.data_mut();
         let (s, c) = self.grid.rotation_rad.sin_cos();
         let (u, v) = self.grid.basis();
-        // Interpolated modes read a white-normalised copy (one sequential pass), the exact mode
-        // normalises on the fly.
+        // Interpolated modes read a white-normalised copy (one sequential pass), the exact modes
+        // normalise each row on the fly.
         let norm: Vec<f32> = if matches!(self.mode, Mode::Exact(_) | Mode::ExactRegular { .. }) {
             Vec::new()
         } else {
@@ -798,17 +793,15 @@ impl Decoder {
             .filter_map(|(cl, block)| {
                 let ch = cl / nv;
                 let l = cl % nv;
-                match &self.mode {
+                let any_bad = match &self.mode {
                     Mode::Exact(_) | Mode::ExactRegular { .. } => {
                         let wc = if self.white_channels == 1 { 0 } else { ch };
-                        let bl = nv * nj * ni;
-                        let weight = &self.inv_white_lf[(wc * nv + l) * bl..(wc * nv + l + 1) * bl];
-                        // gather, then normalise in a separate vectorised pass (the block is still
-                        // in cache): reading 1/white beside the strided raw loads ran slower
-                        self.gather_exact(&raw.data[ch * plane..(ch + 1) * plane], l, block);
-                        for (d, q) in block.iter_mut().zip(weight) {
-                            *d *= q;
-                        }
+                        self.gather_exact(
+                            &raw.data[ch * plane..(ch + 1) * plane],
+                            &self.inv_white[wc * plane..(wc + 1) * plane],
+                            l,
+                            block,
+                        )
                     }
                     mode => {
                         let img = &norm[ch * plane..(ch + 1) * plane];
@@ -859,13 +852,10 @@ impl Decoder {
                                 }
                             }
                         }
+                        any_non_finite(block)
                     }
-                }
+                };
                 // Non-finite raw samples propagate into the block; locate the first one (slow path only).
-                // Branch-free exponent test (vectorises); locate only if something is non-finite.
-                let any_bad = block
-                    .iter()
-                    .fold(false, |a, v| a | (v.to_bits() & 0x7f80_0000 == 0x7f80_0000));
                 if !any_bad {
                     return None;
                 }
@@ -904,6 +894,29 @@ fn deinterleave_row(raw: &[f32], (pitch, nv): (usize, usize), dst: &mut [f32], p
             d[i] = r[i * pitch];
         }
     }
+}
+
+/// `dst = a · b` element-wise; cloned for AVX2 / AVX-512 (the crate's baseline is SSE2), which
+/// measured faster here on a memory-bound row pass.
+#[multiversion::multiversion(targets(
+    "x86_64+avx512f+avx512vl+avx512dq+avx2+fma",
+    "x86_64+avx2+fma"
+))]
+fn multiply_into(dst: &mut [f32], a: &[f32], b: &[f32]) {
+    for ((d, x), y) in dst.iter_mut().zip(a).zip(b) {
+        *d = x * y;
+    }
+}
+
+/// Whether some value is NaN or infinite: a branch-free exponent test that vectorises (cloned
+/// like [`multiply_into`]).
+#[multiversion::multiversion(targets(
+    "x86_64+avx512f+avx512vl+avx512dq+avx2+fma",
+    "x86_64+avx2+fma"
+))]
+fn any_non_finite(v: &[f32]) -> bool {
+    v.iter()
+        .fold(false, |a, x| a | (x.to_bits() & 0x7f80_0000 == 0x7f80_0000))
 }
 
 /// `floor` without a libm call (the baseline x86-64 target has no SSE4.1 `roundsd`).
