@@ -357,6 +357,9 @@ macro_rules! soa_tracer {
                         t[l] = sel(ok, tt, 0.0);
                     }
                     let mut converged = [false; BLOCK];
+                    // |previous step| per lane, for the a-posteriori estimate below (0 before the
+                    // first step: no estimate yet)
+                    let mut prev = [0.0 as $t; BLOCK];
                     for _ in 0..lens.max_iterations {
                         // a count, not `all &= conv`: an integer sum reduction vectorises
                         let mut n_conv = 0usize;
@@ -369,7 +372,15 @@ macro_rules! soa_tracer {
                                 newton_step(c, kk, a, rho, qz, (qx, qy), b.dx[l], b.dy[l], b.dz[l]);
                             let done = converged[l] || b.status[l] != ALIVE;
                             t[l] = sel(done, t[l], t[l] - stp);
-                            let conv = done || stp.abs() <= $tol;
+                            // Converged once the step is within the tolerance, or once Newton's
+                            // quadratic rate (e' ≈ K e², K ≈ s / s_prev²) predicts the next step
+                            // within it: |s|³ ≤ tol · s_prev². A linear rate (a double root at
+                            // grazing incidence) only passes when the steps are ~tol already.
+                            let s_abs = stp.abs();
+                            let conv = done
+                                || s_abs <= $tol
+                                || s_abs * s_abs * s_abs <= $tol * prev[l] * prev[l];
+                            prev[l] = s_abs;
                             converged[l] = conv;
                             n_conv += conv as usize;
                         }
