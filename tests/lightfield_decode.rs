@@ -256,3 +256,39 @@ fn exact_decode_normalises_each_channel_by_its_own_white() {
         assert!(worst < 1e-6, "{worst}");
     }
 }
+
+#[test]
+fn exact_decode_flags_non_finite_samples_only() {
+    // 7 views on a 9 px pitch: a 2 px gap between microlens images that the light field never reads
+    let t = Truth {
+        c0: [202.0, 202.0],
+        theta: 0.0,
+    };
+    let (raw, white) = images(&t);
+    let opts = DecodeOptions {
+        views: Some(7),
+        ..Default::default()
+    };
+    let dec = Decoder::from_white(&white, &opts).unwrap();
+    assert_eq!(dec.mode(), ExtractionMode::Exact);
+    let (i, j) = (5, 7);
+    let mic = dec.mic_px(i, j);
+    let (x, y) = (mic[0].round() as usize, mic[1].round() as usize);
+    let with_nan = |x: usize, y: usize| {
+        let mut r = raw.clone();
+        r.data[y * SIZE + x] = f32::NAN;
+        r
+    };
+    // in the gap, 4 px right of the MIC: not a sample
+    let lf = dec.decode(&with_nan(x + 4, y)).unwrap();
+    assert!(lf.data().iter().all(|v| v.is_finite()));
+    // 3 px right, 2 px up: view (k, l) = (3 + 3, −2 + 3) of lens (i, j)
+    let Err(e) = dec.decode(&with_nan(x + 3, y - 2)) else {
+        panic!("a NaN sample decoded without an error");
+    };
+    let e = e.to_string();
+    assert!(
+        e.contains("(i, j, k, l) = (5, 7, 6, 1), channel 0 is not finite"),
+        "{e}"
+    );
+}
