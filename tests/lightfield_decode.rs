@@ -13,6 +13,13 @@ struct Truth {
 }
 
 impl Truth {
+    /// The grid on pixel centres: MIC (0, 0) at pixel (202, 202), no rotation.
+    fn regular() -> Self {
+        Self {
+            c0: [202.0, 202.0],
+            theta: 0.0,
+        }
+    }
     fn centre(&self, a: i64, b: i64) -> [f64; 2] {
         let (s, c) = self.theta.sin_cos();
         let (x, y) = (a as f64 * PITCH, b as f64 * PITCH);
@@ -96,10 +103,7 @@ fn max_relative_error(lf: &LightField, ch: usize, (a0, b0): (i64, i64), factor: 
 
 #[test]
 fn regular_grid_on_pixel_centres_decodes_exactly() {
-    let t = Truth {
-        c0: [202.0, 202.0],
-        theta: 0.0,
-    };
+    let t = Truth::regular();
     let (raw, white) = images(&t);
     let (lf, dec) = decode_raw(&raw, &white, &DecodeOptions::default()).unwrap();
     let g_ = dec.grid();
@@ -167,10 +171,7 @@ fn rotated_grid_recovers_mics_and_light_field_to_interpolation_accuracy() {
 
 #[test]
 fn mismatched_or_bad_inputs_fail_clearly() {
-    let t = Truth {
-        c0: [202.0, 202.0],
-        theta: 0.0,
-    };
+    let t = Truth::regular();
     let (raw, white) = images(&t);
     let small = PlanarImage::new(200, 200, 1, vec![0.5; 40_000]).unwrap();
     let e = decode_raw(&small, &white, &DecodeOptions::default())
@@ -213,10 +214,7 @@ fn exact_decode_normalises_each_channel_by_its_own_white() {
     // RGB raw over a one-channel white (every channel shares it) and over an RGB white with
     // channel c = 2^c · white (each channel has its own): lf channel c must come out as
     // (c + 1)·g and g / 2^c.
-    let t = Truth {
-        c0: [202.0, 202.0],
-        theta: 0.0,
-    };
+    let t = Truth::regular();
     let (raw, white) = images(&t);
     let stack = |planes: [Vec<f32>; 3]| PlanarImage::new(SIZE, SIZE, 3, planes.concat()).unwrap();
     let scaled = |img: &PlanarImage, s: f32| img.data.iter().map(|v| v * s).collect::<Vec<_>>();
@@ -260,10 +258,7 @@ fn exact_decode_normalises_each_channel_by_its_own_white() {
 #[test]
 fn exact_decode_flags_non_finite_samples_only() {
     // 7 views on a 9 px pitch: a 2 px gap between microlens images that the light field never reads
-    let t = Truth {
-        c0: [202.0, 202.0],
-        theta: 0.0,
-    };
+    let t = Truth::regular();
     let (raw, white) = images(&t);
     let opts = DecodeOptions {
         views: Some(7),
