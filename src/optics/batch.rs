@@ -376,10 +376,12 @@ macro_rules! soa_tracer {
                             // quadratic rate (e' ≈ K e², K ≈ s / s_prev²) predicts the next step
                             // within it: |s|³ ≤ tol · s_prev². A linear rate (a double root at
                             // grazing incidence) only passes when the steps are ~tol already.
+                            // s_prev is capped at 1 mm: past that the estimate means nothing, and
+                            // a diverging step's square would overflow to ∞ and pass anything.
                             let s_abs = stp.abs();
-                            let conv = done
-                                || s_abs <= $tol
-                                || s_abs * s_abs * s_abs <= $tol * prev[l] * prev[l];
+                            let p = prev[l].min(1.0);
+                            let conv =
+                                done || s_abs <= $tol || s_abs * s_abs * s_abs <= $tol * p * p;
                             prev[l] = s_abs;
                             converged[l] = conv;
                             n_conv += conv as usize;
