@@ -631,7 +631,7 @@ impl Decoder {
         };
         let wmax = white.data.iter().cloned().fold(0.0f32, f32::max);
         let floor = opts.white_floor * wmax;
-        let inv_white: Vec<f32> = white.data.iter().map(|v| 1.0 / v.max(floor)).collect();
+        let inv_white = white.data.iter().map(|v| 1.0 / v.max(floor)).collect();
         Ok(Self {
             grid,
             width: w,
@@ -781,9 +781,7 @@ impl Decoder {
                 let y = row % h;
                 let src = &raw.data[row * w..(row + 1) * w];
                 let iw = &self.inv_white[(wc * h + y) * w..(wc * h + y + 1) * w];
-                for ((d, r), q) in dst.iter_mut().zip(src).zip(iw) {
-                    *d = r * q;
-                }
+                multiply_into(dst, src, iw);
             });
             nrm
         };
