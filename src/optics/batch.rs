@@ -178,22 +178,10 @@ macro_rules! soa_tracer {
                 (p, dp)
             }
 
-            /// Even-asphere sag and dsag/dρ (ρ = r²); NaN outside the domain.
-            #[inline(always)]
-            fn asph(c: $t, kk: $t, a: &[$t; 9], rho: $t) -> ($t, $t) {
-                let q = (-(kk * c * c)).mul_add(rho, 1.0).sqrt();
-                let (p, dp) = poly(a, rho);
-                // one divide for both 1/(1 + q) and 1/q
-                let inv = 1.0 / (q * (1.0 + q));
-                (
-                    (p * rho).mul_add(rho, c * rho * (q * inv)),
-                    dp.mul_add(rho, 0.5 * c * ((1.0 + q) * inv)),
-                )
-            }
-
             /// Newton step f/f' for the sag equation f(t) = z(t) − sag(ρ(t)) at the point
-            /// (qx, qy, qz) of the ray with direction d, with one divide: f and f' share the
-            /// denominator q(1 + q) of [`asph`], so the step is the ratio of the two numerators
+            /// (qx, qy, qz) of the ray with direction d, with one divide: with
+            /// q = √(1 − (k + 1) c² ρ) the sag is cρ/(1 + q) + pρ², so f and f' share the
+            /// denominator q(1 + q) and the step is the ratio of the two numerators
             /// (f = z − cρ/(1 + q) − pρ², f' = d_z − 2 (q_x d_x + q_y d_y) dsag/dρ with
             /// dsag/dρ = c/(2q) + dp ρ; p and dp from [`poly`]).
             #[inline(always)]
@@ -242,18 +230,24 @@ macro_rules! soa_tracer {
                 (if closer { ta.min(tb) } else { ta.max(tb) }, disc, q)
             }
 
-            /// Vector Snell at unit normal n (either orientation) for unit direction d and
-            /// `eta` = n_before / n_after: the refracted direction and k = cos²θt (k < 0: total
-            /// internal reflection; the direction is then meaningless).
+            /// Vector Snell at the normal n = N / |N| (either orientation) for unit direction d
+            /// and `eta` = n_before / n_after, given N and `inv_m` = 1 / |N|² (1 for a unit
+            /// normal: the products by it then fold away). Returns the refracted direction and
+            /// k = cos²θt (k < 0: total internal reflection; the direction is then meaningless).
+            ///
+            /// With w = N · d, cos θi = w / |N| and the refracted direction is η d + g n with
+            /// g = −η cos θi ± √k; written as η d + g' N with g' = −η w / |N|² ± √(k / |N|²), so
+            /// a normal that is not unit costs one divide and no extra square root.
             #[inline(always)]
             fn snell(
                 (dx, dy, dz): ($t, $t, $t),
                 (nx, ny, nz): ($t, $t, $t),
+                inv_m: $t,
                 eta: $t,
             ) -> (($t, $t, $t), $t) {
-                let cos = nx.mul_add(dx, ny.mul_add(dy, nz * dz));
-                let k = (-(eta * eta)).mul_add((-cos).mul_add(cos, 1.0), 1.0);
-                let g = (-eta).mul_add(cos, k.max(0.0).sqrt().copysign(cos));
+                let w = nx.mul_add(dx, ny.mul_add(dy, nz * dz));
+                let k = (-(eta * eta)).mul_add((-w).mul_add(w * inv_m, 1.0), 1.0);
+                let g = (-eta * w).mul_add(inv_m, (k.max(0.0) * inv_m).sqrt().copysign(w));
                 (
                     (
                         g.mul_add(nx, eta * dx),
@@ -307,7 +301,7 @@ macro_rules! soa_tracer {
                     let (hx, hy, hz) = (b.ox[l], b.oy[l], hz_rel[l]);
                     let (dx, dy, dz) = (b.dx[l], b.dy[l], b.dz[l]);
                     let n = (-c * hx, -c * hy, (-c).mul_add(hz, 1.0));
-                    let (d, k) = snell((dx, dy, dz), n, eta);
+                    let (d, k) = snell((dx, dy, dz), n, 1.0, eta);
                     (b.dx[l], b.dy[l], b.dz[l]) = d;
                     let st = b.status[l];
                     b.status[l] = selu(st == ALIVE && k < 0.0, ct, st);
@@ -402,10 +396,15 @@ macro_rules! soa_tracer {
                         let hz = tl.mul_add(dz, b.oz[l] - z0);
                         let r2 = hx.mul_add(hx, hy * hy);
                         let inside = r2 <= sd2;
-                        let (_, ds) = asph(c, kk, a, r2);
-                        let (nx, ny) = (-2.0 * hx * ds, -2.0 * hy * ds);
-                        let inv = 1.0 / nx.mul_add(nx, ny.mul_add(ny, 1.0)).sqrt();
-                        let ((rx, ry, rz), k) = snell((dx, dy, dz), (nx * inv, ny * inv, inv), eta);
+                        // Normal (−2x s', −2y s', 1) with s' = dsag/dρ = c/(2q) + dp ρ, scaled by
+                        // q > 0 to N = (−x u, −y u, q), u = c + 2 q dp ρ: no divide for s', and
+                        // Snell normalises N with the one divide 1/|N|².
+                        let q = (-(kk * c * c)).mul_add(r2, 1.0).sqrt();
+                        let (_, dp) = poly(a, r2);
+                        let u = (2.0 * dp * r2).mul_add(q, c);
+                        let (nx, ny) = (-hx * u, -hy * u);
+                        let inv_m = 1.0 / nx.mul_add(nx, ny.mul_add(ny, q * q));
+                        let ((rx, ry, rz), k) = snell((dx, dy, dz), (nx, ny, q), inv_m, eta);
                         let tir = refract && k < 0.0;
                         b.ox[l] = hx;
                         b.oy[l] = hy;
