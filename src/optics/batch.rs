@@ -373,10 +373,9 @@ macro_rules! soa_tracer {
                             // s_prev is capped at 1 mm: past that the estimate means nothing, and
                             // a diverging step's square would overflow to ∞ and pass anything.
                             let s_abs = stp.abs();
-                            let p = prev[l].min(1.0);
+                            let p = std::mem::replace(&mut prev[l], s_abs).min(1.0);
                             let conv =
                                 done || s_abs <= $tol || s_abs * s_abs * s_abs <= $tol * p * p;
-                            prev[l] = s_abs;
                             converged[l] = conv;
                             n_conv += conv as usize;
                         }
