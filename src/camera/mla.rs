@@ -257,10 +257,15 @@ impl Mla {
                 .then_some((i as u32, j as u32))
         };
         match self.lattice {
-            Lattice::Rectangular => candidate(
-                (lx / self.d_ml_mm + cx).round(),
-                (cy - ly / self.d_ml_mm).round(),
-            ),
+            // by the reciprocal of the pitch: the vectorised ray generation repeats this
+            // bit for bit and a divide per lane costs it more than the rest of the lookup
+            Lattice::Rectangular => {
+                let inv_pitch = 1.0 / self.d_ml_mm;
+                candidate(
+                    (lx * inv_pitch + cx).round(),
+                    (cy - ly * inv_pitch).round(),
+                )
+            }
             Lattice::Hexagonal => {
                 let row_h = self.d_ml_mm * 3f64.sqrt() / 2.0;
                 let j0 = (cy - ly / row_h).floor();

@@ -229,8 +229,10 @@ impl RayGenerator<'_> {
         let mla = placed.mla;
         let (i, j) = match &self.tilt {
             None => {
-                let k = self.mic_k;
-                mla.nearest(p.x / k, p.y / k)
+                // a product by the reciprocal, as the vectorised path takes it (a divide per lane
+                // there costs more than the rest of the lattice lookup)
+                let inv_k = 1.0 / self.mic_k;
+                mla.nearest(p.x * inv_k, p.y * inv_k)
             }
             Some(f) => {
                 // Invert the MIC projection in the local frame, where the sensor is tilted: the chief
@@ -274,7 +276,7 @@ impl RayGenerator<'_> {
                 let b = DVec3::new(centre.x + local.x, centre.y + local.y, placed.back_z_mm);
                 let v = b - p;
                 let r2 = v.length_squared();
-                let w = v / r2.sqrt();
+                let w = v * (1.0 / r2.sqrt());
                 let weight = area * cos_sensor(w) * w.z / r2;
                 // Flat back face: air → glass.
                 let w_in = refract(w, DVec3::Z, 1.0 / mla.n).ok_or(SampleLoss::MlaTir)?;
@@ -290,7 +292,7 @@ impl RayGenerator<'_> {
                 // The ray runs toward −z from inside the sphere: the exit point is the far root.
                 let t = -bq + disc.sqrt();
                 let hit = b + t * w_in;
-                let normal = (hit - c3) / radius;
+                let normal = (hit - c3) * (1.0 / radius);
                 let w_out = refract(w_in, normal, mla.n).ok_or(SampleLoss::MlaTir)?;
                 Ok((
                     Ray {
@@ -404,7 +406,7 @@ impl RayGenerator<'_> {
             return None;
         }
         Some(RectStep {
-            mic_k: self.mic_k,
+            inv_mic_k: 1.0 / self.mic_k,
             sensor_z: self.camera.sensor_z_mm,
             offset: (m.offset_mm[0], m.offset_mm[1]),
             lattice_rot: if m.rotation_rad == 0.0 {
@@ -419,11 +421,13 @@ impl RayGenerator<'_> {
                 0.5 * (f64::from(m.count_y) - 1.0),
             ),
             d_ml: m.d_ml_mm,
+            inv_d_ml: 1.0 / m.d_ml_mm,
             diameter: m.diameter_mm,
             area: m.diameter_mm * m.diameter_mm,
             back_z: placed.back_z_mm,
             sphere_centre_z: placed.front_z_mm + m.front_radius_mm(),
             radius: m.front_radius_mm(),
+            inv_radius: 1.0 / m.front_radius_mm(),
             n: m.n,
             eta_in: 1.0 / m.n,
             thin_z: placed.front_z_mm + m.thickness_mm * (1.0 - 1.0 / m.n),
@@ -441,7 +445,8 @@ impl RayGenerator<'_> {
 /// [`Mla::centre_mm`]: super::mla::Mla::centre_mm
 #[derive(Debug, Clone, Copy)]
 struct RectStep {
-    mic_k: f64,
+    /// 1 / the MIC scale (the scalar path multiplies by the same reciprocal).
+    inv_mic_k: f64,
     sensor_z: f64,
     offset: (f64, f64),
     /// (sin, cos) of the lattice rotation as `Mla` takes it (exactly (0, 1) when unrotated).
@@ -451,11 +456,15 @@ struct RectStep {
     count: (f64, f64),
     centre_index: (f64, f64),
     d_ml: f64,
+    /// 1 / d_ml, as [`Mla::nearest`](super::mla::Mla::nearest) takes it.
+    inv_d_ml: f64,
     diameter: f64,
     area: f64,
     back_z: f64,
     sphere_centre_z: f64,
     radius: f64,
+    /// 1 / radius (the thick microlens's front normal).
+    inv_radius: f64,
     n: f64,
     eta_in: f64,
     thin_z: f64,
@@ -500,11 +509,11 @@ fn rect_lane<const THICK: bool>(
     let pz = s.sensor_z;
     // Mla::nearest(p / k)
     let (ls, lc) = s.lattice_rot;
-    let (dx, dy) = (px / s.mic_k - s.offset.0, py / s.mic_k - s.offset.1);
+    let (dx, dy) = (px * s.inv_mic_k - s.offset.0, py * s.inv_mic_k - s.offset.1);
     let (lx, ly) = (lc * dx + ls * dy, -ls * dx + lc * dy);
     let (cxi, cyi) = s.centre_index;
-    let i = (lx / s.d_ml + cxi).round();
-    let j = (cyi - ly / s.d_ml).round();
+    let i = (lx * s.inv_d_ml + cxi).round();
+    let j = (cyi - ly * s.inv_d_ml).round();
     let found = i >= 0.0 && j >= 0.0 && i < s.count.0 && j < s.count.1;
     let (i, j) = (sel(found, i, 0.0), sel(found, j, 0.0));
     // Mla::centre_mm(i, j)
@@ -522,7 +531,12 @@ fn rect_lane<const THICK: bool>(
     let (vx, vy, vz) = (bx - px, by - py, bz - pz);
     let r2 = vx * vx + vy * vy + vz * vz;
     let len = r2.sqrt();
-    let (wx, wy, wz) = (vx / len, vy / len, vz / len);
+    let (wx, wy, wz) = if THICK {
+        let inv_len = 1.0 / len;
+        (vx * inv_len, vy * inv_len, vz * inv_len)
+    } else {
+        (vx / len, vy / len, vz / len)
+    };
     let weight = s.area * wz * wz / r2;
     if THICK {
         let (w1, tir1) = refract_lane((wx, wy, wz), (0.0, 0.0, 1.0), s.eta_in);
@@ -533,9 +547,9 @@ fn rect_lane<const THICK: bool>(
         let t = -bq + sel(missed, 0.0, disc).sqrt();
         let (hx, hy, hz) = (bx + t * w1.0, by + t * w1.1, bz + t * w1.2);
         let normal = (
-            (hx - cx) / s.radius,
-            (hy - cy) / s.radius,
-            (hz - s.sphere_centre_z) / s.radius,
+            (hx - cx) * s.inv_radius,
+            (hy - cy) * s.inv_radius,
+            (hz - s.sphere_centre_z) * s.inv_radius,
         );
         let (w2, tir2) = refract_lane(w1, normal, s.n);
         let status = if !found || (!tir1 && missed) {
