@@ -261,10 +261,7 @@ impl Mla {
             // bit for bit and a divide per lane costs it more than the rest of the lookup
             Lattice::Rectangular => {
                 let inv_pitch = 1.0 / self.d_ml_mm;
-                candidate(
-                    (lx * inv_pitch + cx).round(),
-                    (cy - ly * inv_pitch).round(),
-                )
+                candidate((lx * inv_pitch + cx).round(), (cy - ly * inv_pitch).round())
             }
             Lattice::Hexagonal => {
                 let row_h = self.d_ml_mm * 3f64.sqrt() / 2.0;
