@@ -232,7 +232,8 @@ macro_rules! soa_tracer {
 
             /// Vector Snell at the normal n = N / |N| (either orientation) for unit direction d
             /// and `eta` = n_before / n_after, given N and `inv_m` = 1 / |N|² (1 for a unit
-            /// normal: the products by it then fold away). Returns the refracted direction and
+            /// normal: the products by it then fold away and the spheres' arithmetic is the same,
+            /// fused multiply-adds included, as with no `inv_m`). Returns the refracted direction and
             /// k = cos²θt (k < 0: total internal reflection; the direction is then meaningless).
             ///
             /// With w = N · d, cos θi = w / |N| and the refracted direction is η d + g n with
@@ -247,7 +248,7 @@ macro_rules! soa_tracer {
             ) -> (($t, $t, $t), $t) {
                 let w = nx.mul_add(dx, ny.mul_add(dy, nz * dz));
                 let k = (-(eta * eta)).mul_add((-w).mul_add(w * inv_m, 1.0), 1.0);
-                let g = (-eta * w).mul_add(inv_m, (k.max(0.0) * inv_m).sqrt().copysign(w));
+                let g = (-eta).mul_add(w * inv_m, (k.max(0.0) * inv_m).sqrt().copysign(w));
                 (
                     (
                         g.mul_add(nx, eta * dx),
