@@ -38,8 +38,10 @@ pub enum SampleLoss {
 #[derive(Debug, Clone, Copy)]
 pub struct RayGenerator<'a> {
     camera: &'a Camera,
-    /// MIC magnification 1 + f_m / (d − X) ([`mic_magnification`]); 1 without an MLA.
-    mic_k: f64,
+    /// 1 / the MIC magnification 1 + f_m / (d − X) ([`mic_magnification`]); 1 without an MLA.
+    /// Both microlens paths multiply by it (a divide per sample costs more than the rest of
+    /// the lattice lookup).
+    inv_mic_k: f64,
     /// sin, cos of the lattice rotation.
     rot: (f64, f64),
     /// The array's tilt, `None` when it is parallel to the sensor.
@@ -95,7 +97,7 @@ impl<'a> RayGenerator<'a> {
         });
         let mut generator = Self {
             camera,
-            mic_k: mic_magnification(camera).unwrap_or(1.0),
+            inv_mic_k: 1.0 / mic_magnification(camera).unwrap_or(1.0),
             rot,
             tilt,
             rect: None,
@@ -229,9 +231,7 @@ impl RayGenerator<'_> {
         let mla = placed.mla;
         let (i, j) = match &self.tilt {
             None => {
-                // a product by the reciprocal, as the vectorised path takes it (a divide per lane
-                // there costs more than the rest of the lattice lookup)
-                let inv_k = 1.0 / self.mic_k;
+                let inv_k = self.inv_mic_k;
                 mla.nearest(p.x * inv_k, p.y * inv_k)
             }
             Some(f) => {
@@ -406,7 +406,7 @@ impl RayGenerator<'_> {
             return None;
         }
         Some(RectStep {
-            inv_mic_k: 1.0 / self.mic_k,
+            inv_mic_k: self.inv_mic_k,
             sensor_z: self.camera.sensor_z_mm,
             offset: (m.offset_mm[0], m.offset_mm[1]),
             lattice_rot: if m.rotation_rad == 0.0 {
@@ -445,7 +445,7 @@ impl RayGenerator<'_> {
 /// [`Mla::centre_mm`]: super::mla::Mla::centre_mm
 #[derive(Debug, Clone, Copy)]
 struct RectStep {
-    /// 1 / the MIC scale (the scalar path multiplies by the same reciprocal).
+    /// [`RayGenerator`]'s 1 / MIC magnification.
     inv_mic_k: f64,
     sensor_z: f64,
     offset: (f64, f64),
