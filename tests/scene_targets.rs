@@ -167,3 +167,66 @@ fn chart_features_where_designed() {
         }
     }
 }
+
+/// The renderer's batch shading (`SceneRadiance::radiance_batch`: Embree packets, then the hits
+/// on one Siemens star shaded together, vectorised) gives every ray the value of its own query,
+/// bit for bit, in a scene with two stars of different spoke counts, a resolution chart, an
+/// emitter and a background, with rays hitting each of them.
+#[test]
+fn batch_shading_equals_ray_by_ray() {
+    use plenosim::render::SceneRadiance;
+    use plenosim::scene::SceneFile;
+    use std::path::Path;
+    let text = "background = [0.25, 0.5, 0.75]\n\
+        [[object]]\ntarget = \"siemens-star\"\nsize_mm = 100\ntranslate = [-60.0, 0.0, 500.0]\n\
+        [[object]]\ntarget = \"siemens-star\"\nspokes = 9\ndark = 0.2\nsize_mm = 80\ntranslate = [60.0, 0.0, 600.0]\n\
+        [[object]]\ntarget = \"resolution-chart\"\nsize_mm = 60\ntranslate = [0.0, 70.0, 550.0]\n\
+        [[object]]\ntarget = \"plane\"\nemission = [2.0, 1.0, 0.5]\nsize_mm = 40\ntranslate = [0.0, -60.0, 450.0]\n";
+    let world = SceneFile::parse(text, Path::new("<test>"))
+        .unwrap()
+        .build(Path::new("."), Path::new("<test>"))
+        .unwrap();
+    let mut h = 0x9E37_79B9_7F4A_7C15_u64;
+    let mut next = || {
+        h ^= h << 13;
+        h ^= h >> 7;
+        h ^= h << 17;
+        (h >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    // rays from near the origin toward the whole field (±0.3 rad): a run of neighbouring rays,
+    // then a jump, as camera rays come
+    let mut rays = Vec::new();
+    for _ in 0..60 {
+        let (cx, cy) = (0.6 * next(), 0.6 * next());
+        for _ in 0..53 {
+            let o = DVec3::new(next(), next(), 0.0);
+            let d = DVec3::new(cx + 0.01 * next(), cy + 0.01 * next(), 1.0).normalize();
+            rays.push((o, d));
+        }
+    }
+    let mut batch = vec![[f32::NAN; 3]; rays.len()];
+    world.radiance_batch(&rays, &mut batch);
+    let single: Vec<[f32; 3]> = rays
+        .iter()
+        .map(|&(o, d)| SceneRadiance::radiance(&world, o, d))
+        .collect();
+    let bits =
+        |v: &[[f32; 3]]| -> Vec<[u32; 3]> { v.iter().map(|c| c.map(f32::to_bits)).collect() };
+    assert_eq!(bits(&batch), bits(&single));
+    // every object and the background were seen
+    let mut seen = [0usize; 5];
+    for &(o, d) in &rays {
+        let hit = world.scene.intersect(&Ray::new(o, d));
+        seen[hit.map_or(4, |h| h.object.0)] += 1;
+    }
+    assert!(
+        seen.iter().all(|&n| n > 30),
+        "rays per object and background: {seen:?}"
+    );
+    // the stars' edges were met (values strictly between dark and bright)
+    let grey = single
+        .iter()
+        .filter(|v| v[0] > 0.2 && v[0] < 1.0 && v[0] == v[2])
+        .count();
+    assert!(grey > 5, "{grey} edge values");
+}

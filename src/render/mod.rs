@@ -625,9 +625,7 @@ impl SceneRadiance for crate::scene::world::World {
                 }
                 continue;
             }
-            for (o, p) in os.iter_mut().zip(points.iter()) {
-                *o = self.radiance_at(p.as_ref());
-            }
+            self.radiance_at_batch(points, os);
         }
     }
 }

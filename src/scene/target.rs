@@ -76,7 +76,9 @@ fn interval_coverage(x: f64, w: f64, x0: f64, x1: f64) -> f64 {
 /// and, over the diamond angle in bins, the sector at each bin's start.
 #[derive(Clone, Debug, PartialEq)]
 pub struct StarTables {
-    /// (sin, cos) of m·π/N, m = 0 .. 2N.
+    /// (sin, cos) of the boundary angle m·π/N for m = (j − 1) mod 2N, j = 0 ..= 2N + 2: the
+    /// boundaries k0 − 1 ..= k0 + 2 of sector k0 and its neighbours are the four entries from
+    /// j = k0 on, with no wrapping.
     boundaries: Vec<(f64, f64)>,
     /// Bins per unit of diamond angle.
     bins_per_unit: f64,
@@ -98,6 +100,120 @@ fn diamond_angle(p: DVec2) -> f64 {
     } else {
         3.0 + x
     }
+}
+
+impl StarTables {
+    /// The table bin of `p` (from the star's centre).
+    #[inline(always)]
+    fn bin(&self, p: DVec2) -> usize {
+        ((diamond_angle(p) * self.bins_per_unit) as usize).min(self.first_sector.len() - 1)
+    }
+
+    /// Whether the sector k0 at the start of `bin` is odd (bright), and the (sin, cos) of the
+    /// boundaries k0 − 1, k0, k0 + 1 and k0 + 2.
+    #[inline(always)]
+    fn around(&self, bin: usize) -> (bool, &[(f64, f64)]) {
+        let k0 = self.first_sector[bin] as usize;
+        (k0 % 2 == 1, &self.boundaries[k0..k0 + 4])
+    }
+}
+
+/// Lanes per pass of [`SiemensStar::bright_fraction_batch`].
+const STAR_LANES: usize = 64;
+
+/// [`SiemensStar::bright_fraction_batch`] over one chunk of at most [`STAR_LANES`] points, in four
+/// passes: the table bins (vectorised), the table rows (scalar loads, stored as columns), each
+/// lane's nearest edge and whether the footprint clears it and the rim (vectorised, no divide),
+/// and the box filter for the lanes that do not (one by one: about 1 % of a star's points at
+/// the default footprint). A cleared lane's fraction is exactly 0 or 1 either way.
+/// Compiled for the baseline CPU and AVX-512 / AVX2 clones (`multiversion` takes the first the
+/// CPU supports).
+#[multiversion::multiversion(targets(
+    "x86_64+avx512f+avx512vl+avx512dq+avx2+fma",
+    "x86_64+avx2+fma"
+))]
+fn star_chunk(star: &SiemensStar, tables: &StarTables, uv: &[DVec2], w: f64, out: &mut [f64]) {
+    let n = uv.len().min(STAR_LANES).min(out.len());
+    let w = w.max(MIN_FOOTPRINT_UV);
+    let mut p = [DVec2::ZERO; STAR_LANES];
+    let mut bin = [0usize; STAR_LANES];
+    for l in 0..n {
+        p[l] = uv[l] - DVec2::splat(0.5);
+        bin[l] = tables.bin(p[l]);
+    }
+    let mut odd = [false; STAR_LANES];
+    let mut sin = [[0.0; STAR_LANES]; 4];
+    let mut cos = [[0.0; STAR_LANES]; 4];
+    for l in 0..n {
+        let (o, row) = tables.around(bin[l]);
+        odd[l] = o;
+        for (j, &(s, c)) in row.iter().enumerate() {
+            (sin[j][l], cos[j][l]) = (s, c);
+        }
+    }
+    let column = |l: usize, j: usize| (sin[j][l], cos[j][l]);
+    let row = |l: usize| [column(l, 0), column(l, 1), column(l, 2), column(l, 3)];
+    let mut hard = [false; STAR_LANES];
+    let mut n_hard = 0;
+    for l in 0..n {
+        let (bright, d, normal) = nearest_edge(p[l], odd[l], &row(l));
+        // the footprint's reach across the edge (a + b of `box_edge_coverage`) and across the rim
+        let reach = normal.x.abs() * 0.5 * w + normal.y.abs() * 0.5 * w;
+        let clear = d >= reach && reach > 0.0 && star.well_inside_rim(p[l], w);
+        out[l] = if bright { 1.0 } else { 0.0 };
+        hard[l] = !clear;
+        n_hard += !clear as usize;
+    }
+    if n_hard > 0 {
+        for l in 0..n {
+            if hard[l] {
+                let (bright, d, normal) = nearest_edge(p[l], odd[l], &row(l));
+                out[l] = star.combine(bright, d, normal, p[l], w);
+            }
+        }
+    }
+}
+
+/// The footprint floor of the star's box filter (UV units).
+const MIN_FOOTPRINT_UV: f64 = 1e-12;
+
+/// The edge that decides the coverage at `p` (from the star's centre), given the table's sector
+/// k0 at p's bin (`k0_odd`: whether it is bright) and the (sin, cos) of boundaries
+/// k0 − 1 ..= k0 + 2 (`row`): whether p's sector is bright, the distance to the nearer of the
+/// sector's two boundaries and that boundary's unit normal. The sector k ∈ {k0 − 1, k0, k0 + 1}
+/// follows from the signs of the cross products with boundaries k0 and k0 + 1. Every choice is
+/// a select, so [`star_chunk`]'s lane loop vectorises.
+#[inline(always)]
+fn nearest_edge(p: DVec2, k0_odd: bool, row: &[(f64, f64); 4]) -> (bool, f64, DVec2) {
+    // n_m · p for the unit normal n_m = (−sin, cos) of boundary m: ≥ 0 on its sector's side
+    let side = |(s, c): (f64, f64)| c * p.y - s * p.x;
+    let sides = [side(row[0]), side(row[1]), side(row[2]), side(row[3])];
+    // k = k0 − 1 (below), k0 + 1 (above) or k0: boundary k is row[k − k0 + 1]
+    let below = sides[1] < 0.0;
+    let above = !below && sides[2] >= 0.0;
+    let pick = |v: [f64; 4], j: usize| {
+        if below {
+            v[j - 1]
+        } else if above {
+            v[j + 1]
+        } else {
+            v[j]
+        }
+    };
+    let (to_start, to_end) = (pick(sides, 1), -pick(sides, 2));
+    // the nearer of boundaries k and k + 1
+    let sin = [row[0].0, row[1].0, row[2].0, row[3].0];
+    let cos = [row[0].1, row[1].1, row[2].1, row[3].1];
+    // (constant indices into `pick`: a variable one would keep the arrays in memory)
+    let (sin_b, cos_b) = if to_start <= to_end {
+        (pick(sin, 1), pick(cos, 1))
+    } else {
+        (pick(sin, 2), pick(cos, 2))
+    };
+    let normal = DVec2::new(-sin_b, cos_b);
+    // the sector count 2N is even, so k's parity is k0's, flipped by a step of one
+    let bright = k0_odd ^ (below || above);
+    (bright, to_start.min(to_end).abs(), normal)
 }
 
 /// A Siemens star: `spokes` dark sectors alternating with `spokes` bright ones, each of angular
@@ -178,8 +294,8 @@ impl SiemensStar {
             })
             .collect();
         StarTables {
-            boundaries: (0..n_sectors)
-                .map(|m| (m as f64 * sector).sin_cos())
+            boundaries: (0..n_sectors + 3)
+                .map(|j| (((j + n_sectors - 1) % n_sectors) as f64 * sector).sin_cos())
                 .collect(),
             bins_per_unit: bins_per_unit as f64,
             first_sector,
@@ -193,30 +309,26 @@ impl SiemensStar {
     /// two can disagree on the sector only within rounding of a boundary, where both give the
     /// edge's coverage of one half.
     pub fn bright_fraction_fast(&self, uv: DVec2, footprint_uv: f64, tables: &StarTables) -> f64 {
-        let w = footprint_uv.max(1e-12);
+        let w = footprint_uv.max(MIN_FOOTPRINT_UV);
         let p = uv - DVec2::splat(0.5);
-        let n_sectors = tables.boundaries.len();
-        // m mod 2N for m < 4N (a compare, not an integer divide)
-        let wrap = |m: usize| if m >= n_sectors { m - n_sectors } else { m };
-        // n_m · p for the unit normal n_m = (−sin, cos) of boundary m: ≥ 0 on its sector's side
-        let side = |m: usize| {
-            let (s, c) = tables.boundaries[wrap(m)];
-            c * p.y - s * p.x
-        };
-        let bin = (diamond_angle(p) * tables.bins_per_unit) as usize;
-        let k0 = tables.first_sector[bin.min(tables.first_sector.len() - 1)] as usize;
-        let k = wrap(if side(k0) < 0.0 {
-            k0 + n_sectors - 1
-        } else if side(k0 + 1) >= 0.0 {
-            k0 + 1
-        } else {
-            k0
-        });
-        let (to_start, to_end) = (side(k), -side(k + 1));
-        let m = if to_start <= to_end { k } else { k + 1 };
-        let (sin_b, cos_b) = tables.boundaries[wrap(m)];
-        let n = DVec2::new(-sin_b, cos_b);
-        self.combine(k % 2 == 1, to_start.min(to_end).abs(), n, p, w)
+        let (odd, row) = tables.around(tables.bin(p));
+        let (bright, d, normal) = nearest_edge(p, odd, row.try_into().expect("four boundaries"));
+        self.combine(bright, d, normal, p, w)
+    }
+
+    /// [`SiemensStar::bright_fraction_fast`] of many points: `out[i]` for `uv[i]`, the same
+    /// values bit for bit (vectorised over chunks of 64 points). Panics if the lengths differ.
+    pub fn bright_fraction_batch(
+        &self,
+        uv: &[DVec2],
+        footprint_uv: f64,
+        tables: &StarTables,
+        out: &mut [f64],
+    ) {
+        assert_eq!(uv.len(), out.len(), "one output per point");
+        for (uv, out) in uv.chunks(STAR_LANES).zip(out.chunks_mut(STAR_LANES)) {
+            star_chunk(self, tables, uv, footprint_uv, out);
+        }
     }
 
     /// [`SiemensStar::radiance`] through [`SiemensStar::bright_fraction_fast`].
@@ -230,16 +342,22 @@ impl SiemensStar {
     fn combine(&self, own_bright: bool, d: f64, n: DVec2, p: DVec2, w: f64) -> f64 {
         let own = box_edge_coverage(d, n, w);
         let inside = if own_bright { own } else { 1.0 - own };
-        // Outer rim: the disc edge, normal radial. Well inside it (0.5 − r ≥ w, beyond the
-        // footprint's reach w·(|n_x| + |n_y|)/2 ≤ w/√2) the coverage is 1 without the root.
-        let r2 = p.length_squared();
-        if w < 0.5 && r2 <= (0.5 - w) * (0.5 - w) {
+        // Outer rim: the disc edge, normal radial. Well inside it the coverage is 1 without
+        // the root.
+        if self.well_inside_rim(p, w) {
             return inside;
         }
-        let r = r2.sqrt();
+        let r = p.length();
         let radial = if r > 0.0 { p / r } else { DVec2::X };
         let in_disc = box_edge_coverage(0.5 - r, radial, w);
         in_disc * inside + (1.0 - in_disc)
+    }
+
+    /// Whether the footprint `w` at `p` (from the centre) lies well inside the disc: 0.5 − r ≥ w,
+    /// beyond its reach across the rim, w·(|n_x| + |n_y|)/2 ≤ w/√2.
+    #[inline(always)]
+    fn well_inside_rim(&self, p: DVec2, w: f64) -> bool {
+        w < 0.5 && p.length_squared() <= (0.5 - w) * (0.5 - w)
     }
 
     /// Filtered radiance at `uv`.
@@ -247,7 +365,8 @@ impl SiemensStar {
         self.radiance_of_fraction(self.bright_fraction(uv, footprint_uv))
     }
 
-    fn radiance_of_fraction(&self, bright_fraction: f64) -> f32 {
+    /// Radiance of a bright fraction: `dark` at 0, `bright` at 1.
+    pub fn radiance_of_fraction(&self, bright_fraction: f64) -> f32 {
         self.dark + (self.bright - self.dark) * bright_fraction as f32
     }
 }
@@ -437,6 +556,68 @@ mod tests {
                 20 * differ < total,
                 "{spokes} spokes: {differ} of {total} values differ"
             );
+        }
+    }
+
+    /// The vectorised batch gives the single-point values bit for bit: at random points (most
+    /// of them clear of every edge), on the boundaries, at the rim and the centre, outside the
+    /// disc and at non-finite points, for several spoke counts and footprints, in chunks that
+    /// are not multiples of the vector width.
+    #[test]
+    fn star_batch_equals_single_points() {
+        let mut h = 0x2545_F491_4F6C_DD1D_u64;
+        let mut next = || {
+            h ^= h << 13;
+            h ^= h >> 7;
+            h ^= h << 17;
+            (h >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for spokes in [2u32, 4, 36, 500] {
+            let star = SiemensStar {
+                spokes,
+                dark: 0.1,
+                bright: 0.9,
+            };
+            let tables = star.tables();
+            let mut points: Vec<DVec2> = (0..3000)
+                .map(|_| DVec2::new(1.2 * next() - 0.1, 1.2 * next() - 0.1))
+                .collect();
+            for m in 0..2 * spokes {
+                let a = m as f64 * PI / spokes as f64;
+                for r in [0.0, 1e-4, 0.2, 0.4999, 0.5, 0.5004] {
+                    points.push(DVec2::splat(0.5) + r * DVec2::new(a.cos(), a.sin()));
+                }
+            }
+            points.extend([
+                DVec2::splat(f64::NAN),
+                DVec2::new(0.3, f64::INFINITY),
+                DVec2::new(f64::NEG_INFINITY, 0.5),
+            ]);
+            for w in [1.0 / 1024.0, 0.02, 0.0, 0.7] {
+                let single: Vec<u64> = points
+                    .iter()
+                    .map(|&uv| star.bright_fraction_fast(uv, w, &tables).to_bits())
+                    .collect();
+                for chunk in [1, 37, 64, 300] {
+                    let mut out = vec![f64::NAN; points.len()];
+                    for (p, o) in points.chunks(chunk).zip(out.chunks_mut(chunk)) {
+                        star.bright_fraction_batch(p, w, &tables, o);
+                    }
+                    let batch: Vec<u64> = out.iter().map(|v| v.to_bits()).collect();
+                    assert!(
+                        batch == single,
+                        "{spokes} spokes, w {w}, chunks of {chunk}: batch differs"
+                    );
+                }
+                // the points split into edge and clear ones, so both passes ran
+                let partial = single
+                    .iter()
+                    .filter(|&&b| f64::from_bits(b) > 0.0 && f64::from_bits(b) < 1.0)
+                    .count();
+                if spokes == 4 && w == 0.02 {
+                    assert!(partial > 50 && partial < 2500, "{partial} partial values");
+                }
+            }
         }
     }
 

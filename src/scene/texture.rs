@@ -217,6 +217,25 @@ impl StarTexture {
             star,
         }
     }
+
+    /// Radiance at each of `uv` (box-filtered over `footprint_uv`), vectorised: the values of
+    /// [`Texture::eval_filtered`], bit for bit. `out[i]` is for `uv[i]`; panics if the lengths
+    /// differ.
+    pub fn radiance_batch(&self, uv: &[DVec2], footprint_uv: f64, out: &mut [f32]) {
+        assert_eq!(uv.len(), out.len(), "one output per point");
+        let mut fraction = [0.0f64; 256];
+        for (uv, out) in uv
+            .chunks(fraction.len())
+            .zip(out.chunks_mut(fraction.len()))
+        {
+            let fraction = &mut fraction[..uv.len()];
+            self.star
+                .bright_fraction_batch(uv, footprint_uv, &self.tables, fraction);
+            for (o, &f) in out.iter_mut().zip(fraction.iter()) {
+                *o = self.star.radiance_of_fraction(f);
+            }
+        }
+    }
 }
 
 /// A texture: an image or a procedural target.

@@ -4,7 +4,8 @@
 use super::embree::{EmbreeError, Hit, ObjectId, Scene, SceneBuilder, SurfacePoint};
 use super::mesh::{Bounds, TriangleMesh};
 use super::target::DEFAULT_FOOTPRINT_UV;
-use super::texture::Texture;
+use super::texture::{StarTexture, Texture};
+use glam::DVec2;
 use std::sync::Arc;
 
 /// What an object's surface radiates toward the camera.
@@ -129,6 +130,55 @@ impl World {
         match point {
             Some(p) => self.radiance(p.object, p.primitive, p.u, p.v),
             None => self.background,
+        }
+    }
+
+    /// [`radiance_at`](Self::radiance_at) of many surface points: `out[i]` for `points[i]`, the
+    /// same values bit for bit. In each chunk of 256 points, the hits on the first Siemens-star
+    /// object met are shaded together, vectorised ([`StarTexture::radiance_batch`]); all other
+    /// points one by one. Panics if the lengths differ.
+    pub fn radiance_at_batch(&self, points: &[Option<SurfacePoint>], out: &mut [[f32; 3]]) {
+        assert_eq!(points.len(), out.len(), "one output per point");
+        const CHUNK: usize = 256;
+        let mut uv = [DVec2::ZERO; CHUNK];
+        let mut lane = [0u16; CHUNK];
+        let mut grey = [0.0f32; CHUNK];
+        for (ps, os) in points.chunks(CHUNK).zip(out.chunks_mut(CHUNK)) {
+            let mut star: Option<(ObjectId, &StarTexture)> = None;
+            let mut n = 0;
+            for (i, (p, o)) in ps.iter().zip(os.iter_mut()).enumerate() {
+                if let Some((p, tex)) = p.as_ref().and_then(|p| Some((p, self.star_of(p.object)?)))
+                {
+                    let same = star.is_none_or(|(id, _)| id == p.object);
+                    let at = self.objects[p.object.0]
+                        .mesh
+                        .texcoord_at(p.primitive, p.u, p.v);
+                    if let (true, Some(at)) = (same, at) {
+                        star = Some((p.object, tex));
+                        (uv[n], lane[n]) = (at, i as u16);
+                        n += 1;
+                        continue;
+                    }
+                }
+                *o = self.radiance_at(p.as_ref());
+            }
+            if let Some((_, tex)) = star {
+                tex.radiance_batch(&uv[..n], DEFAULT_FOOTPRINT_UV, &mut grey[..n]);
+                for (&i, &g) in lane[..n].iter().zip(&grey[..n]) {
+                    os[usize::from(i)] = [g; 3];
+                }
+            }
+        }
+    }
+
+    /// The Siemens-star texture of `object`, if it has one.
+    fn star_of(&self, object: ObjectId) -> Option<&StarTexture> {
+        match &self.objects.get(object.0)?.surface {
+            Surface::Texture(t) => match t.as_ref() {
+                Texture::SiemensStar(s) => Some(s),
+                _ => None,
+            },
+            Surface::Emission(_) => None,
         }
     }
 
