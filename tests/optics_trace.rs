@@ -209,68 +209,150 @@ fn vignetting_is_reported_at_the_stop() {
     assert_eq!(nan, TraceOutcome::Missed { surface: 0 });
 }
 
+/// Traces `rays` (at most [`BLOCK`]) through `st` with both block tracers, lanes with an entry in
+/// `preset` starting with that (dead) status, and checks every lane against the scalar tracer:
+/// the same position and direction for passed rays, the same surface and kind for lost ones,
+/// the preset status kept. Returns the counts of lanes that passed and that the block tracer
+/// lost at its first surface.
+fn assert_blocks_match_scalar(
+    st: &plenosim::optics::LensState,
+    name: &str,
+    rays: &[plenosim::optics::Ray],
+    preset: &[(usize, u32)],
+    direction: Direction,
+) -> (usize, usize) {
+    let flat = f64x::FlatLens::new(st);
+    let flat32 = f32x::FlatLens::new(st);
+    let mut b = f64x::Block::default();
+    let mut b32 = f32x::Block::default();
+    for (l, r) in rays.iter().enumerate() {
+        (b.ox[l], b.oy[l], b.oz[l]) = (r.origin.x, r.origin.y, r.origin.z);
+        (b.dx[l], b.dy[l], b.dz[l]) = (r.direction.x, r.direction.y, r.direction.z);
+        (b32.ox[l], b32.oy[l], b32.oz[l]) =
+            (r.origin.x as f32, r.origin.y as f32, r.origin.z as f32);
+        (b32.dx[l], b32.dy[l], b32.dz[l]) = (
+            r.direction.x as f32,
+            r.direction.y as f32,
+            r.direction.z as f32,
+        );
+    }
+    for &(l, code) in preset {
+        (b.status[l], b32.status[l]) = (code, code);
+    }
+    f64x::trace_block(&flat, &mut b, direction);
+    f32x::trace_block(&flat32, &mut b32, direction);
+    let first = match direction {
+        Direction::Forward => 0,
+        Direction::Reverse => st.surfaces.len() - 1,
+    };
+    let (mut passed, mut lost_first, mut agree32) = (0, 0, 0);
+    for (l, r) in rays.iter().enumerate() {
+        if let Some(&(_, code)) = preset.iter().find(|p| p.0 == l) {
+            assert_eq!(
+                (b.status[l], b32.status[l]),
+                (code, code),
+                "{name} lane {l}"
+            );
+            continue;
+        }
+        match trace(st, *r, direction) {
+            TraceOutcome::Passed(o) => {
+                assert_eq!(b.status[l], ALIVE, "{name} lane {l}");
+                let p = DVec3::new(b.ox[l], b.oy[l], b.oz[l]);
+                let d = DVec3::new(b.dx[l], b.dy[l], b.dz[l]);
+                assert!(
+                    (p - o.origin).length() < 1e-9 && (d - o.direction).length() < 1e-12,
+                    "{name} lane {l}"
+                );
+                if b32.status[l] == ALIVE {
+                    let p32 = DVec3::new(b32.ox[l] as f64, b32.oy[l] as f64, b32.oz[l] as f64);
+                    assert!(
+                        (p32 - o.origin).length() < 1e-2,
+                        "{name} lane {l}: f32 {p32} vs {}",
+                        o.origin
+                    );
+                    agree32 += 1;
+                }
+                passed += 1;
+            }
+            other => {
+                let code = b.status[l];
+                assert_ne!(code, ALIVE, "{name} lane {l}: scalar {other:?}");
+                assert_eq!(
+                    (code & 0xffff) as usize,
+                    other.surface().unwrap(),
+                    "{name} lane {l}"
+                );
+                let kind = code >> 16;
+                assert_eq!(kind == TIR, matches!(other, TraceOutcome::Tir { .. }));
+                lost_first += ((code & 0xffff) as usize == first) as usize;
+            }
+        }
+    }
+    assert!(passed == 0 || agree32 > 0, "{name}: no f32 lane passed");
+    (passed, lost_first)
+}
+
 #[test]
 fn block_tracers_agree_with_the_scalar_tracer() {
     for path in lens_files() {
         let lens = load_lens(&path).unwrap();
         let st = lens.design_state().unwrap();
         let rays = bench_rays(&st, BLOCK, 16.0, 3).unwrap();
-        let flat = f64x::FlatLens::new(&st);
-        let flat32 = f32x::FlatLens::new(&st);
-        let mut b = f64x::Block::default();
-        let mut b32 = f32x::Block::default();
-        for (l, r) in rays.iter().enumerate() {
-            (b.ox[l], b.oy[l], b.oz[l]) = (r.origin.x, r.origin.y, r.origin.z);
-            (b.dx[l], b.dy[l], b.dz[l]) = (r.direction.x, r.direction.y, r.direction.z);
-            (b32.ox[l], b32.oy[l], b32.oz[l]) =
-                (r.origin.x as f32, r.origin.y as f32, r.origin.z as f32);
-            (b32.dx[l], b32.dy[l], b32.dz[l]) = (
-                r.direction.x as f32,
-                r.direction.y as f32,
-                r.direction.z as f32,
-            );
-        }
-        f64x::trace_block(&flat, &mut b, Direction::Forward);
-        f32x::trace_block(&flat32, &mut b32, Direction::Forward);
-        let mut agree32 = 0;
-        for (l, r) in rays.iter().enumerate() {
-            let out = trace(&st, *r, Direction::Forward);
-            match out {
-                TraceOutcome::Passed(o) => {
-                    assert_eq!(b.status[l], ALIVE, "{} lane {l}", lens.name);
-                    let p = DVec3::new(b.ox[l], b.oy[l], b.oz[l]);
-                    let d = DVec3::new(b.dx[l], b.dy[l], b.dz[l]);
-                    assert!(
-                        (p - o.origin).length() < 1e-9 && (d - o.direction).length() < 1e-12,
-                        "{} lane {l}",
-                        lens.name
-                    );
-                    if b32.status[l] == ALIVE {
-                        let p32 = DVec3::new(b32.ox[l] as f64, b32.oy[l] as f64, b32.oz[l] as f64);
-                        assert!(
-                            (p32 - o.origin).length() < 1e-2,
-                            "{} lane {l}: f32 {p32} vs {}",
-                            lens.name,
-                            o.origin
-                        );
-                        agree32 += 1;
-                    }
-                }
-                other => {
-                    let code = b.status[l];
-                    assert_ne!(code, ALIVE, "{} lane {l}: scalar {other:?}", lens.name);
-                    assert_eq!(
-                        (code & 0xffff) as usize,
-                        other.surface().unwrap(),
-                        "{} lane {l}",
-                        lens.name
-                    );
-                    let kind = code >> 16;
-                    assert_eq!(kind == TIR, matches!(other, TraceOutcome::Tir { .. }));
+        let (passed, _) =
+            assert_blocks_match_scalar(&st, &lens.name, &rays, &[], Direction::Forward);
+        assert!(passed > 0, "{}", lens.name);
+    }
+}
+
+/// Blocks that lose most lanes at the first surface, so the tracer moves the live ones together
+/// (once or more) and puts them back: every lane still matches the scalar tracer, in both
+/// directions, and lanes that came in dead keep their status. A block that loses every lane
+/// traces to the end.
+#[test]
+fn block_tracers_with_many_lost_lanes_agree_with_the_scalar_tracer() {
+    for path in lens_files() {
+        let lens = load_lens(&path).unwrap();
+        let st = lens.design_state().unwrap();
+        let preset: Vec<(usize, u32)> = (0..BLOCK)
+            .filter(|l| l % 11 == 5)
+            .map(|l| (l, (7 << 16) | 0x63))
+            .collect();
+        for direction in [Direction::Forward, Direction::Reverse] {
+            let mut rays = bench_rays(&st, BLOCK, 16.0, 9).unwrap();
+            if direction == Direction::Reverse {
+                // the same rays backwards: from beyond the last surface toward the front
+                let z_back = st.surfaces.last().unwrap().z_mm + 5.0;
+                for r in rays.iter_mut() {
+                    r.direction = -r.direction;
+                    r.origin += r.direction * ((r.origin.z - z_back) / r.direction.z);
                 }
             }
+            // two lanes in three start 200 mm off axis: beyond every clear aperture
+            for (l, r) in rays.iter_mut().enumerate() {
+                if l % 3 != 0 {
+                    r.origin.x += 200.0;
+                }
+            }
+            let name = format!("{} {direction:?}", lens.name);
+            let (passed, lost_first) =
+                assert_blocks_match_scalar(&st, &name, &rays, &preset, direction);
+            assert!(
+                lost_first > 100,
+                "{name}: {lost_first} lanes lost at the first surface"
+            );
+            assert!(passed > 0 || direction == Direction::Reverse, "{name}");
+            let gone: Vec<_> = rays
+                .iter()
+                .map(|r| plenosim::optics::Ray {
+                    origin: r.origin + DVec3::new(400.0, 0.0, 0.0),
+                    ..*r
+                })
+                .collect();
+            let (passed, lost_first) =
+                assert_blocks_match_scalar(&st, &name, &gone, &[], direction);
+            assert_eq!((passed, lost_first), (0, BLOCK), "{name}: all lanes lost");
         }
-        assert!(agree32 > 0);
     }
 }
 

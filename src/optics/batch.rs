@@ -9,6 +9,11 @@
 //! Lane status after a trace: [`ALIVE`] (passed) or `kind << 16 | surface` with kind one of
 //! [`VIGNETTED`], [`TIR`], [`MISSED`], [`NO_CONVERGENCE`]. Dead lanes may hold garbage numbers; only
 //! live lanes are meaningful.
+//!
+//! Once a block has lost enough lanes (vignetting at a camera's rear element takes about a quarter
+//! of them at the first surface), the tracer moves the live lanes to the front and traces only
+//! those through the remaining surfaces; at the end every lane is back in its place. Each lane's
+//! arithmetic is the same either way.
 use std::time::Instant;
 
 use glam::DVec3;
@@ -19,7 +24,7 @@ use super::lens::LensState;
 use super::paraxial::{Conjugate, FirstOrder};
 use super::trace::{trace, Direction, Ray};
 
-/// Rays per block.
+/// Rays per block (a lane index fits a `u8`: the tracer's lane bookkeeping relies on it).
 pub const BLOCK: usize = 256;
 /// Lane status: alive / passed.
 pub const ALIVE: u32 = 0;
@@ -264,8 +269,10 @@ macro_rules! soa_tracer {
             /// (−c x, −c y, 1 − c z) has unit length on the surface. `REFRACT = false` (stop,
             /// dummies) keeps the directions.
             #[inline(always)]
+            #[allow(clippy::too_many_arguments)]
             fn sphere_step<const REFRACT: bool>(
                 b: &mut Block,
+                lanes: usize,
                 c: $t,
                 z0: $t,
                 sd2: $t,
@@ -278,7 +285,7 @@ macro_rules! soa_tracer {
                 // and a divide is split in two, so more lanes are in flight at once (one fused
                 // loop left the divider waiting on latency).
                 let mut hz_rel = [0.0 as $t; BLOCK];
-                for l in 0..BLOCK {
+                for l in 0..lanes {
                     let (px, py, pz) = (b.ox[l], b.oy[l], b.oz[l] - z0);
                     let (dx, dy, dz) = (b.dx[l], b.dy[l], b.dz[l]);
                     let (t, disc, _) = sphere_root((px, py, pz), (dx, dy, dz), c, inv_c);
@@ -298,7 +305,7 @@ macro_rules! soa_tracer {
                 if !REFRACT {
                     return;
                 }
-                for l in 0..BLOCK {
+                for l in 0..lanes {
                     let (hx, hy, hz) = (b.ox[l], b.oy[l], hz_rel[l]);
                     let (dx, dy, dz) = (b.dx[l], b.dy[l], b.dz[l]);
                     let n = (-c * hx, -c * hy, (-c).mul_add(hz, 1.0));
@@ -318,7 +325,27 @@ macro_rules! soa_tracer {
             ))]
             pub fn trace_block(lens: &FlatLens, b: &mut Block, direction: Direction) {
                 let n = lens.surfaces.len();
+                // Lanes 0..lanes are traced. Once enough have died, the live ones move to the
+                // front (see `compact`): `order[j]` is the original lane of lane j, `real` the
+                // count of lanes in use, `fate` the final status by original lane.
+                let mut lanes = BLOCK;
+                let mut real = BLOCK;
+                let mut order = [0u8; BLOCK];
+                for (j, o) in order.iter_mut().enumerate() {
+                    *o = j as u8;
+                }
+                let mut fate = [ALIVE; BLOCK];
+                let mut compacted = false;
                 for step in 0..n {
+                    if step > 0 && step + 1 < n {
+                        let alive = b.status[..lanes].iter().filter(|&&s| s == ALIVE).count();
+                        if lanes - alive >= COMPACT_MIN_DEAD {
+                            real = compact(b, real, &mut order, &mut fate);
+                            lanes = real.next_multiple_of(LANE_GROUP).min(BLOCK);
+                            b.status[real..lanes].fill(PADDING);
+                            compacted = true;
+                        }
+                    }
                     let i = match direction {
                         Direction::Forward => step,
                         Direction::Reverse => n - 1 - step,
@@ -335,9 +362,9 @@ macro_rules! soa_tracer {
                         // Two copies of the loop: the stop and index-matched dummies skip the
                         // refraction arithmetic (same results: their directions pass unchanged).
                         if s.refract {
-                            sphere_step::<true>(b, c, z0, sd2, eta, codes);
+                            sphere_step::<true>(b, lanes, c, z0, sd2, eta, codes);
                         } else {
-                            sphere_step::<false>(b, c, z0, sd2, eta, codes);
+                            sphere_step::<false>(b, lanes, c, z0, sd2, eta, codes);
                         }
                         continue;
                     };
@@ -345,7 +372,7 @@ macro_rules! soa_tracer {
                     // comes from the convergence below)
                     let mut t = [0.0 as $t; BLOCK];
                     let inv_c = 1.0 / c;
-                    for l in 0..BLOCK {
+                    for l in 0..lanes {
                         let p = (b.ox[l], b.oy[l], b.oz[l] - z0);
                         let (tt, disc, q) = sphere_root(p, (b.dx[l], b.dy[l], b.dz[l]), c, inv_c);
                         let ok = disc >= 0.0 && q != 0.0 && tt.is_finite();
@@ -358,7 +385,7 @@ macro_rules! soa_tracer {
                     for _ in 0..lens.max_iterations {
                         // a count, not `all &= conv`: an integer sum reduction vectorises
                         let mut n_conv = 0usize;
-                        for l in 0..BLOCK {
+                        for l in 0..lanes {
                             let qx = t[l].mul_add(b.dx[l], b.ox[l]);
                             let qy = t[l].mul_add(b.dy[l], b.oy[l]);
                             let qz = t[l].mul_add(b.dz[l], b.oz[l] - z0);
@@ -380,14 +407,14 @@ macro_rules! soa_tracer {
                             converged[l] = conv;
                             n_conv += conv as usize;
                         }
-                        if n_conv == BLOCK {
+                        if n_conv == lanes {
                             break;
                         }
                     }
                     // fused: convergence status, hit point, clip, asphere normal, refraction
                     let (cn, cv, ct) = (code(NO_CONVERGENCE), code(VIGNETTED), code(TIR));
                     let refract = s.refract;
-                    for l in 0..BLOCK {
+                    for l in 0..lanes {
                         let ok = converged[l] && t[l].is_finite();
                         let tl = sel(ok, t[l], 0.0);
                         let (dx, dy, dz) = (b.dx[l], b.dy[l], b.dz[l]);
@@ -419,10 +446,64 @@ macro_rules! soa_tracer {
                         b.status[l] = selu(st == ALIVE, f, st);
                     }
                 }
+                if compacted {
+                    scatter_back(b, real, &order, &mut fate);
+                }
+            }
+
+            /// Moves the live lanes among the first `real` to the front of `b`, in order, and
+            /// records the status of every one of them by original lane in `fate`. Returns the
+            /// live count. Branch-free: each lane is written to the next free slot, which only a
+            /// live lane claims.
+            fn compact(
+                b: &mut Block,
+                real: usize,
+                order: &mut [u8; BLOCK],
+                fate: &mut [u32; BLOCK],
+            ) -> usize {
+                let mut k = 0;
+                for l in 0..real {
+                    let st = b.status[l];
+                    fate[usize::from(order[l])] = st;
+                    (b.ox[k], b.oy[k], b.oz[k]) = (b.ox[l], b.oy[l], b.oz[l]);
+                    (b.dx[k], b.dy[k], b.dz[k]) = (b.dx[l], b.dy[l], b.dz[l]);
+                    b.status[k] = st;
+                    order[k] = order[l];
+                    k += (st == ALIVE) as usize;
+                }
+                k
+            }
+
+            /// Undoes [`compact`]: lane j of the first `real` goes back to lane `order[j]` with
+            /// its status, and every lane's status becomes its `fate`. Lanes that died before a
+            /// compaction keep whatever numbers their slots hold (dead lanes' numbers are
+            /// garbage). In place, last lane first: `order[j] ≥ j`, so no lane is overwritten
+            /// before it moves.
+            fn scatter_back(
+                b: &mut Block,
+                real: usize,
+                order: &[u8; BLOCK],
+                fate: &mut [u32; BLOCK],
+            ) {
+                for j in (0..real).rev() {
+                    let o = usize::from(order[j]);
+                    (b.ox[o], b.oy[o], b.oz[o]) = (b.ox[j], b.oy[j], b.oz[j]);
+                    (b.dx[o], b.dy[o], b.dz[o]) = (b.dx[j], b.dy[j], b.dz[j]);
+                    fate[o] = b.status[j];
+                }
+                b.status = *fate;
             }
         }
     };
 }
+
+/// Dead lanes of a block that make the tracer move the live ones together (between surfaces):
+/// two AVX-512 vectors of f32 lanes, so the remaining surfaces run over fewer vectors.
+const COMPACT_MIN_DEAD: usize = 32;
+/// Lanes are traced in groups of this many after a compaction (one AVX-512 vector of f32).
+const LANE_GROUP: usize = 16;
+/// Status of the unused lanes between the live ones and the end of their last group.
+const PADDING: u32 = (MISSED << 16) | 0xFFFF;
 
 soa_tracer!(
     f64x,
