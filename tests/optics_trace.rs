@@ -209,8 +209,9 @@ fn vignetting_is_reported_at_the_stop() {
     assert_eq!(nan, TraceOutcome::Missed { surface: 0 });
 }
 
-/// Traces `rays` (at most [`BLOCK`]) through `st` with both block tracers, lanes with an entry in
-/// `preset` starting with that (dead) status, and checks every lane against the scalar tracer:
+/// Traces `rays` (at most [`BLOCK`]) through `st` with the f64 and f32 block tracers, plain and
+/// compacting (which must agree bit for bit), lanes with an entry in `preset` starting with that
+/// (dead) status, and checks every lane against the scalar tracer:
 /// the same position and direction for passed rays, the same surface and kind for lost ones,
 /// the preset status kept. Returns the counts of lanes that passed and that the block tracer
 /// lost at its first surface.
@@ -239,8 +240,26 @@ fn assert_blocks_match_scalar(
     for &(l, code) in preset {
         (b.status[l], b32.status[l]) = (code, code);
     }
+    // the compacting kernels give the same lanes as the plain ones
+    let (mut c, mut c32) = (b.clone(), b32.clone());
     f64x::trace_block(&flat, &mut b, direction);
     f32x::trace_block(&flat32, &mut b32, direction);
+    f64x::trace_block_compacting(&flat, &mut c, direction);
+    f32x::trace_block_compacting(&flat32, &mut c32, direction);
+    assert_eq!(b.status, c.status, "{name}");
+    assert_eq!(b32.status, c32.status, "{name}");
+    for l in (0..BLOCK).filter(|&l| b.status[l] == ALIVE) {
+        let bits = |b: &f64x::Block| {
+            [b.ox[l], b.oy[l], b.oz[l], b.dx[l], b.dy[l], b.dz[l]].map(f64::to_bits)
+        };
+        assert_eq!(bits(&b), bits(&c), "{name} lane {l}");
+    }
+    for l in (0..BLOCK).filter(|&l| b32.status[l] == ALIVE) {
+        let bits = |b: &f32x::Block| {
+            [b.ox[l], b.oy[l], b.oz[l], b.dx[l], b.dy[l], b.dz[l]].map(f32::to_bits)
+        };
+        assert_eq!(bits(&b32), bits(&c32), "{name} lane {l} (f32)");
+    }
     let first = match direction {
         Direction::Forward => 0,
         Direction::Reverse => st.surfaces.len() - 1,
@@ -305,8 +324,8 @@ fn block_tracers_agree_with_the_scalar_tracer() {
     }
 }
 
-/// Blocks that lose most lanes at the first surface, so the tracer moves the live ones together
-/// (once or more) and puts them back: every lane still matches the scalar tracer, in both
+/// Blocks that lose most lanes at the first surface, so the compacting tracer moves the live ones
+/// together (once or more) and puts them back: every lane still matches the scalar tracer, in both
 /// directions, and lanes that came in dead keep their status. A block that loses every lane
 /// traces to the end.
 #[test]

@@ -10,10 +10,10 @@
 //! [`VIGNETTED`], [`TIR`], [`MISSED`], [`NO_CONVERGENCE`]. Dead lanes may hold garbage numbers; only
 //! live lanes are meaningful.
 //!
-//! Once a block has lost enough lanes (vignetting at a camera's rear element takes about a quarter
-//! of them at the first surface), the tracer moves the live lanes to the front and traces only
-//! those through the remaining surfaces; at the end every lane is back in its place. Each lane's
-//! arithmetic is the same either way.
+//! `trace_block_compacting`, once a block has lost enough lanes early enough to pay for it
+//! (vignetting at a camera's rear element takes about a quarter of them at the first surface),
+//! moves the live lanes to the front and traces only those through the remaining surfaces; at the
+//! end every lane is back in its place. Each lane's arithmetic is the same as in `trace_block`.
 use std::time::Instant;
 
 use glam::DVec3;
@@ -324,6 +324,31 @@ macro_rules! soa_tracer {
                 "x86_64+avx2+fma"
             ))]
             pub fn trace_block(lens: &FlatLens, b: &mut Block, direction: Direction) {
+                trace_lanes::<false>(lens, b, direction);
+            }
+
+            /// [`trace_block`], moving the live lanes together once enough have died early
+            /// enough to pay for it (see the module docs): the same results, for blocks that
+            /// lose many lanes at their first surfaces, as a camera's do at the rear element.
+            /// Blocks that lose few lanes trace faster with [`trace_block`], whose lane loops
+            /// have a fixed count (the compiler's code for a variable count was 7–15 % slower on
+            /// the Sironar's bench rays).
+            #[multiversion::multiversion(targets(
+                "x86_64+avx512f+avx512vl+avx512dq+avx2+fma",
+                "x86_64+avx2+fma"
+            ))]
+            pub fn trace_block_compacting(lens: &FlatLens, b: &mut Block, direction: Direction) {
+                trace_lanes::<true>(lens, b, direction);
+            }
+
+            /// The kernel of [`trace_block`] (`COMPACT = false`: every loop runs over all lanes)
+            /// and [`trace_block_compacting`].
+            #[inline(always)]
+            fn trace_lanes<const COMPACT: bool>(
+                lens: &FlatLens,
+                b: &mut Block,
+                direction: Direction,
+            ) {
                 let n = lens.surfaces.len();
                 // Lanes 0..lanes are traced. Once enough have died, the live ones move to the
                 // front (see `compact`): `order[j]` is the original lane of lane j, `real` the
@@ -336,20 +361,30 @@ macro_rules! soa_tracer {
                 }
                 let mut fate = [ALIVE; BLOCK];
                 let mut compacted = false;
+                let index = |step: usize| match direction {
+                    Direction::Forward => step,
+                    Direction::Reverse => n - 1 - step,
+                };
                 for step in 0..n {
-                    if step > 0 && step + 1 < n {
+                    if COMPACT && step > 0 && step + 1 < n {
+                        // Compact when the lane-surfaces saved ahead (an asphere counting as
+                        // ASPHERE_WEIGHT spheres) outweigh moving the lanes and back.
                         let alive = b.status[..lanes].iter().filter(|&&s| s == ALIVE).count();
-                        if lanes - alive >= COMPACT_MIN_DEAD {
+                        let shrink = lanes - alive.next_multiple_of(LANE_GROUP).min(BLOCK);
+                        let ahead: usize = (step..n)
+                            .map(|k| match lens.surfaces[index(k)].asphere {
+                                Some(_) => ASPHERE_WEIGHT,
+                                None => 1,
+                            })
+                            .sum();
+                        if shrink * ahead >= COMPACT_COST * real {
                             real = compact(b, real, &mut order, &mut fate);
                             lanes = real.next_multiple_of(LANE_GROUP).min(BLOCK);
                             b.status[real..lanes].fill(PADDING);
                             compacted = true;
                         }
                     }
-                    let i = match direction {
-                        Direction::Forward => step,
-                        Direction::Reverse => n - 1 - step,
-                    };
+                    let i = index(step);
                     let s = lens.surfaces[i];
                     let eta = match direction {
                         Direction::Forward => s.eta_forward,
@@ -497,9 +532,13 @@ macro_rules! soa_tracer {
     };
 }
 
-/// Dead lanes of a block that make the tracer move the live ones together (between surfaces):
-/// two AVX-512 vectors of f32 lanes, so the remaining surfaces run over fewer vectors.
-const COMPACT_MIN_DEAD: usize = 32;
+/// Cost of moving a lane together with the live ones and back at the end, in lane-surfaces (one
+/// lane through one sphere), for [`f64x::trace_block_compacting`]: it compacts when the
+/// lane-surfaces saved ahead reach twice the lanes it moves. On the demo camera's blocks (a
+/// quarter of the lanes lost at the first of 11 surfaces) it saves about 10 % of the trace.
+const COMPACT_COST: usize = 2;
+/// An asphere's cost in spheres (Newton's passes), for the compaction's estimate.
+const ASPHERE_WEIGHT: usize = 4;
 /// Lanes are traced in groups of this many after a compaction (one AVX-512 vector of f32).
 const LANE_GROUP: usize = 16;
 /// Status of the unused lanes between the live ones and the end of their last group.
@@ -548,10 +587,12 @@ impl BlockTracer {
         }
     }
 
-    /// Traces every live lane of `b` through the lens in `direction`.
+    /// Traces every live lane of `b` through the lens in `direction`, with
+    /// [`f64x::trace_block_compacting`] (or its f32 twin): the camera's blocks lose many lanes at
+    /// the first surfaces.
     pub fn trace(&self, b: &mut f64x::Block, direction: Direction) {
         match self {
-            Self::F64(lens) => f64x::trace_block(lens, b, direction),
+            Self::F64(lens) => f64x::trace_block_compacting(lens, b, direction),
             Self::F32(lens) => {
                 let mut c = f32x::Block::default();
                 for l in 0..BLOCK {
@@ -559,7 +600,7 @@ impl BlockTracer {
                     (c.dx[l], c.dy[l], c.dz[l]) = (b.dx[l] as f32, b.dy[l] as f32, b.dz[l] as f32);
                 }
                 c.status = b.status;
-                f32x::trace_block(lens, &mut c, direction);
+                f32x::trace_block_compacting(lens, &mut c, direction);
                 for l in 0..BLOCK {
                     (b.ox[l], b.oy[l], b.oz[l]) = (c.ox[l].into(), c.oy[l].into(), c.oz[l].into());
                     (b.dx[l], b.dy[l], b.dz[l]) = (c.dx[l].into(), c.dy[l].into(), c.dz[l].into());
