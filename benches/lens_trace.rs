@@ -32,34 +32,11 @@ fn lenses() -> Vec<PathBuf> {
 }
 
 fn blocks64(rays: &[Ray]) -> Vec<f64x::Block> {
-    rays.chunks(BLOCK)
-        .map(|ch| {
-            let mut b = f64x::Block::default();
-            for (l, r) in ch.iter().enumerate() {
-                (b.ox[l], b.oy[l], b.oz[l]) = (r.origin.x, r.origin.y, r.origin.z);
-                (b.dx[l], b.dy[l], b.dz[l]) = (r.direction.x, r.direction.y, r.direction.z);
-            }
-            b
-        })
-        .collect()
+    rays.chunks(BLOCK).map(f64x::Block::from_rays).collect()
 }
 
 fn blocks32(rays: &[Ray]) -> Vec<f32x::Block> {
-    rays.chunks(BLOCK)
-        .map(|ch| {
-            let mut b = f32x::Block::default();
-            for (l, r) in ch.iter().enumerate() {
-                (b.ox[l], b.oy[l], b.oz[l]) =
-                    (r.origin.x as f32, r.origin.y as f32, r.origin.z as f32);
-                (b.dx[l], b.dy[l], b.dz[l]) = (
-                    r.direction.x as f32,
-                    r.direction.y as f32,
-                    r.direction.z as f32,
-                );
-            }
-            b
-        })
-        .collect()
+    rays.chunks(BLOCK).map(f32x::Block::from_rays).collect()
 }
 
 /// The `sqrt_div_floor` kernel: for each surface (`refracts[s]`: 2 roots + 1 divide, else 1 + 1)

@@ -224,19 +224,8 @@ fn assert_blocks_match_scalar(
 ) -> (usize, usize) {
     let flat = f64x::FlatLens::new(st);
     let flat32 = f32x::FlatLens::new(st);
-    let mut b = f64x::Block::default();
-    let mut b32 = f32x::Block::default();
-    for (l, r) in rays.iter().enumerate() {
-        (b.ox[l], b.oy[l], b.oz[l]) = (r.origin.x, r.origin.y, r.origin.z);
-        (b.dx[l], b.dy[l], b.dz[l]) = (r.direction.x, r.direction.y, r.direction.z);
-        (b32.ox[l], b32.oy[l], b32.oz[l]) =
-            (r.origin.x as f32, r.origin.y as f32, r.origin.z as f32);
-        (b32.dx[l], b32.dy[l], b32.dz[l]) = (
-            r.direction.x as f32,
-            r.direction.y as f32,
-            r.direction.z as f32,
-        );
-    }
+    let mut b = f64x::Block::from_rays(rays);
+    let mut b32 = f32x::Block::from_rays(rays);
     for &(l, code) in preset {
         (b.status[l], b32.status[l]) = (code, code);
     }

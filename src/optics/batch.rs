@@ -133,6 +133,20 @@ macro_rules! soa_tracer {
                 pub status: [u32; BLOCK],
             }
 
+            impl Block {
+                /// A block holding the first [`BLOCK`] of `rays` in lanes 0.. (rounded to this
+                /// kernel's precision); lanes past them are the default's.
+                pub fn from_rays(rays: &[Ray]) -> Self {
+                    let mut b = Self::default();
+                    for (l, r) in rays.iter().take(BLOCK).enumerate() {
+                        let (o, d) = (r.origin, r.direction);
+                        (b.ox[l], b.oy[l], b.oz[l]) = (o.x as $t, o.y as $t, o.z as $t);
+                        (b.dx[l], b.dy[l], b.dz[l]) = (d.x as $t, d.y as $t, d.z as $t);
+                    }
+                    b
+                }
+            }
+
             impl Default for Block {
                 fn default() -> Self {
                     Self {
@@ -699,15 +713,7 @@ pub fn throughput(
         let passed: usize = input
             .par_chunks(BLOCK)
             .map(|ch| {
-                let mut b = f64x::Block::default();
-                for (l, r) in ch.iter().enumerate() {
-                    b.ox[l] = r.origin.x;
-                    b.oy[l] = r.origin.y;
-                    b.oz[l] = r.origin.z;
-                    b.dx[l] = r.direction.x;
-                    b.dy[l] = r.direction.y;
-                    b.dz[l] = r.direction.z;
-                }
+                let mut b = f64x::Block::from_rays(ch);
                 f64x::trace_block(&flat, &mut b, Direction::Forward);
                 b.status[..ch.len()].iter().filter(|&&s| s == ALIVE).count()
             })

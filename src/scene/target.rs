@@ -498,18 +498,22 @@ mod tests {
         }
     }
 
+    /// Uniform numbers in [0, 1) from a xorshift64 stream started at `h`.
+    fn uniform(mut h: u64) -> impl FnMut() -> f64 {
+        move || {
+            h ^= h << 13;
+            h ^= h >> 7;
+            h ^= h << 17;
+            (h >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
     /// The table-driven star agrees with the atan2 one for any spoke count, at random points,
     /// on and beside the boundaries (including θ just below 2π) and near the rim: the sector
     /// lookup matches atan2's except within rounding of a boundary.
     #[test]
     fn fast_star_equals_direct() {
-        let mut h = 0x9E37_79B9_u64;
-        let mut next = || {
-            h ^= h << 13;
-            h ^= h >> 7;
-            h ^= h << 17;
-            (h >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = uniform(0x9E37_79B9_u64);
         for spokes in [1u32, 2, 3, 4, 7, 36, 500] {
             let star = SiemensStar {
                 spokes,
@@ -565,13 +569,7 @@ mod tests {
     /// are not multiples of the vector width.
     #[test]
     fn star_batch_equals_single_points() {
-        let mut h = 0x2545_F491_4F6C_DD1D_u64;
-        let mut next = || {
-            h ^= h << 13;
-            h ^= h >> 7;
-            h ^= h << 17;
-            (h >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = uniform(0x2545_F491_4F6C_DD1D_u64);
         for spokes in [2u32, 4, 36, 500] {
             let star = SiemensStar {
                 spokes,
