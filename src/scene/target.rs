@@ -174,7 +174,7 @@ fn star_chunk(star: &SiemensStar, tables: &StarTables, uv: &[DVec2], w: f64, out
     }
 }
 
-/// The footprint floor of the star's box filter (UV units).
+/// The footprint floor of the targets' box filters (UV units).
 const MIN_FOOTPRINT_UV: f64 = 1e-12;
 
 /// The edge that decides the coverage at `p` (from the star's centre), given the table's sector
@@ -255,7 +255,7 @@ impl SiemensStar {
     /// `uv`. Exact where at most one edge crosses the footprint; within a footprint of the centre
     /// (where all spokes meet) it tends to 0.5.
     pub fn bright_fraction(&self, uv: DVec2, footprint_uv: f64) -> f64 {
-        let w = footprint_uv.max(1e-12);
+        let w = footprint_uv.max(MIN_FOOTPRINT_UV);
         let p = uv - DVec2::splat(0.5);
         let sector = PI / self.spokes.max(1) as f64;
         // θ in [0, 2π): atan2 gives (−π, π], where `rem_euclid(2π)` is exactly this branch (the
@@ -416,7 +416,7 @@ impl ResolutionChart {
 
     /// Dark fraction (0 = background, 1 = dark) box-filtered over a square of side `footprint_uv`.
     pub fn dark_fraction(&self, uv: DVec2, footprint_uv: f64) -> f64 {
-        let w = footprint_uv.max(1e-12);
+        let w = footprint_uv.max(MIN_FOOTPRINT_UV);
         // Slanted square: nearest of its four edges decides (exact away from the corners).
         let c = DVec2::new(0.25, 0.75);
         let (s, co) = Self::SLANT_DEG.to_radians().sin_cos();

@@ -150,10 +150,11 @@ impl World {
                 if let Some((p, tex)) = p.as_ref().and_then(|p| Some((p, self.star_of(p.object)?)))
                 {
                     let same = star.is_none_or(|(id, _)| id == p.object);
-                    let at = self.objects[p.object.0]
-                        .mesh
-                        .texcoord_at(p.primitive, p.u, p.v);
-                    if let (true, Some(at)) = (same, at) {
+                    let mesh = &self.objects[p.object.0].mesh;
+                    if let Some(at) = same
+                        .then(|| mesh.texcoord_at(p.primitive, p.u, p.v))
+                        .flatten()
+                    {
                         star = Some((p.object, tex));
                         (uv[n], lane[n]) = (at, i as u16);
                         n += 1;
