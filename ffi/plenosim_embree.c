@@ -341,6 +341,57 @@ void pse_intersect_packets(const pse_scene *scene, const pse_ray *rays, pse_hit 
   }
 }
 
+/* Up to 16 rays (from index i0 of the arrays) as one coherent packet; only the fields shading reads
+ * are written out. Inactive lanes repeat ray i0 and are masked out. */
+static void pse_surface_points_packet(RTCScene scene, const pse_rays_soa *rays, size_t i0,
+                                      size_t n, const pse_points_soa *out) {
+  struct RTCRayHit16 rh __attribute__((aligned(64)));
+  int valid[16];
+  for (size_t k = 0; k < 16; ++k) {
+    const size_t i = i0 + (k < n ? k : 0);
+    valid[k] = k < n ? -1 : 0;
+    rh.ray.org_x[k] = rays->org_x[i];
+    rh.ray.org_y[k] = rays->org_y[i];
+    rh.ray.org_z[k] = rays->org_z[i];
+    rh.ray.tnear[k] = 0.0f;
+    rh.ray.dir_x[k] = rays->dir_x[i];
+    rh.ray.dir_y[k] = rays->dir_y[i];
+    rh.ray.dir_z[k] = rays->dir_z[i];
+    rh.ray.time[k] = 0.0f;
+    rh.ray.tfar[k] = INFINITY;
+    rh.ray.mask[k] = 0xFFFFFFFFu;
+    rh.ray.id[k] = 0;
+    rh.ray.flags[k] = 0;
+    rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.primID[k] = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+  }
+#ifdef PLENOSIM_EMBREE4
+  struct RTCIntersectArguments args;
+  rtcInitIntersectArguments(&args);
+  args.flags = RTC_RAY_QUERY_FLAG_COHERENT;
+  rtcIntersect16(valid, scene, &rh, &args);
+#else
+  struct RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  rtcIntersect16(valid, scene, &ctx, &rh);
+#endif
+  for (size_t k = 0; k < n; ++k) {
+    out->geom_id[i0 + k] = rh.hit.geomID[k];
+    out->prim_id[i0 + k] = rh.hit.primID[k];
+    out->u[i0 + k] = rh.hit.u[k];
+    out->v[i0 + k] = rh.hit.v[k];
+  }
+}
+
+void pse_surface_points_packets(const pse_scene *scene, const pse_rays_soa *rays, size_t n,
+                                const pse_points_soa *out) {
+  for (size_t i = 0; i < n; i += 16) {
+    pse_surface_points_packet(scene->scene, rays, i, n - i < 16 ? n - i : 16, out);
+  }
+}
+
 int32_t pse_occluded1(const pse_scene *scene, const pse_ray *ray) {
   return pse_occluded_one(scene->scene, ray);
 }

@@ -117,6 +117,32 @@ void pse_intersect_batch(const pse_scene *scene, const pse_ray *rays, pse_hit *h
 void pse_intersect_packets(const pse_scene *scene, const pse_ray *rays, pse_hit *hits_out,
                            size_t n);
 
+/** Rays over [0, inf) as structure of arrays: ray i starts at (org_x[i], org_y[i], org_z[i]) and
+ * runs along (dir_x[i], dir_y[i], dir_z[i]). */
+typedef struct pse_rays_soa {
+  const float *org_x;
+  const float *org_y;
+  const float *org_z;
+  const float *dir_x;
+  const float *dir_y;
+  const float *dir_z;
+} pse_rays_soa;
+
+/** What shading needs of closest hits, as structure of arrays: geom_id[i] == PSE_INVALID_ID means
+ * ray i hit nothing (then its other entries are unspecified). */
+typedef struct pse_points_soa {
+  uint32_t *geom_id;
+  uint32_t *prim_id;
+  float *u;
+  float *v;
+} pse_points_soa;
+
+/** Closest hits of n coherent rays given and answered as structure of arrays (committed scene;
+ * thread-safe): packets of 16 consecutive rays flagged coherent, the same hits as
+ * pse_intersect_packets of the same rays. */
+void pse_surface_points_packets(const pse_scene *scene, const pse_rays_soa *rays, size_t n,
+                                const pse_points_soa *out);
+
 /** 1 when anything blocks the ray within [tnear, tfar], else 0 (committed scene; thread-safe). */
 int32_t pse_occluded1(const pse_scene *scene, const pse_ray *ray);
 

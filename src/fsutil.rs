@@ -12,6 +12,27 @@ pub fn with_suffix(path: &Path, suffix: &str) -> PathBuf {
     path.with_file_name(name)
 }
 
+/// `target` expressed relative to directory `base`, both made absolute first (against the current
+/// directory); `target` itself, absolute, when they share no prefix. How a file that names another
+/// (a camera file its lens) records it, since such paths resolve against the naming file's directory.
+pub fn relative_to(target: &Path, base: &Path) -> std::io::Result<PathBuf> {
+    let t = std::path::absolute(target)?;
+    let b = std::path::absolute(base)?;
+    let (tc, bc): (Vec<_>, Vec<_>) = (t.components().collect(), b.components().collect());
+    let common = tc.iter().zip(&bc).take_while(|(a, b)| a == b).count();
+    if common == 0 {
+        return Ok(t);
+    }
+    let mut out = PathBuf::new();
+    for _ in common..bc.len() {
+        out.push("..");
+    }
+    for c in &tc[common..] {
+        out.push(c);
+    }
+    Ok(out)
+}
+
 /// The temporary sibling that [`write_atomic`] writes before renaming: `NAME.partial`.
 pub fn partial_path(path: &Path) -> PathBuf {
     with_suffix(path, ".partial")

@@ -151,7 +151,8 @@ fn housed_batch_equals_ray_by_ray() {
         })
         .collect();
     let mut batch = vec![[f32::NAN; 3]; rays.len()];
-    housed.radiance_batch(&rays, &mut batch);
+    let columns: plenosim::scene::RayColumns = rays.iter().copied().collect();
+    housed.radiance_batch(columns.view(), &mut batch);
     let single: Vec<[f32; 3]> = rays.iter().map(|&(o, d)| housed.radiance(o, d)).collect();
     assert_eq!(batch, single);
     let blocked = rays

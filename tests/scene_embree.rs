@@ -2,7 +2,9 @@
 //! serial.
 use glam::{DVec2, DVec3};
 use plenosim::scene::housing::uv_sphere;
-use plenosim::scene::{Hit, ObjectId, Ray, Scene, SceneBuilder, Transform, TriangleMesh};
+use plenosim::scene::{
+    EmbreeError, Hit, ObjectId, Ray, RayColumns, Scene, SceneBuilder, Transform, TriangleMesh,
+};
 use rayon::prelude::*;
 
 /// Small deterministic generator (SplitMix64) so the tests need no RNG crate.
@@ -222,9 +224,18 @@ fn batch_equals_single_and_ranges_are_respected() {
         .iter()
         .map(|r| Ray::new(r.origin, r.direction))
         .collect();
-    let pairs: Vec<(DVec3, DVec3)> = rays.iter().map(|r| (r.origin, r.direction)).collect();
+    let columns: RayColumns = rays.iter().map(|r| (r.origin, r.direction)).collect();
     let mut points = vec![None; rays.len()];
-    scene.surface_points_coherent(&pairs, &mut points).unwrap();
+    scene
+        .surface_points_coherent(columns.view(), &mut points)
+        .unwrap();
+    assert!(matches!(
+        scene.surface_points_coherent(columns.view(), &mut points[1..]),
+        Err(EmbreeError::LengthMismatch {
+            rays: 3001,
+            results: 3000
+        })
+    ));
     let mut n_points = 0;
     for (r, p) in unbounded.iter().zip(&points) {
         let h = scene.intersect(r);

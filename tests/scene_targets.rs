@@ -205,7 +205,8 @@ fn batch_shading_equals_ray_by_ray() {
         }
     }
     let mut batch = vec![[f32::NAN; 3]; rays.len()];
-    world.radiance_batch(&rays, &mut batch);
+    let columns: plenosim::scene::RayColumns = rays.iter().copied().collect();
+    world.radiance_batch(columns.view(), &mut batch);
     let single: Vec<[f32; 3]> = rays
         .iter()
         .map(|&(o, d)| SceneRadiance::radiance(&world, o, d))

@@ -107,9 +107,14 @@ pub fn run(
     req.microlenses = 129;
     let design = design_spc(&req).map_err(|e| err("design", e))?;
     let design_table = design.to_string();
+    // The camera file names its lens relative to itself; the demo renders the file as written, so
+    // `plenosim render --camera DIR/camera.toml` sees the same camera.
     let camera_path = out_dir.join("camera.toml");
-    Camera::write_file(&design.file, &camera_path).map_err(|e| err("camera file", e))?;
-    let camera = Camera::from_file(design.file, Path::new(".")).map_err(|e| err("camera", e))?;
+    let mut file = design.file;
+    file.lens.file = crate::fsutil::relative_to(&lens_path, out_dir)
+        .map_err(|e| err(&lens_path.display().to_string(), e))?;
+    Camera::write_file(&file, &camera_path).map_err(|e| err("camera file", e))?;
+    let camera = Camera::load(&camera_path).map_err(|e| err("camera", e))?;
     let mut files = vec![camera_path];
 
     // Two stars, each filling about a third of the field at its distance, side by side.

@@ -28,6 +28,7 @@ use crate::optics::batch::f64x::Block;
 use crate::optics::batch::{BlockTracer, Precision};
 use crate::optics::batch::{ALIVE, BLOCK};
 use crate::optics::Direction;
+use crate::scene::RaysSoa;
 pub use output::Image;
 use sampler::{sample_block, PixelSampler, SampleRequests};
 
@@ -86,10 +87,11 @@ pub trait SceneRadiance: Sync {
     /// Radiance arriving at `origin` from direction −`direction` (i.e. seen looking along `direction`).
     fn radiance(&self, origin: DVec3, direction: DVec3) -> [f32; 3];
 
-    /// [`radiance`](Self::radiance) of many rays (origin, direction): `out[i]` for `rays[i]`
-    /// (equal lengths). Scenes that answer batches faster (Embree packets) override it.
-    fn radiance_batch(&self, rays: &[(DVec3, DVec3)], out: &mut [[f32; 3]]) {
-        for (o, &(origin, direction)) in out.iter_mut().zip(rays) {
+    /// [`radiance`](Self::radiance) of many rays: `out[i]` for ray `i` (equal lengths). Scenes
+    /// that answer batches faster (Embree packets) override it.
+    fn radiance_batch(&self, rays: RaysSoa<'_>, out: &mut [[f32; 3]]) {
+        for (i, o) in out.iter_mut().enumerate() {
+            let (origin, direction) = rays.ray(i);
             *o = self.radiance(origin, direction);
         }
     }
@@ -128,16 +130,18 @@ impl SceneRadiance for Housed<'_> {
 
     /// Occlusion tests for the whole batch, then the inner scene's batch query for the rays that
     /// pass (the same values as [`radiance`](Self::radiance) ray by ray).
-    fn radiance_batch(&self, rays: &[(DVec3, DVec3)], out: &mut [[f32; 3]]) {
+    fn radiance_batch(&self, rays: RaysSoa<'_>, out: &mut [[f32; 3]]) {
         use crate::scene::embree::Ray;
         const CHUNK: usize = crate::optics::batch::BLOCK;
         let mut queries = [Ray::new(DVec3::ZERO, DVec3::Z); CHUNK];
         let mut blocked = [false; CHUNK];
-        let mut open = [(DVec3::ZERO, DVec3::Z); CHUNK];
+        let mut open = [[0.0f64; CHUNK]; 6];
         let mut seen = [[0.0f32; 3]; CHUNK];
-        for (rs, os) in rays.chunks(CHUNK).zip(out.chunks_mut(CHUNK)) {
-            let n = rs.len();
-            for (q, &(origin, direction)) in queries.iter_mut().zip(rs) {
+        for (start, os) in (0..rays.len()).step_by(CHUNK).zip(out.chunks_mut(CHUNK)) {
+            let n = os.len();
+            let rs = rays.slice(start..start + n);
+            for (i, q) in queries[..n].iter_mut().enumerate() {
+                let (origin, direction) = rs.ray(i);
                 *q = Ray::new(origin, direction);
             }
             let blocked = &mut blocked[..n];
@@ -148,18 +152,26 @@ impl SceneRadiance for Housed<'_> {
                 .is_err()
             {
                 // a device error of this batch: answer it ray by ray
-                for (o, &(origin, direction)) in os.iter_mut().zip(rs) {
+                for (i, o) in os.iter_mut().enumerate() {
+                    let (origin, direction) = rs.ray(i);
                     *o = self.radiance(origin, direction);
                 }
                 continue;
             }
             let mut n_open = 0;
-            for (&r, &b) in rs.iter().zip(blocked.iter()) {
-                open[n_open] = r;
+            for (q, &b) in queries.iter().zip(blocked.iter()) {
+                let coords = q
+                    .origin
+                    .to_array()
+                    .into_iter()
+                    .chain(q.direction.to_array());
+                for (column, x) in open.iter_mut().zip(coords) {
+                    column[n_open] = x;
+                }
                 n_open += !b as usize;
             }
             self.inner
-                .radiance_batch(&open[..n_open], &mut seen[..n_open]);
+                .radiance_batch(RaysSoa::from_columns(&open, n_open), &mut seen[..n_open]);
             let mut k = 0;
             for (o, &b) in os.iter_mut().zip(blocked.iter()) {
                 *o = if b { [0.0; 3] } else { seen[k] };
@@ -305,6 +317,9 @@ fn render_tile(
         &[(0, 3)]
     };
     let mut traced = Block::default();
+    let mut columns = [[0.0f64; BLOCK]; 6];
+    let mut live = [0u16; BLOCK];
+    let mut seen = [[0.0f32; 3]; BLOCK];
     let mut flush = |lanes: &mut Lanes, acc: &mut [[f64; 3]]| {
         let flush_start = Instant::now();
         let mut passed = 0;
@@ -316,23 +331,23 @@ fn render_tile(
             lens.trace(&mut traced, Direction::Reverse);
             let t1 = Instant::now();
             let b = &traced;
-            // the live lanes' rays in the scene frame, queried as one batch
-            let mut rays = [(DVec3::ZERO, DVec3::Z); BLOCK];
-            let mut live = [0u16; BLOCK];
+            // the live lanes' rays in the scene frame, moved to the front of the columns (every
+            // lane is written, only the live ones advance) and queried as one batch
             let mut n_live = 0;
             for l in 0..lanes.fill {
-                if b.status[l] == ALIVE {
-                    rays[n_live] = scene_from_lens(
-                        camera.sensor_z_mm,
-                        DVec3::new(b.ox[l], b.oy[l], b.oz[l]),
-                        DVec3::new(b.dx[l], b.dy[l], b.dz[l]),
-                    );
-                    live[n_live] = l as u16;
-                    n_live += 1;
+                let (o, d) = scene_from_lens(
+                    camera.sensor_z_mm,
+                    DVec3::new(b.ox[l], b.oy[l], b.oz[l]),
+                    DVec3::new(b.dx[l], b.dy[l], b.dz[l]),
+                );
+                let coords = [o.x, o.y, o.z, d.x, d.y, d.z];
+                for (column, x) in columns.iter_mut().zip(coords) {
+                    column[n_live] = x;
                 }
+                live[n_live] = l as u16;
+                n_live += (b.status[l] == ALIVE) as usize;
             }
-            let mut seen = [[0.0f32; 3]; BLOCK];
-            scene.radiance_batch(&rays[..n_live], &mut seen[..n_live]);
+            scene.radiance_batch(RaysSoa::from_columns(&columns, n_live), &mut seen[..n_live]);
             passed += if k == counted { n_live as u64 } else { 0 };
             let t2 = Instant::now();
             // live lanes in lane order, so each pixel still sums its samples in ascending order
@@ -613,14 +628,16 @@ impl SceneRadiance for crate::scene::world::World {
 
     /// Embree packets of 16 (camera rays of a block are coherent: the same hits as single
     /// queries, about twice as fast).
-    fn radiance_batch(&self, rays: &[(DVec3, DVec3)], out: &mut [[f32; 3]]) {
+    fn radiance_batch(&self, rays: RaysSoa<'_>, out: &mut [[f32; 3]]) {
         const CHUNK: usize = crate::optics::batch::BLOCK;
         let mut points = [None; CHUNK];
-        for (rs, os) in rays.chunks(CHUNK).zip(out.chunks_mut(CHUNK)) {
-            let points = &mut points[..rs.len()];
+        for (start, os) in (0..rays.len()).step_by(CHUNK).zip(out.chunks_mut(CHUNK)) {
+            let rs = rays.slice(start..start + os.len());
+            let points = &mut points[..os.len()];
             if self.scene.surface_points_coherent(rs, points).is_err() {
                 // a device error of this batch: answer it ray by ray, as `radiance` does
-                for (o, &(origin, direction)) in os.iter_mut().zip(rs) {
+                for (i, o) in os.iter_mut().enumerate() {
+                    let (origin, direction) = rs.ray(i);
                     *o = SceneRadiance::radiance(self, origin, direction);
                 }
                 continue;

@@ -134,6 +134,94 @@ impl Ray {
     }
 }
 
+/// Rays over `[0, ∞)` as structure of arrays (scene frame, mm): ray `i` starts at
+/// (`origin[0][i]`, `origin[1][i]`, `origin[2][i]`) and runs along (`direction[0][i]`, …); the
+/// direction need not be unit length. The renderer's layout (a block's live lanes), handed to
+/// Embree's packets without building one ray struct per ray.
+#[derive(Clone, Copy, Debug)]
+pub struct RaysSoa<'a> {
+    origin: [&'a [f64]; 3],
+    direction: [&'a [f64]; 3],
+}
+
+impl<'a> RaysSoa<'a> {
+    /// Rays from the six coordinate slices. Panics unless they all have one length.
+    pub fn new(origin: [&'a [f64]; 3], direction: [&'a [f64]; 3]) -> Self {
+        let n = origin[0].len();
+        assert!(
+            origin.iter().chain(&direction).all(|c| c.len() == n),
+            "ray coordinate slices of different lengths"
+        );
+        Self { origin, direction }
+    }
+
+    /// The first `n` rays of six columns (ox, oy, oz, dx, dy, dz), e.g. `[[f64; N]; 6]`. Panics
+    /// if a column is shorter than `n`.
+    pub fn from_columns<C: AsRef<[f64]>>(columns: &'a [C; 6], n: usize) -> Self {
+        let c = |k: usize| &columns[k].as_ref()[..n];
+        Self::new([c(0), c(1), c(2)], [c(3), c(4), c(5)])
+    }
+
+    /// Number of rays.
+    pub fn len(&self) -> usize {
+        self.origin[0].len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Ray `i` as (origin, direction). Panics if `i >= len()`.
+    #[inline]
+    pub fn ray(&self, i: usize) -> (DVec3, DVec3) {
+        let [ox, oy, oz] = self.origin;
+        let [dx, dy, dz] = self.direction;
+        (
+            DVec3::new(ox[i], oy[i], oz[i]),
+            DVec3::new(dx[i], dy[i], dz[i]),
+        )
+    }
+
+    /// Rays `range` of these. Panics if the range is out of bounds.
+    pub fn slice(&self, range: std::ops::Range<usize>) -> RaysSoa<'a> {
+        let cut = |c: [&'a [f64]; 3]| c.map(|c| &c[range.clone()]);
+        Self {
+            origin: cut(self.origin),
+            direction: cut(self.direction),
+        }
+    }
+}
+
+/// Owned [`RaysSoa`] columns, e.g. collected from (origin, direction) pairs.
+#[derive(Clone, Debug, Default)]
+pub struct RayColumns {
+    columns: [Vec<f64>; 6],
+}
+
+impl RayColumns {
+    /// A view of all rays.
+    pub fn view(&self) -> RaysSoa<'_> {
+        RaysSoa::from_columns(&self.columns, self.columns[0].len())
+    }
+}
+
+impl FromIterator<(DVec3, DVec3)> for RayColumns {
+    fn from_iter<I: IntoIterator<Item = (DVec3, DVec3)>>(iter: I) -> Self {
+        let mut out = Self::default();
+        for (o, d) in iter {
+            for (c, x) in out
+                .columns
+                .iter_mut()
+                .zip(o.to_array().into_iter().chain(d.to_array()))
+            {
+                c.push(x);
+            }
+        }
+        out
+    }
+}
+
 /// How [`Scene::query_chunks`] asks Embree.
 #[derive(Clone, Copy)]
 enum Query {
@@ -456,14 +544,20 @@ impl Scene {
     }
 
     fn surface_point(&self, h: &sys::pse_hit) -> Option<SurfacePoint> {
-        if h.geom_id == sys::PSE_INVALID_ID {
+        self.surface_point_of(h.geom_id, h.prim_id, h.u, h.v)
+    }
+
+    /// The surface point of Embree's hit fields (none for an invalid or unknown geometry id).
+    #[inline]
+    fn surface_point_of(&self, geom_id: u32, prim_id: u32, u: f32, v: f32) -> Option<SurfacePoint> {
+        if geom_id == sys::PSE_INVALID_ID {
             return None;
         }
         Some(SurfacePoint {
-            object: (*self.object_of_geometry.get(h.geom_id as usize)?)?,
-            primitive: h.prim_id,
-            u: h.u as f64,
-            v: h.v as f64,
+            object: (*self.object_of_geometry.get(geom_id as usize)?)?,
+            primitive: prim_id,
+            u: u as f64,
+            v: v as f64,
         })
     }
 
@@ -530,20 +624,55 @@ impl Scene {
     }
 
     /// The renderer's query: [`intersect_coherent`](Self::intersect_coherent) for rays over
-    /// `[0, ∞)` given as (origin, direction), answering only what shading needs
-    /// ([`SurfacePoint`]: no distance, no normal to normalise). The same hits.
+    /// `[0, ∞)` given as structure of arrays, answering only what shading needs
+    /// ([`SurfacePoint`]: no distance, no normal to normalise). The same hits, in the same packets
+    /// of 16 consecutive rays; the coordinates go to Embree column by column (rounded to f32), the
+    /// answers come back likewise.
     pub fn surface_points_coherent(
         &self,
-        rays: &[(DVec3, DVec3)],
+        rays: RaysSoa<'_>,
         points: &mut [Option<SurfacePoint>],
     ) -> Result<(), EmbreeError> {
-        self.query_chunks(
-            rays,
-            points,
-            Query::Packets,
-            |&(o, d)| Ray::new(o, d).to_sys(),
-            |h| self.surface_point(h),
-        )
+        if rays.len() != points.len() {
+            return Err(EmbreeError::LengthMismatch {
+                rays: rays.len(),
+                results: points.len(),
+            });
+        }
+        const CHUNK: usize = 256;
+        let mut coords = [[0.0f32; CHUNK]; 6];
+        let (mut geom_id, mut prim_id) = ([0u32; CHUNK], [0u32; CHUNK]);
+        let (mut u, mut v) = ([0.0f32; CHUNK], [0.0f32; CHUNK]);
+        for (start, ps) in (0..rays.len()).step_by(CHUNK).zip(points.chunks_mut(CHUNK)) {
+            let n = ps.len();
+            let rs = rays.slice(start..start + n);
+            for (dst, src) in coords.iter_mut().zip(rs.origin.iter().chain(&rs.direction)) {
+                for (d, &s) in dst.iter_mut().zip(src.iter()) {
+                    *d = s as f32;
+                }
+            }
+            let [ox, oy, oz, dx, dy, dz] = &coords;
+            let soa = sys::pse_rays_soa {
+                org_x: ox.as_ptr(),
+                org_y: oy.as_ptr(),
+                org_z: oz.as_ptr(),
+                dir_x: dx.as_ptr(),
+                dir_y: dy.as_ptr(),
+                dir_z: dz.as_ptr(),
+            };
+            let out = sys::pse_points_soa {
+                geom_id: geom_id.as_mut_ptr(),
+                prim_id: prim_id.as_mut_ptr(),
+                u: u.as_mut_ptr(),
+                v: v.as_mut_ptr(),
+            };
+            // SAFETY: committed scene; the six ray and four answer arrays hold CHUNK >= n floats.
+            unsafe { sys::pse_surface_points_packets(self.scene.as_ptr(), &soa, n, &out) };
+            for (k, p) in ps.iter_mut().enumerate() {
+                *p = self.surface_point_of(geom_id[k], prim_id[k], u[k], v[k]);
+            }
+        }
+        self.device.take_error("intersecting a batch of rays")
     }
 
     /// Asks Embree about `rays` in chunks, `to_sys` making each query and `from_sys` each answer.

@@ -24,7 +24,8 @@ pub mod transform;
 pub mod world;
 
 pub use embree::{
-    embree_major_version, EmbreeError, Hit, ObjectId, Ray, Scene, SceneBuilder, SurfacePoint,
+    embree_major_version, EmbreeError, Hit, ObjectId, Ray, RayColumns, RaysSoa, Scene,
+    SceneBuilder, SurfacePoint,
 };
 pub use file::{check_scene_file, default_world, load_scene_file, SceneFile, SceneFileError};
 pub use mesh::{Bounds, TriangleMesh};

@@ -71,7 +71,7 @@ pub fn run(cmd: CameraCommand) -> anyhow::Result<()> {
                 .parent()
                 .filter(|p| !p.as_os_str().is_empty())
                 .unwrap_or(Path::new("."));
-            let lens_file = relative_to(&lens, out_dir)?;
+            let lens_file = plenosim::fsutil::relative_to(&lens, out_dir)?;
             let sensor = Sensor::preset(&sensor)?;
             if conventional {
                 let file =
@@ -125,23 +125,4 @@ pub fn run(cmd: CameraCommand) -> anyhow::Result<()> {
             Ok(())
         }
     }
-}
-
-/// `target` expressed relative to directory `base` (both made absolute first).
-pub fn relative_to(target: &Path, base: &Path) -> anyhow::Result<PathBuf> {
-    let t = std::path::absolute(target)?;
-    let b = std::path::absolute(base)?;
-    let (tc, bc): (Vec<_>, Vec<_>) = (t.components().collect(), b.components().collect());
-    let common = tc.iter().zip(&bc).take_while(|(a, b)| a == b).count();
-    if common == 0 {
-        return Ok(t);
-    }
-    let mut out = PathBuf::new();
-    for _ in common..bc.len() {
-        out.push("..");
-    }
-    for c in &tc[common..] {
-        out.push(c);
-    }
-    Ok(out)
 }
