@@ -110,6 +110,33 @@ pub fn check_writable(path: &Path) -> std::io::Result<()> {
 mod tests {
     use super::*;
 
+    /// A path relative to a directory resolves back to the target from that directory, for
+    /// relative and absolute inputs alike.
+    #[test]
+    fn relative_paths_resolve_back_from_their_base() {
+        let cases = [
+            ("lenses/a.toml", "demo", "../lenses/a.toml"),
+            ("lenses/a.toml", ".", "lenses/a.toml"),
+            ("a.toml", "out/deep", "../../a.toml"),
+            ("/x/lenses/a.toml", "/x/cams", "../lenses/a.toml"),
+        ];
+        for (target, base, want) in cases {
+            let got = relative_to(Path::new(target), Path::new(base)).unwrap();
+            assert_eq!(got, Path::new(want), "{target} from {base}");
+            let back = std::path::absolute(Path::new(base).join(&got)).unwrap();
+            let back: PathBuf = back.components().fold(PathBuf::new(), |mut p, c| {
+                match c {
+                    std::path::Component::ParentDir => {
+                        p.pop();
+                    }
+                    c => p.push(c),
+                }
+                p
+            });
+            assert_eq!(back, std::path::absolute(target).unwrap());
+        }
+    }
+
     #[test]
     fn writes_whole_files_and_leaves_nothing_on_failure() {
         let dir = tempfile::tempdir().unwrap();
