@@ -313,6 +313,46 @@ fn block_tracers_agree_with_the_scalar_tracer() {
     }
 }
 
+/// The block tracers compile the asphere polynomial for its length (up to 4, 6 or 9 terms): the
+/// Sony's aspheres (3, 4 and 6 terms) given 5 and then all 9 terms, the added ones tiny (0.1 µm of
+/// sag each at ρ = 20 mm), still match the scalar tracer, which sums every term, in both directions.
+#[test]
+fn block_tracers_agree_on_aspheres_of_every_length() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("lenses/sony-fe-24-70mm-f2.8-gm-ii.toml");
+    let sony = load_lens(&path).unwrap();
+    for terms in [5usize, 9] {
+        let mut lens = sony.clone();
+        let mut lengthened = 0;
+        for s in &mut lens.surfaces {
+            if let Profile::EvenAsphere { coefficients, .. } = &mut s.profile {
+                for (k, a) in coefficients.iter_mut().enumerate().take(terms) {
+                    if *a == 0.0 {
+                        *a = 1e-4 / 400f64.powi(k as i32 + 2);
+                        lengthened += 1;
+                    }
+                }
+            }
+        }
+        assert!(lengthened > 0, "{terms} terms");
+        let st = lens.design_state().unwrap();
+        let rays = bench_rays(&st, BLOCK, 16.0, 5).unwrap();
+        for direction in [Direction::Forward, Direction::Reverse] {
+            let rays: Vec<Ray> = match direction {
+                Direction::Forward => rays.clone(),
+                // the forward rays' exits, sent back
+                Direction::Reverse => rays
+                    .iter()
+                    .filter_map(|&r| trace(&st, r, Direction::Forward).passed())
+                    .map(|r| Ray::new(r.origin, -r.direction))
+                    .collect(),
+            };
+            let name = format!("{} with {terms} terms, {direction:?}", lens.name);
+            let (passed, _) = assert_blocks_match_scalar(&st, &name, &rays, &[], direction);
+            assert!(passed > BLOCK / 2, "{name}: {passed} passed");
+        }
+    }
+}
+
 /// Blocks that lose most lanes at the first surface, so the compacting tracer moves the live ones
 /// together (once or more) and puts them back: every lane still matches the scalar tracer, in both
 /// directions, and lanes that came in dead keep their status. A block that loses every lane

@@ -181,16 +181,17 @@ macro_rules! soa_tracer {
             /// The even-asphere polynomial over ρ²: p = Σ A_{2j+4} ρ^j and dp = Σ (j + 2) A_{2j+4} ρ^j
             /// (so the sag's polynomial part is p ρ² and its ρ-derivative dp ρ).
             ///
-            /// Horner over all nine coefficients, a fixed trip count: the loop unrolls and the lane
+            /// Horner over the first `TERMS` coefficients (at least as many as the surface's
+            /// non-zero ones), a trip count fixed at compile time: the loop unrolls and the lane
             /// loops around it vectorise (a per-surface trip count kept them scalar). The
             /// coefficients past the last non-zero one are zero, so `p` and `dp` stay exactly +0
-            /// until then: the same bits as stopping there, for every finite ρ (an infinite or NaN
-            /// ρ gives NaN either way, through the conic's `q`).
+            /// until then: the same bits for any `TERMS` from there to 9, for every finite ρ (an
+            /// infinite or NaN ρ gives NaN either way, through the conic's `q`).
             #[inline(always)]
-            fn poly(a: &[$t; 9], rho: $t) -> ($t, $t) {
+            fn poly<const TERMS: usize>(a: &[$t; 9], rho: $t) -> ($t, $t) {
                 let mut p: $t = 0.0;
                 let mut dp: $t = 0.0;
-                for j in (0..9).rev() {
+                for j in (0..TERMS).rev() {
                     p = p.mul_add(rho, a[j]);
                     dp = dp.mul_add(rho, ((j + 2) as $t) * a[j]);
                 }
@@ -205,7 +206,7 @@ macro_rules! soa_tracer {
             /// dsag/dρ = c/(2q) + dp ρ; p and dp from [`poly`]).
             #[inline(always)]
             #[allow(clippy::too_many_arguments)]
-            fn newton_step(
+            fn newton_step<const TERMS: usize>(
                 c: $t,
                 kk: $t,
                 a: &[$t; 9],
@@ -217,7 +218,7 @@ macro_rules! soa_tracer {
                 dz: $t,
             ) -> $t {
                 let q = (-(kk * c * c)).mul_add(rho, 1.0).sqrt();
-                let (p, dp) = poly(a, rho);
+                let (p, dp) = poly::<TERMS>(a, rho);
                 let den = q * (1.0 + q);
                 // f · den and f' · den
                 let f_num = (-(p * rho)).mul_add(rho * den, qz.mul_add(den, -(c * rho * q)));
@@ -330,6 +331,105 @@ macro_rules! soa_tracer {
                 }
             }
 
+            /// Asphere step over all lanes: Newton's iteration on the sag equation from the base
+            /// sphere's root, then in one pass the convergence status, hit point, clip, normal and
+            /// refraction. `TERMS`: the polynomial's length (see [`poly`]). `refract = false` keeps
+            /// the directions; `codes` are the statuses (no convergence, vignetted, TIR).
+            #[inline(always)]
+            fn asphere_step<const TERMS: usize>(
+                b: &mut Block,
+                lanes: usize,
+                s: &FlatSurface,
+                (kk, a): ($t, &[$t; 9]),
+                (eta, max_iterations): ($t, u32),
+                (cn, cv, ct): (u32, u32, u32),
+            ) {
+                let (c, z0, sd2, refract) = (s.c, s.z, s.sd2, s.refract);
+                // Newton start: the base sphere / plane (t = 0 where it has no root; the status
+                // comes from the convergence below)
+                let mut t = [0.0 as $t; BLOCK];
+                let inv_c = 1.0 / c;
+                for l in 0..lanes {
+                    let p = (b.ox[l], b.oy[l], b.oz[l] - z0);
+                    let (tt, disc, q) = sphere_root(p, (b.dx[l], b.dy[l], b.dz[l]), c, inv_c);
+                    let ok = disc >= 0.0 && q != 0.0 && tt.is_finite();
+                    t[l] = sel(ok, tt, 0.0);
+                }
+                let mut converged = [false; BLOCK];
+                // |previous step| per lane, for the a-posteriori estimate below (0 before the
+                // first step: no estimate yet)
+                let mut prev = [0.0 as $t; BLOCK];
+                for _ in 0..max_iterations {
+                    // a count, not `all &= conv`: an integer sum reduction vectorises
+                    let mut n_conv = 0usize;
+                    for l in 0..lanes {
+                        let qx = t[l].mul_add(b.dx[l], b.ox[l]);
+                        let qy = t[l].mul_add(b.dy[l], b.oy[l]);
+                        let qz = t[l].mul_add(b.dz[l], b.oz[l] - z0);
+                        let rho = qx.mul_add(qx, qy * qy);
+                        let stp = newton_step::<TERMS>(
+                            c,
+                            kk,
+                            a,
+                            rho,
+                            qz,
+                            (qx, qy),
+                            b.dx[l],
+                            b.dy[l],
+                            b.dz[l],
+                        );
+                        let done = converged[l] || b.status[l] != ALIVE;
+                        t[l] = sel(done, t[l], t[l] - stp);
+                        // Converged once the step is within the tolerance, or once Newton's
+                        // quadratic rate (e' ≈ K e², K ≈ s / s_prev²) predicts the next step
+                        // within it: |s|³ ≤ tol · s_prev². A linear rate (a double root at
+                        // grazing incidence) only passes when the steps are ~tol already.
+                        // s_prev is capped at 1 mm: past that the estimate means nothing, and
+                        // a diverging step's square would overflow to ∞ and pass anything.
+                        let s_abs = stp.abs();
+                        let p = std::mem::replace(&mut prev[l], s_abs).min(1.0);
+                        let conv = done || s_abs <= $tol || s_abs * s_abs * s_abs <= $tol * p * p;
+                        converged[l] = conv;
+                        n_conv += conv as usize;
+                    }
+                    if n_conv == lanes {
+                        break;
+                    }
+                }
+                // fused: convergence status, hit point, clip, asphere normal, refraction
+                for l in 0..lanes {
+                    let ok = converged[l] && t[l].is_finite();
+                    let tl = sel(ok, t[l], 0.0);
+                    let (dx, dy, dz) = (b.dx[l], b.dy[l], b.dz[l]);
+                    let hx = tl.mul_add(dx, b.ox[l]);
+                    let hy = tl.mul_add(dy, b.oy[l]);
+                    let hz = tl.mul_add(dz, b.oz[l] - z0);
+                    let r2 = hx.mul_add(hx, hy * hy);
+                    let inside = r2 <= sd2;
+                    // Normal (−2x s', −2y s', 1) with s' = dsag/dρ = c/(2q) + dp ρ, scaled by
+                    // q > 0 to N = (−x u, −y u, q), u = c + 2 q dp ρ: no divide for s', and
+                    // Snell normalises N with the one divide 1/|N|².
+                    let q = (-(kk * c * c)).mul_add(r2, 1.0).sqrt();
+                    let (_, dp) = poly::<TERMS>(a, r2);
+                    let u = (2.0 * dp * r2).mul_add(q, c);
+                    let (nx, ny) = (-hx * u, -hy * u);
+                    let inv_m = 1.0 / nx.mul_add(nx, ny.mul_add(ny, q * q));
+                    let ((rx, ry, rz), k) = snell((dx, dy, dz), (nx, ny, q), inv_m, eta);
+                    let tir = refract && k < 0.0;
+                    b.ox[l] = hx;
+                    b.oy[l] = hy;
+                    b.oz[l] = hz + z0;
+                    b.dx[l] = sel(refract, rx, dx);
+                    b.dy[l] = sel(refract, ry, dy);
+                    b.dz[l] = sel(refract, rz, dz);
+                    let st = b.status[l];
+                    let f = selu(tir, ct, ALIVE);
+                    let f = selu(inside, f, cv);
+                    let f = selu(ok, f, cn);
+                    b.status[l] = selu(st == ALIVE, f, st);
+                }
+            }
+
             /// Traces every live lane of `b` through all surfaces in `direction`. Compiled for the
             /// baseline CPU plus AVX2+FMA and AVX-512 clones, chosen at run time (`multiversion`
             /// takes the first listed target the CPU supports, so the widest comes first).
@@ -406,7 +506,7 @@ macro_rules! soa_tracer {
                     };
                     let code = |kind: u32| (kind << 16) | i as u32;
                     let (c, z0, sd2) = (s.c, s.z, s.sd2);
-                    let Some((kk, ref a, _)) = s.asphere else {
+                    let Some((kk, ref a, terms)) = s.asphere else {
                         let codes = (code(MISSED), code(VIGNETTED), code(TIR));
                         // Two copies of the loop: the stop and index-matched dummies skip the
                         // refraction arithmetic (same results: their directions pass unchanged).
@@ -417,82 +517,13 @@ macro_rules! soa_tracer {
                         }
                         continue;
                     };
-                    // Newton start: the base sphere / plane (t = 0 where it has no root; the status
-                    // comes from the convergence below)
-                    let mut t = [0.0 as $t; BLOCK];
-                    let inv_c = 1.0 / c;
-                    for l in 0..lanes {
-                        let p = (b.ox[l], b.oy[l], b.oz[l] - z0);
-                        let (tt, disc, q) = sphere_root(p, (b.dx[l], b.dy[l], b.dz[l]), c, inv_c);
-                        let ok = disc >= 0.0 && q != 0.0 && tt.is_finite();
-                        t[l] = sel(ok, tt, 0.0);
-                    }
-                    let mut converged = [false; BLOCK];
-                    // |previous step| per lane, for the a-posteriori estimate below (0 before the
-                    // first step: no estimate yet)
-                    let mut prev = [0.0 as $t; BLOCK];
-                    for _ in 0..lens.max_iterations {
-                        // a count, not `all &= conv`: an integer sum reduction vectorises
-                        let mut n_conv = 0usize;
-                        for l in 0..lanes {
-                            let qx = t[l].mul_add(b.dx[l], b.ox[l]);
-                            let qy = t[l].mul_add(b.dy[l], b.oy[l]);
-                            let qz = t[l].mul_add(b.dz[l], b.oz[l] - z0);
-                            let rho = qx.mul_add(qx, qy * qy);
-                            let stp =
-                                newton_step(c, kk, a, rho, qz, (qx, qy), b.dx[l], b.dy[l], b.dz[l]);
-                            let done = converged[l] || b.status[l] != ALIVE;
-                            t[l] = sel(done, t[l], t[l] - stp);
-                            // Converged once the step is within the tolerance, or once Newton's
-                            // quadratic rate (e' ≈ K e², K ≈ s / s_prev²) predicts the next step
-                            // within it: |s|³ ≤ tol · s_prev². A linear rate (a double root at
-                            // grazing incidence) only passes when the steps are ~tol already.
-                            // s_prev is capped at 1 mm: past that the estimate means nothing, and
-                            // a diverging step's square would overflow to ∞ and pass anything.
-                            let s_abs = stp.abs();
-                            let p = std::mem::replace(&mut prev[l], s_abs).min(1.0);
-                            let conv =
-                                done || s_abs <= $tol || s_abs * s_abs * s_abs <= $tol * p * p;
-                            converged[l] = conv;
-                            n_conv += conv as usize;
-                        }
-                        if n_conv == lanes {
-                            break;
-                        }
-                    }
-                    // fused: convergence status, hit point, clip, asphere normal, refraction
-                    let (cn, cv, ct) = (code(NO_CONVERGENCE), code(VIGNETTED), code(TIR));
-                    let refract = s.refract;
-                    for l in 0..lanes {
-                        let ok = converged[l] && t[l].is_finite();
-                        let tl = sel(ok, t[l], 0.0);
-                        let (dx, dy, dz) = (b.dx[l], b.dy[l], b.dz[l]);
-                        let hx = tl.mul_add(dx, b.ox[l]);
-                        let hy = tl.mul_add(dy, b.oy[l]);
-                        let hz = tl.mul_add(dz, b.oz[l] - z0);
-                        let r2 = hx.mul_add(hx, hy * hy);
-                        let inside = r2 <= sd2;
-                        // Normal (−2x s', −2y s', 1) with s' = dsag/dρ = c/(2q) + dp ρ, scaled by
-                        // q > 0 to N = (−x u, −y u, q), u = c + 2 q dp ρ: no divide for s', and
-                        // Snell normalises N with the one divide 1/|N|².
-                        let q = (-(kk * c * c)).mul_add(r2, 1.0).sqrt();
-                        let (_, dp) = poly(a, r2);
-                        let u = (2.0 * dp * r2).mul_add(q, c);
-                        let (nx, ny) = (-hx * u, -hy * u);
-                        let inv_m = 1.0 / nx.mul_add(nx, ny.mul_add(ny, q * q));
-                        let ((rx, ry, rz), k) = snell((dx, dy, dz), (nx, ny, q), inv_m, eta);
-                        let tir = refract && k < 0.0;
-                        b.ox[l] = hx;
-                        b.oy[l] = hy;
-                        b.oz[l] = hz + z0;
-                        b.dx[l] = sel(refract, rx, dx);
-                        b.dy[l] = sel(refract, ry, dy);
-                        b.dz[l] = sel(refract, rz, dz);
-                        let st = b.status[l];
-                        let f = selu(tir, ct, ALIVE);
-                        let f = selu(inside, f, cv);
-                        let f = selu(ok, f, cn);
-                        b.status[l] = selu(st == ALIVE, f, st);
+                    let codes = (code(NO_CONVERGENCE), code(VIGNETTED), code(TIR));
+                    let (shape, iter) = ((kk, a), (eta, lens.max_iterations));
+                    // the polynomial's length as a constant: most aspheres use 3-4 terms
+                    match terms {
+                        0..=4 => asphere_step::<4>(b, lanes, &s, shape, iter, codes),
+                        5..=6 => asphere_step::<6>(b, lanes, &s, shape, iter, codes),
+                        _ => asphere_step::<9>(b, lanes, &s, shape, iter, codes),
                     }
                 }
                 if compacted {
