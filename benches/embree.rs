@@ -1,5 +1,5 @@
 //! Embree ray throughput (rays/s): a target quad and a ~100k-triangle sphere, coherent and random
-//! rays, single vs batch (one query per ray) vs coherent packets of 16, rayon pools of 1 and 2 threads; plus a pure-Rust analytic
+//! rays, single vs batch (one query per ray) vs coherent packets (8 or 16 rays, `Scene::packet_width`), rayon pools of 1 and 2 threads; plus a pure-Rust analytic
 //! ray–plane intersection of the same quad, to show what Embree costs on the simplest scene.
 //!
 //! Run: `cargo bench --bench embree -- --warm-up-time 1 --measurement-time 2`

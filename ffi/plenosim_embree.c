@@ -40,6 +40,9 @@ struct pse_device {
 struct pse_scene {
   RTCScene scene;
   pse_device *device;
+  /* Rays per coherent packet: 16 where the device traces 16-ray packets natively (AVX-512),
+   * else 8 (AVX2 emulates 16-ray packets as two halves and measured slower than 8-ray ones). */
+  int32_t packet_width;
 };
 
 static void pse_copy_message(pse_error *err, int32_t code, const char *message) {
@@ -151,6 +154,8 @@ pse_scene *pse_scene_new(pse_device *device) {
   rtcSetSceneBuildQuality(s->scene, RTC_BUILD_QUALITY_HIGH);
   /* Robust traversal: no missed hits on shared edges of watertight meshes. */
   rtcSetSceneFlags(s->scene, RTC_SCENE_FLAG_ROBUST);
+  s->packet_width =
+      rtcGetDeviceProperty(device->device, RTC_DEVICE_PROPERTY_NATIVE_RAY16_SUPPORTED) ? 16 : 8;
   atomic_fetch_add(&device->refs, 1);
   s->device = device;
   return s;
@@ -279,54 +284,94 @@ void pse_intersect1(const pse_scene *scene, const pse_ray *ray, pse_hit *hit_out
   pse_intersect_one(scene->scene, ray, hit_out);
 }
 
-/* Up to 16 rays as one Embree packet, flagged coherent (packet traversal): the same hits as single
- * queries bit for bit in robust mode; about twice their rate for coherent rays, but several times
- * slower for random rays into a large mesh (see BENCHMARKS.md). */
-static void pse_intersect_packet(RTCScene scene, const pse_ray *rays, pse_hit *out, size_t n) {
-  struct RTCRayHit16 rh __attribute__((aligned(64)));
-  int valid[16];
-  for (size_t k = 0; k < 16; ++k) {
-    /* Inactive lanes repeat ray 0 (finite numbers) and are masked out. */
-    const pse_ray *in = &rays[k < n ? k : 0];
-    valid[k] = k < n ? -1 : 0;
-    rh.ray.org_x[k] = in->org[0];
-    rh.ray.org_y[k] = in->org[1];
-    rh.ray.org_z[k] = in->org[2];
-    rh.ray.tnear[k] = in->tnear;
-    rh.ray.dir_x[k] = in->dir[0];
-    rh.ray.dir_y[k] = in->dir[1];
-    rh.ray.dir_z[k] = in->dir[2];
-    rh.ray.time[k] = 0.0f;
-    rh.ray.tfar[k] = in->tfar;
-    rh.ray.mask[k] = 0xFFFFFFFFu;
-    rh.ray.id[k] = 0;
-    rh.ray.flags[k] = 0;
-    rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
-    rh.hit.primID[k] = RTC_INVALID_GEOMETRY_ID;
-    rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
-  }
 #ifdef PLENOSIM_EMBREE4
-  struct RTCIntersectArguments args;
-  rtcInitIntersectArguments(&args);
-  args.flags = RTC_RAY_QUERY_FLAG_COHERENT;
-  rtcIntersect16(valid, scene, &rh, &args);
+#define PSE_COHERENT_QUERY(W, valid, scene, rh)                                                 \
+  do {                                                                                       \
+    struct RTCIntersectArguments args;                                                       \
+    rtcInitIntersectArguments(&args);                                                        \
+    args.flags = RTC_RAY_QUERY_FLAG_COHERENT;                                                \
+    rtcIntersect##W(valid, scene, rh, &args);                                                \
+  } while (0)
 #else
-  struct RTCIntersectContext ctx;
-  rtcInitIntersectContext(&ctx);
-  ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-  rtcIntersect16(valid, scene, &ctx, &rh);
+#define PSE_COHERENT_QUERY(W, valid, scene, rh)                                                 \
+  do {                                                                                       \
+    struct RTCIntersectContext ctx;                                                          \
+    rtcInitIntersectContext(&ctx);                                                           \
+    ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;                                         \
+    rtcIntersect##W(valid, scene, &ctx, rh);                                                 \
+  } while (0)
 #endif
-  for (size_t k = 0; k < n; ++k) {
-    out[k].geom_id = rh.hit.geomID[k];
-    out[k].prim_id = rh.hit.primID[k];
-    out[k].t = rh.ray.tfar[k];
-    out[k].u = rh.hit.u[k];
-    out[k].v = rh.hit.v[k];
-    out[k].ng[0] = rh.hit.Ng_x[k];
-    out[k].ng[1] = rh.hit.Ng_y[k];
-    out[k].ng[2] = rh.hit.Ng_z[k];
+
+/* Fills lane k of packet `rh` from ray fields and marks its hit invalid. */
+#define PSE_FILL_LANE(rh, k, ox, oy, oz, t0, dx, dy, dz, t1)                                    \
+  do {                                                                                       \
+    (rh).ray.org_x[k] = (ox);                                                                \
+    (rh).ray.org_y[k] = (oy);                                                                \
+    (rh).ray.org_z[k] = (oz);                                                                \
+    (rh).ray.tnear[k] = (t0);                                                                \
+    (rh).ray.dir_x[k] = (dx);                                                                \
+    (rh).ray.dir_y[k] = (dy);                                                                \
+    (rh).ray.dir_z[k] = (dz);                                                                \
+    (rh).ray.time[k] = 0.0f;                                                                 \
+    (rh).ray.tfar[k] = (t1);                                                                 \
+    (rh).ray.mask[k] = 0xFFFFFFFFu;                                                          \
+    (rh).ray.id[k] = 0;                                                                      \
+    (rh).ray.flags[k] = 0;                                                                   \
+    (rh).hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;                                            \
+    (rh).hit.primID[k] = RTC_INVALID_GEOMETRY_ID;                                            \
+    (rh).hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;                                         \
+  } while (0)
+
+/* pse_intersect_packet##W: up to W rays (AoS) as one Embree packet, flagged coherent (packet
+ * traversal): the same hits as single queries bit for bit in robust mode; for coherent rays faster
+ * than single queries, for random rays into a large mesh several times slower (see BENCHMARKS.md).
+ * Inactive lanes repeat ray 0 (finite numbers) and are masked out.
+ * pse_surface_points_packet##W: the same for rays given as structure of arrays (from index i0 over
+ * [0, inf)), writing only the fields shading reads. */
+#define PSE_DEFINE_PACKETS(W)                                                                   \
+  static void pse_intersect_packet##W(RTCScene scene, const pse_ray *rays, pse_hit *out,       \
+                                      size_t n) {                                            \
+    struct RTCRayHit##W rh __attribute__((aligned(64)));                                     \
+    int valid[W];                                                                            \
+    for (size_t k = 0; k < W; ++k) {                                                         \
+      const pse_ray *in = &rays[k < n ? k : 0];                                              \
+      valid[k] = k < n ? -1 : 0;                                                             \
+      PSE_FILL_LANE(rh, k, in->org[0], in->org[1], in->org[2], in->tnear, in->dir[0],        \
+                    in->dir[1], in->dir[2], in->tfar);                                       \
+    }                                                                                        \
+    PSE_COHERENT_QUERY(W, valid, scene, &rh);                                                \
+    for (size_t k = 0; k < n; ++k) {                                                         \
+      out[k].geom_id = rh.hit.geomID[k];                                                     \
+      out[k].prim_id = rh.hit.primID[k];                                                     \
+      out[k].t = rh.ray.tfar[k];                                                             \
+      out[k].u = rh.hit.u[k];                                                                \
+      out[k].v = rh.hit.v[k];                                                                \
+      out[k].ng[0] = rh.hit.Ng_x[k];                                                         \
+      out[k].ng[1] = rh.hit.Ng_y[k];                                                         \
+      out[k].ng[2] = rh.hit.Ng_z[k];                                                         \
+    }                                                                                        \
+  }                                                                                          \
+  static void pse_surface_points_packet##W(RTCScene scene, const pse_rays_soa *rays,         \
+                                           size_t i0, size_t n, const pse_points_soa *out) { \
+    struct RTCRayHit##W rh __attribute__((aligned(64)));                                     \
+    int valid[W];                                                                            \
+    for (size_t k = 0; k < W; ++k) {                                                         \
+      const size_t i = i0 + (k < n ? k : 0);                                                 \
+      valid[k] = k < n ? -1 : 0;                                                             \
+      PSE_FILL_LANE(rh, k, rays->org_x[i], rays->org_y[i], rays->org_z[i], 0.0f,             \
+                    rays->dir_x[i], rays->dir_y[i], rays->dir_z[i], INFINITY);               \
+    }                                                                                        \
+    PSE_COHERENT_QUERY(W, valid, scene, &rh);                                                \
+    for (size_t k = 0; k < n; ++k) {                                                         \
+      out->geom_id[i0 + k] = rh.hit.geomID[k];                                               \
+      out->prim_id[i0 + k] = rh.hit.primID[k];                                               \
+      out->u[i0 + k] = rh.hit.u[k];                                                          \
+      out->v[i0 + k] = rh.hit.v[k];                                                          \
+    }                                                                                        \
   }
-}
+
+PSE_DEFINE_PACKETS(8)
+PSE_DEFINE_PACKETS(16)
 
 void pse_intersect_batch(const pse_scene *scene, const pse_ray *rays, pse_hit *hits_out, size_t n) {
   for (size_t i = 0; i < n; ++i) {
@@ -336,61 +381,31 @@ void pse_intersect_batch(const pse_scene *scene, const pse_ray *rays, pse_hit *h
 
 void pse_intersect_packets(const pse_scene *scene, const pse_ray *rays, pse_hit *hits_out,
                            size_t n) {
-  for (size_t i = 0; i < n; i += 16) {
-    pse_intersect_packet(scene->scene, &rays[i], &hits_out[i], n - i < 16 ? n - i : 16);
-  }
-}
-
-/* Up to 16 rays (from index i0 of the arrays) as one coherent packet; only the fields shading reads
- * are written out. Inactive lanes repeat ray i0 and are masked out. */
-static void pse_surface_points_packet(RTCScene scene, const pse_rays_soa *rays, size_t i0,
-                                      size_t n, const pse_points_soa *out) {
-  struct RTCRayHit16 rh __attribute__((aligned(64)));
-  int valid[16];
-  for (size_t k = 0; k < 16; ++k) {
-    const size_t i = i0 + (k < n ? k : 0);
-    valid[k] = k < n ? -1 : 0;
-    rh.ray.org_x[k] = rays->org_x[i];
-    rh.ray.org_y[k] = rays->org_y[i];
-    rh.ray.org_z[k] = rays->org_z[i];
-    rh.ray.tnear[k] = 0.0f;
-    rh.ray.dir_x[k] = rays->dir_x[i];
-    rh.ray.dir_y[k] = rays->dir_y[i];
-    rh.ray.dir_z[k] = rays->dir_z[i];
-    rh.ray.time[k] = 0.0f;
-    rh.ray.tfar[k] = INFINITY;
-    rh.ray.mask[k] = 0xFFFFFFFFu;
-    rh.ray.id[k] = 0;
-    rh.ray.flags[k] = 0;
-    rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
-    rh.hit.primID[k] = RTC_INVALID_GEOMETRY_ID;
-    rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
-  }
-#ifdef PLENOSIM_EMBREE4
-  struct RTCIntersectArguments args;
-  rtcInitIntersectArguments(&args);
-  args.flags = RTC_RAY_QUERY_FLAG_COHERENT;
-  rtcIntersect16(valid, scene, &rh, &args);
-#else
-  struct RTCIntersectContext ctx;
-  rtcInitIntersectContext(&ctx);
-  ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-  rtcIntersect16(valid, scene, &ctx, &rh);
-#endif
-  for (size_t k = 0; k < n; ++k) {
-    out->geom_id[i0 + k] = rh.hit.geomID[k];
-    out->prim_id[i0 + k] = rh.hit.primID[k];
-    out->u[i0 + k] = rh.hit.u[k];
-    out->v[i0 + k] = rh.hit.v[k];
+  const size_t w = (size_t)scene->packet_width;
+  for (size_t i = 0; i < n; i += w) {
+    const size_t m = n - i < w ? n - i : w;
+    if (w == 16) {
+      pse_intersect_packet16(scene->scene, &rays[i], &hits_out[i], m);
+    } else {
+      pse_intersect_packet8(scene->scene, &rays[i], &hits_out[i], m);
+    }
   }
 }
 
 void pse_surface_points_packets(const pse_scene *scene, const pse_rays_soa *rays, size_t n,
                                 const pse_points_soa *out) {
-  for (size_t i = 0; i < n; i += 16) {
-    pse_surface_points_packet(scene->scene, rays, i, n - i < 16 ? n - i : 16, out);
+  const size_t w = (size_t)scene->packet_width;
+  for (size_t i = 0; i < n; i += w) {
+    const size_t m = n - i < w ? n - i : w;
+    if (w == 16) {
+      pse_surface_points_packet16(scene->scene, rays, i, m, out);
+    } else {
+      pse_surface_points_packet8(scene->scene, rays, i, m, out);
+    }
   }
 }
+
+int32_t pse_scene_packet_width(const pse_scene *scene) { return scene->packet_width; }
 
 int32_t pse_occluded1(const pse_scene *scene, const pse_ray *ray) {
   return pse_occluded_one(scene->scene, ray);

@@ -112,8 +112,8 @@ void pse_intersect1(const pse_scene *scene, const pse_ray *ray, pse_hit *hit_out
 /** Closest hits of n rays (committed scene; thread-safe), one query per ray. */
 void pse_intersect_batch(const pse_scene *scene, const pse_ray *rays, pse_hit *hits_out, size_t n);
 
-/** Closest hits of n coherent rays (committed scene; thread-safe), as packets of 16 flagged coherent;
- * the same hits as pse_intersect_batch. */
+/** Closest hits of n coherent rays (committed scene; thread-safe), as packets flagged coherent of
+ * pse_scene_packet_width consecutive rays; the same hits as pse_intersect_batch. */
 void pse_intersect_packets(const pse_scene *scene, const pse_ray *rays, pse_hit *hits_out,
                            size_t n);
 
@@ -138,10 +138,12 @@ typedef struct pse_points_soa {
 } pse_points_soa;
 
 /** Closest hits of n coherent rays given and answered as structure of arrays (committed scene;
- * thread-safe): packets of 16 consecutive rays flagged coherent, the same hits as
- * pse_intersect_packets of the same rays. */
+ * thread-safe): the packets of pse_intersect_packets, the same hits. */
 void pse_surface_points_packets(const pse_scene *scene, const pse_rays_soa *rays, size_t n,
                                 const pse_points_soa *out);
+
+/** Rays per coherent packet: 16 where the device traces 16-ray packets natively (AVX-512), else 8. */
+int32_t pse_scene_packet_width(const pse_scene *scene);
 
 /** 1 when anything blocks the ray within [tnear, tfar], else 0 (committed scene; thread-safe). */
 int32_t pse_occluded1(const pse_scene *scene, const pse_ray *ray);

@@ -214,7 +214,8 @@ fn batch_equals_single_and_ranges_are_respected() {
     let mut batch = vec![None; rays.len()];
     scene.intersect_batch(&rays, &mut batch).unwrap();
     assert_eq!(single, batch);
-    // coherent packets of 16 (3001 rays: a partial last packet), same hits bit for bit
+    // coherent packets of 8 or 16 (3001 rays: a partial last packet), same hits bit for bit
+    assert!([8, 16].contains(&scene.packet_width()));
     let mut packets = vec![None; rays.len()];
     scene.intersect_coherent(&rays, &mut packets).unwrap();
     assert_eq!(single, packets);

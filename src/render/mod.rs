@@ -626,7 +626,7 @@ impl SceneRadiance for crate::scene::world::World {
         self.hit_radiance(self.scene.intersect(&ray).as_ref())
     }
 
-    /// Embree packets of 16 (camera rays of a block are coherent: the same hits as single
+    /// Embree packets of 8 or 16 (camera rays of a block are coherent: the same hits as single
     /// queries, about twice as fast).
     fn radiance_batch(&self, rays: RaysSoa<'_>, out: &mut [[f32; 3]]) {
         const CHUNK: usize = crate::optics::batch::BLOCK;

@@ -227,7 +227,8 @@ impl FromIterator<(DVec3, DVec3)> for RayColumns {
 enum Query {
     /// One `rtcIntersect1` per ray.
     Single,
-    /// `rtcIntersect16` packets flagged coherent.
+    /// Packets of [`Scene::packet_width`] rays (`rtcIntersect8` / `rtcIntersect16`) flagged
+    /// coherent.
     Packets,
 }
 
@@ -543,6 +544,16 @@ impl Scene {
         self.triangle_count
     }
 
+    /// Rays per coherent packet of [`intersect_coherent`](Self::intersect_coherent) and
+    /// [`surface_points_coherent`](Self::surface_points_coherent): 16 where Embree traces 16-ray
+    /// packets natively (an AVX-512 CPU), else 8 (on AVX2, 16-ray packets are emulated as two
+    /// halves and measured about 9 % slower in the renderer's scene stage than 8-ray ones). The hits
+    /// are the same either way.
+    pub fn packet_width(&self) -> usize {
+        // SAFETY: `self.scene` is a live committed scene.
+        unsafe { sys::pse_scene_packet_width(self.scene.as_ptr()) as usize }
+    }
+
     fn surface_point(&self, h: &sys::pse_hit) -> Option<SurfacePoint> {
         self.surface_point_of(h.geom_id, h.prim_id, h.u, h.v)
     }
@@ -602,8 +613,8 @@ impl Scene {
     }
 
     /// [`intersect_batch`](Self::intersect_batch) for coherent rays (neighbouring origins and
-    /// directions, such as a camera's): Embree packets of 16 flagged coherent, the same hits bit
-    /// for bit. About twice the rate of single queries on camera rays; for random rays into a
+    /// directions, such as a camera's): Embree packets of [`packet_width`](Self::packet_width)
+    /// rays flagged coherent, the same hits bit for bit. About twice the rate of single queries on camera rays; for random rays into a
     /// large mesh it is several times slower (`BENCHMARKS.md`), so use `intersect_batch` there.
     pub fn intersect_coherent(
         &self,

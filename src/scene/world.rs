@@ -54,6 +54,8 @@ pub struct SceneSummary {
     pub bounds: Option<Bounds>,
     /// Embree major version in use.
     pub embree_major_version: i32,
+    /// Rays per coherent Embree packet on this CPU ([`Scene::packet_width`]).
+    pub embree_packet_width: usize,
 }
 
 /// Objects, background, and their committed Embree scene. `ObjectId(i)` is `objects[i]`.
@@ -211,6 +213,7 @@ impl World {
             bounds: objects.iter().map(|o| o.bounds).reduce(Bounds::union),
             objects,
             embree_major_version: super::embree::embree_major_version(),
+            embree_packet_width: self.scene.packet_width(),
         }
     }
 }

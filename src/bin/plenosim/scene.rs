@@ -22,8 +22,8 @@ fn print_summary(title: &str, s: &SceneSummary, json: bool) -> anyhow::Result<()
     }
     println!("{title}");
     println!(
-        "  Embree {}, background radiance {:?}",
-        s.embree_major_version, s.background
+        "  Embree {} (coherent packets of {} rays), background radiance {:?}",
+        s.embree_major_version, s.embree_packet_width, s.background
     );
     println!(
         "  {:<3} {:<28} {:<9} {:>9}  bounds min .. max (mm)",
