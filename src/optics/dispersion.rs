@@ -43,9 +43,11 @@ pub struct IndexLine {
 }
 
 impl IndexLine {
-    /// The line of `Lens::index_line` (`"d"` or `"e"`), `None` for anything else.
+    /// The line of `Lens::index_line`: its first word, `"d"` or `"e"` (a remark may follow, as in
+    /// the Sironar's `"e (patent lists n_e, nu_e)"`); `None` for anything else. Case matters: D is
+    /// the sodium line, not helium's d.
     pub fn named(name: &str) -> Option<IndexLine> {
-        match name {
+        match name.split_whitespace().next()? {
             "d" => Some(IndexLine {
                 line_nm: LINE_D_NM,
                 short_nm: LINE_F_NM,
@@ -142,5 +144,46 @@ mod tests {
         let df = line.index_at(n, v, LINE_F_NM) - line.index_at(n, v, LINE_C_NM);
         assert!((df - (n - 1.0) / v).abs() < 1e-15, "{df}");
         assert!(IndexLine::named("g").is_none());
+    }
+
+    /// A line name with a remark after it names the line; other first words do not.
+    #[test]
+    fn line_names_may_carry_a_remark() {
+        assert_eq!(
+            IndexLine::named("e (patent lists n_e, nu_e)"),
+            IndexLine::named("e")
+        );
+        assert_eq!(IndexLine::named(" d ").unwrap().line_nm, LINE_D_NM);
+        for bad in ["", "D", "e-line", "(e)", "g e"] {
+            assert!(IndexLine::named(bad).is_none(), "{bad:?}");
+        }
+    }
+
+    /// The Sironar's file gives e-line indices with a remark: its state at the C′ line has
+    /// every index the Cauchy fit gives from the file's n_e and ν_e.
+    #[test]
+    fn the_sironar_disperses_at_the_e_line() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("lenses/rodenstock-sironar-n-100mm-f5.6.toml");
+        let lens = crate::optics::file::load_lens(&path).unwrap();
+        let st = lens.design_state().unwrap();
+        let red = state_at_wavelength(&lens, &st, LINE_C_PRIME_NM).unwrap();
+        let mut glasses = 0;
+        for (s, r) in lens.surfaces.iter().zip(&red.surfaces) {
+            if let Some(v) = s.medium.abbe {
+                let n = s.medium.n;
+                let want = n
+                    - (n - 1.0) / v * (LINE_E_NM.powi(-2) - LINE_C_PRIME_NM.powi(-2))
+                        / (LINE_F_PRIME_NM.powi(-2) - LINE_C_PRIME_NM.powi(-2));
+                assert!(
+                    (r.n_after - want).abs() < 1e-12,
+                    "{}: {} vs {want}",
+                    s.label,
+                    r.n_after
+                );
+                glasses += 1;
+            }
+        }
+        assert!(glasses >= 4, "{glasses} glasses");
     }
 }
