@@ -327,10 +327,17 @@ fn render_tile(
         let counted = lenses.len() / 2;
         for (k, (lens, range)) in lenses.iter().zip(channels).enumerate() {
             let t0 = Instant::now();
-            traced.clone_from(&lanes.block);
-            lens.trace(&mut traced, Direction::Reverse);
+            // the last trace takes the block itself (it is refilled for the next flush), the
+            // others (dispersion) a copy
+            let b: &Block = if k + 1 == lenses.len() {
+                lens.trace(&mut lanes.block, Direction::Reverse);
+                &lanes.block
+            } else {
+                traced.clone_from(&lanes.block);
+                lens.trace(&mut traced, Direction::Reverse);
+                &traced
+            };
             let t1 = Instant::now();
-            let b = &traced;
             // the live lanes' rays in the scene frame, moved to the front of the columns (every
             // lane is written, only the live ones advance) and queried as one batch
             let mut n_live = 0;
