@@ -302,21 +302,45 @@ void pse_intersect1(const pse_scene *scene, const pse_ray *ray, pse_hit *hit_out
   } while (0)
 #endif
 
+#ifdef PLENOSIM_EMBREE4
+#define PSE_COHERENT_OCCLUSION(W, valid, scene, r)                                              \
+  do {                                                                                       \
+    struct RTCOccludedArguments args;                                                        \
+    rtcInitOccludedArguments(&args);                                                         \
+    args.flags = RTC_RAY_QUERY_FLAG_COHERENT;                                                \
+    rtcOccluded##W(valid, scene, r, &args);                                                  \
+  } while (0)
+#else
+#define PSE_COHERENT_OCCLUSION(W, valid, scene, r)                                              \
+  do {                                                                                       \
+    struct RTCIntersectContext ctx;                                                          \
+    rtcInitIntersectContext(&ctx);                                                           \
+    ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;                                         \
+    rtcOccluded##W(valid, scene, &ctx, r);                                                   \
+  } while (0)
+#endif
+
+/* Fills lane k of ray packet `r` from ray fields. */
+#define PSE_FILL_RAY_LANE(r, k, ox, oy, oz, t0, dx, dy, dz, t1)                                 \
+  do {                                                                                       \
+    (r).org_x[k] = (ox);                                                                     \
+    (r).org_y[k] = (oy);                                                                     \
+    (r).org_z[k] = (oz);                                                                     \
+    (r).tnear[k] = (t0);                                                                     \
+    (r).dir_x[k] = (dx);                                                                     \
+    (r).dir_y[k] = (dy);                                                                     \
+    (r).dir_z[k] = (dz);                                                                     \
+    (r).time[k] = 0.0f;                                                                      \
+    (r).tfar[k] = (t1);                                                                      \
+    (r).mask[k] = 0xFFFFFFFFu;                                                               \
+    (r).id[k] = 0;                                                                           \
+    (r).flags[k] = 0;                                                                        \
+  } while (0)
+
 /* Fills lane k of packet `rh` from ray fields and marks its hit invalid. */
 #define PSE_FILL_LANE(rh, k, ox, oy, oz, t0, dx, dy, dz, t1)                                    \
   do {                                                                                       \
-    (rh).ray.org_x[k] = (ox);                                                                \
-    (rh).ray.org_y[k] = (oy);                                                                \
-    (rh).ray.org_z[k] = (oz);                                                                \
-    (rh).ray.tnear[k] = (t0);                                                                \
-    (rh).ray.dir_x[k] = (dx);                                                                \
-    (rh).ray.dir_y[k] = (dy);                                                                \
-    (rh).ray.dir_z[k] = (dz);                                                                \
-    (rh).ray.time[k] = 0.0f;                                                                 \
-    (rh).ray.tfar[k] = (t1);                                                                 \
-    (rh).ray.mask[k] = 0xFFFFFFFFu;                                                          \
-    (rh).ray.id[k] = 0;                                                                      \
-    (rh).ray.flags[k] = 0;                                                                   \
+    PSE_FILL_RAY_LANE((rh).ray, k, ox, oy, oz, t0, dx, dy, dz, t1);                          \
     (rh).hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;                                            \
     (rh).hit.primID[k] = RTC_INVALID_GEOMETRY_ID;                                            \
     (rh).hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;                                         \
@@ -327,7 +351,8 @@ void pse_intersect1(const pse_scene *scene, const pse_ray *ray, pse_hit *hit_out
  * than single queries, for random rays into a large mesh several times slower (see BENCHMARKS.md).
  * Inactive lanes repeat ray 0 (finite numbers) and are masked out.
  * pse_surface_points_packet##W: the same for rays given as structure of arrays (from index i0 over
- * [0, inf)), writing only the fields shading reads. */
+ * [0, inf)), writing only the fields shading reads. pse_occluded_packet##W: occlusion of such rays
+ * (Embree sets an occluded ray's tfar to -inf). */
 #define PSE_DEFINE_PACKETS(W)                                                                   \
   static void pse_intersect_packet##W(RTCScene scene, const pse_ray *rays, pse_hit *out,       \
                                       size_t n) {                                            \
@@ -368,6 +393,21 @@ void pse_intersect1(const pse_scene *scene, const pse_ray *ray, pse_hit *hit_out
       out->u[i0 + k] = rh.hit.u[k];                                                          \
       out->v[i0 + k] = rh.hit.v[k];                                                          \
     }                                                                                        \
+  }                                                                                          \
+  static void pse_occluded_packet##W(RTCScene scene, const pse_rays_soa *rays, size_t i0,     \
+                                     size_t n, uint8_t *out) {                               \
+    struct RTCRay##W r __attribute__((aligned(64)));                                         \
+    int valid[W];                                                                            \
+    for (size_t k = 0; k < W; ++k) {                                                         \
+      const size_t i = i0 + (k < n ? k : 0);                                                 \
+      valid[k] = k < n ? -1 : 0;                                                             \
+      PSE_FILL_RAY_LANE(r, k, rays->org_x[i], rays->org_y[i], rays->org_z[i], 0.0f,          \
+                        rays->dir_x[i], rays->dir_y[i], rays->dir_z[i], INFINITY);           \
+    }                                                                                        \
+    PSE_COHERENT_OCCLUSION(W, valid, scene, &r);                                             \
+    for (size_t k = 0; k < n; ++k) {                                                         \
+      out[i0 + k] = (isinf(r.tfar[k]) && r.tfar[k] < 0.0f) ? 1 : 0;                         \
+    }                                                                                        \
   }
 
 PSE_DEFINE_PACKETS(8)
@@ -401,6 +441,19 @@ void pse_surface_points_packets(const pse_scene *scene, const pse_rays_soa *rays
       pse_surface_points_packet16(scene->scene, rays, i, m, out);
     } else {
       pse_surface_points_packet8(scene->scene, rays, i, m, out);
+    }
+  }
+}
+
+void pse_occluded_packets(const pse_scene *scene, const pse_rays_soa *rays, size_t n,
+                          uint8_t *occluded_out) {
+  const size_t w = (size_t)scene->packet_width;
+  for (size_t i = 0; i < n; i += w) {
+    const size_t m = n - i < w ? n - i : w;
+    if (w == 16) {
+      pse_occluded_packet16(scene->scene, rays, i, m, occluded_out);
+    } else {
+      pse_occluded_packet8(scene->scene, rays, i, m, occluded_out);
     }
   }
 }

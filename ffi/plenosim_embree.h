@@ -142,6 +142,12 @@ typedef struct pse_points_soa {
 void pse_surface_points_packets(const pse_scene *scene, const pse_rays_soa *rays, size_t n,
                                 const pse_points_soa *out);
 
+/** Occlusion of n coherent rays over [0, inf) given as structure of arrays, in the packets of
+ * pse_intersect_packets: occluded_out[i] = 1 when anything blocks ray i, else 0 (committed scene;
+ * thread-safe). */
+void pse_occluded_packets(const pse_scene *scene, const pse_rays_soa *rays, size_t n,
+                          uint8_t *occluded_out);
+
 /** Rays per coherent packet: 16 where the device traces 16-ray packets natively (AVX-512), else 8. */
 int32_t pse_scene_packet_width(const pse_scene *scene);
 

@@ -230,6 +230,14 @@ fn batch_equals_single_and_ranges_are_respected() {
     scene
         .surface_points_coherent(columns.view(), &mut points)
         .unwrap();
+    // occlusion in the same packets: the answers of single queries
+    let mut blocked = vec![false; rays.len()];
+    scene
+        .occluded_coherent(columns.view(), &mut blocked)
+        .unwrap();
+    let one_by_one: Vec<bool> = unbounded.iter().map(|r| scene.occluded(r)).collect();
+    assert_eq!(blocked, one_by_one);
+    assert!(blocked.iter().any(|&b| b) && !blocked.iter().all(|&b| b));
     assert!(matches!(
         scene.surface_points_coherent(columns.view(), &mut points[1..]),
         Err(EmbreeError::LengthMismatch {

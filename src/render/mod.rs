@@ -128,29 +128,18 @@ impl SceneRadiance for Housed<'_> {
         }
     }
 
-    /// Occlusion tests for the whole batch, then the inner scene's batch query for the rays that
-    /// pass (the same values as [`radiance`](Self::radiance) ray by ray).
+    /// Occlusion tests for the whole batch (Embree packets), then the inner scene's batch query
+    /// for the rays that pass (the same values as [`radiance`](Self::radiance) ray by ray).
     fn radiance_batch(&self, rays: RaysSoa<'_>, out: &mut [[f32; 3]]) {
-        use crate::scene::embree::Ray;
         const CHUNK: usize = crate::optics::batch::BLOCK;
-        let mut queries = [Ray::new(DVec3::ZERO, DVec3::Z); CHUNK];
         let mut blocked = [false; CHUNK];
         let mut open = [[0.0f64; CHUNK]; 6];
         let mut seen = [[0.0f32; 3]; CHUNK];
         for (start, os) in (0..rays.len()).step_by(CHUNK).zip(out.chunks_mut(CHUNK)) {
             let n = os.len();
             let rs = rays.slice(start..start + n);
-            for (i, q) in queries[..n].iter_mut().enumerate() {
-                let (origin, direction) = rs.ray(i);
-                *q = Ray::new(origin, direction);
-            }
             let blocked = &mut blocked[..n];
-            if self
-                .housing
-                .scene
-                .occluded_batch(&queries[..n], blocked)
-                .is_err()
-            {
+            if self.housing.scene.occluded_coherent(rs, blocked).is_err() {
                 // a device error of this batch: answer it ray by ray
                 for (i, o) in os.iter_mut().enumerate() {
                     let (origin, direction) = rs.ray(i);
@@ -158,13 +147,12 @@ impl SceneRadiance for Housed<'_> {
                 }
                 continue;
             }
+            // the open rays moved to the front of the columns (every ray written, only the open
+            // ones advance)
             let mut n_open = 0;
-            for (q, &b) in queries.iter().zip(blocked.iter()) {
-                let coords = q
-                    .origin
-                    .to_array()
-                    .into_iter()
-                    .chain(q.direction.to_array());
+            for (i, &b) in blocked.iter().enumerate() {
+                let (o, d) = rs.ray(i);
+                let coords = o.to_array().into_iter().chain(d.to_array());
                 for (column, x) in open.iter_mut().zip(coords) {
                     column[n_open] = x;
                 }

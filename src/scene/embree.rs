@@ -222,6 +222,31 @@ impl FromIterator<(DVec3, DVec3)> for RayColumns {
     }
 }
 
+/// Rays per call of the shim's structure-of-arrays queries.
+const SOA_CHUNK: usize = 256;
+
+/// The f32 columns Embree is given for `rays` (at most [`SOA_CHUNK`]), written into `coords`: the
+/// shim's view points into it, so it is valid while `coords` is neither moved nor written.
+fn columns_f32(rays: RaysSoa<'_>, coords: &mut [[f32; SOA_CHUNK]; 6]) -> sys::pse_rays_soa {
+    for (dst, src) in coords
+        .iter_mut()
+        .zip(rays.origin.iter().chain(&rays.direction))
+    {
+        for (d, &s) in dst.iter_mut().zip(src.iter()) {
+            *d = s as f32;
+        }
+    }
+    let [ox, oy, oz, dx, dy, dz] = coords;
+    sys::pse_rays_soa {
+        org_x: ox.as_ptr(),
+        org_y: oy.as_ptr(),
+        org_z: oz.as_ptr(),
+        dir_x: dx.as_ptr(),
+        dir_y: dy.as_ptr(),
+        dir_z: dz.as_ptr(),
+    }
+}
+
 /// How [`Scene::query_chunks`] asks Embree.
 #[derive(Clone, Copy)]
 enum Query {
@@ -650,40 +675,61 @@ impl Scene {
                 results: points.len(),
             });
         }
-        const CHUNK: usize = 256;
-        let mut coords = [[0.0f32; CHUNK]; 6];
-        let (mut geom_id, mut prim_id) = ([0u32; CHUNK], [0u32; CHUNK]);
-        let (mut u, mut v) = ([0.0f32; CHUNK], [0.0f32; CHUNK]);
-        for (start, ps) in (0..rays.len()).step_by(CHUNK).zip(points.chunks_mut(CHUNK)) {
+        let mut coords = [[0.0f32; SOA_CHUNK]; 6];
+        let (mut geom_id, mut prim_id) = ([0u32; SOA_CHUNK], [0u32; SOA_CHUNK]);
+        let (mut u, mut v) = ([0.0f32; SOA_CHUNK], [0.0f32; SOA_CHUNK]);
+        for (start, ps) in (0..rays.len())
+            .step_by(SOA_CHUNK)
+            .zip(points.chunks_mut(SOA_CHUNK))
+        {
             let n = ps.len();
-            let rs = rays.slice(start..start + n);
-            for (dst, src) in coords.iter_mut().zip(rs.origin.iter().chain(&rs.direction)) {
-                for (d, &s) in dst.iter_mut().zip(src.iter()) {
-                    *d = s as f32;
-                }
-            }
-            let [ox, oy, oz, dx, dy, dz] = &coords;
-            let soa = sys::pse_rays_soa {
-                org_x: ox.as_ptr(),
-                org_y: oy.as_ptr(),
-                org_z: oz.as_ptr(),
-                dir_x: dx.as_ptr(),
-                dir_y: dy.as_ptr(),
-                dir_z: dz.as_ptr(),
-            };
+            let soa = columns_f32(rays.slice(start..start + n), &mut coords);
             let out = sys::pse_points_soa {
                 geom_id: geom_id.as_mut_ptr(),
                 prim_id: prim_id.as_mut_ptr(),
                 u: u.as_mut_ptr(),
                 v: v.as_mut_ptr(),
             };
-            // SAFETY: committed scene; the six ray and four answer arrays hold CHUNK >= n floats.
+            // SAFETY: committed scene; `soa` points into `coords`, which like the four answer
+            // arrays holds SOA_CHUNK >= n values.
             unsafe { sys::pse_surface_points_packets(self.scene.as_ptr(), &soa, n, &out) };
             for (k, p) in ps.iter_mut().enumerate() {
                 *p = self.surface_point_of(geom_id[k], prim_id[k], u[k], v[k]);
             }
         }
         self.device.take_error("intersecting a batch of rays")
+    }
+
+    /// Whether anything blocks each of `rays` (over `[0, ∞)`, coherent): `occluded[i]` for ray
+    /// `i`, in the packets of [`surface_points_coherent`](Self::surface_points_coherent); the same
+    /// answers as [`occluded`](Self::occluded) ray by ray.
+    pub fn occluded_coherent(
+        &self,
+        rays: RaysSoa<'_>,
+        occluded: &mut [bool],
+    ) -> Result<(), EmbreeError> {
+        if rays.len() != occluded.len() {
+            return Err(EmbreeError::LengthMismatch {
+                rays: rays.len(),
+                results: occluded.len(),
+            });
+        }
+        let mut coords = [[0.0f32; SOA_CHUNK]; 6];
+        let mut out = [0u8; SOA_CHUNK];
+        for (start, os) in (0..rays.len())
+            .step_by(SOA_CHUNK)
+            .zip(occluded.chunks_mut(SOA_CHUNK))
+        {
+            let n = os.len();
+            let soa = columns_f32(rays.slice(start..start + n), &mut coords);
+            // SAFETY: committed scene; `soa` points into `coords`, which like `out` holds
+            // SOA_CHUNK >= n values.
+            unsafe { sys::pse_occluded_packets(self.scene.as_ptr(), &soa, n, out.as_mut_ptr()) };
+            for (dst, &src) in os.iter_mut().zip(&out) {
+                *dst = src != 0;
+            }
+        }
+        self.device.take_error("occlusion-testing a batch of rays")
     }
 
     /// Asks Embree about `rays` in chunks, `to_sys` making each query and `from_sys` each answer.
