@@ -28,6 +28,8 @@ use super::trace::{trace, Direction, Ray};
 pub const BLOCK: usize = 256;
 /// Lane status: alive / passed.
 pub const ALIVE: u32 = 0;
+// the kernels' status updates rely on it (`next_status`)
+const _: () = assert!(ALIVE == 0);
 /// Status kind: vignetted.
 pub const VIGNETTED: u32 = 1;
 /// Status kind: total internal reflection.
@@ -178,6 +180,15 @@ macro_rules! soa_tracer {
                 (a & m) | (b & !m)
             }
 
+            /// A lane's status after a step: a live lane's (`st` = [`ALIVE`], which is 0) becomes
+            /// `fate`, a lost lane's stays. The kernels write it to another array than the one
+            /// `st` came from: stored back in place, LLVM turns the update (in any form: a select,
+            /// this or-and-mask, a max) into a masked store (`vpmaskmovd`), slow on AMD.
+            #[inline(always)]
+            fn next_status(st: u32, fate: u32) -> u32 {
+                st | (fate & ((st == ALIVE) as u32).wrapping_neg())
+            }
+
             /// The even-asphere polynomial over ρ²: p = Σ A_{2j+4} ρ^j and dp = Σ (j + 2) A_{2j+4} ρ^j
             /// (so the sag's polynomial part is p ρ² and its ρ-derivative dp ρ).
             ///
@@ -300,6 +311,10 @@ macro_rules! soa_tracer {
                 // and a divide is split in two, so more lanes are in flight at once (one fused
                 // loop left the divider waiting on latency).
                 let mut hz_rel = [0.0 as $t; BLOCK];
+                // the statuses after the intersection, written out of place: an in-place update
+                // of a lane's status is compiled to a masked store, slow on AMD (see
+                // `next_status`)
+                let mut st1 = [0u32; BLOCK];
                 for l in 0..lanes {
                     let (px, py, pz) = (b.ox[l], b.oy[l], b.oz[l] - z0);
                     let (dx, dy, dz) = (b.dx[l], b.dy[l], b.dz[l]);
@@ -312,12 +327,12 @@ macro_rules! soa_tracer {
                     b.oy[l] = hy;
                     b.oz[l] = hz + z0;
                     hz_rel[l] = hz;
-                    let st = b.status[l];
                     let f = selu(inside, ALIVE, cv);
                     let f = selu(hit, f, cm);
-                    b.status[l] = selu(st == ALIVE, f, st);
+                    st1[l] = next_status(b.status[l], f);
                 }
                 if !REFRACT {
+                    b.status[..lanes].copy_from_slice(&st1[..lanes]);
                     return;
                 }
                 for l in 0..lanes {
@@ -326,8 +341,7 @@ macro_rules! soa_tracer {
                     let n = (-c * hx, -c * hy, (-c).mul_add(hz, 1.0));
                     let (d, k) = snell((dx, dy, dz), n, 1.0, eta);
                     (b.dx[l], b.dy[l], b.dz[l]) = d;
-                    let st = b.status[l];
-                    b.status[l] = selu(st == ALIVE && k < 0.0, ct, st);
+                    b.status[l] = next_status(st1[l], selu(k < 0.0, ct, ALIVE));
                 }
             }
 
@@ -396,7 +410,9 @@ macro_rules! soa_tracer {
                         break;
                     }
                 }
-                // fused: convergence status, hit point, clip, asphere normal, refraction
+                // fused: convergence status, hit point, clip, asphere normal, refraction (the
+                // statuses out of place, as in `sphere_step`)
+                let mut st_out = [0u32; BLOCK];
                 for l in 0..lanes {
                     let ok = converged[l] && t[l].is_finite();
                     let tl = sel(ok, t[l], 0.0);
@@ -422,12 +438,12 @@ macro_rules! soa_tracer {
                     b.dx[l] = sel(refract, rx, dx);
                     b.dy[l] = sel(refract, ry, dy);
                     b.dz[l] = sel(refract, rz, dz);
-                    let st = b.status[l];
                     let f = selu(tir, ct, ALIVE);
                     let f = selu(inside, f, cv);
                     let f = selu(ok, f, cn);
-                    b.status[l] = selu(st == ALIVE, f, st);
+                    st_out[l] = next_status(b.status[l], f);
                 }
+                b.status[..lanes].copy_from_slice(&st_out[..lanes]);
             }
 
             /// Traces every live lane of `b` through all surfaces in `direction`. Compiled for the
