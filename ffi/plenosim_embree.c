@@ -284,41 +284,29 @@ void pse_intersect1(const pse_scene *scene, const pse_ray *ray, pse_hit *hit_out
   pse_intersect_one(scene->scene, ray, hit_out);
 }
 
+/* CALL##W (rtcIntersectW or rtcOccludedW) on packet `r` flagged coherent: Embree 4 takes its
+ * query arguments (ARGS, initialised by INIT) last, Embree 3 an intersect context second. */
 #ifdef PLENOSIM_EMBREE4
-#define PSE_COHERENT_QUERY(W, valid, scene, rh)                                                 \
+#define PSE_COHERENT(CALL, ARGS, INIT, W, valid, scene, r)                                      \
   do {                                                                                       \
-    struct RTCIntersectArguments args;                                                       \
-    rtcInitIntersectArguments(&args);                                                        \
+    struct ARGS args;                                                                        \
+    INIT(&args);                                                                             \
     args.flags = RTC_RAY_QUERY_FLAG_COHERENT;                                                \
-    rtcIntersect##W(valid, scene, rh, &args);                                                \
+    CALL##W(valid, scene, r, &args);                                                         \
   } while (0)
 #else
-#define PSE_COHERENT_QUERY(W, valid, scene, rh)                                                 \
+#define PSE_COHERENT(CALL, ARGS, INIT, W, valid, scene, r)                                      \
   do {                                                                                       \
     struct RTCIntersectContext ctx;                                                          \
     rtcInitIntersectContext(&ctx);                                                           \
     ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;                                         \
-    rtcIntersect##W(valid, scene, &ctx, rh);                                                 \
+    CALL##W(valid, scene, &ctx, r);                                                          \
   } while (0)
 #endif
-
-#ifdef PLENOSIM_EMBREE4
+#define PSE_COHERENT_QUERY(W, valid, scene, rh)                                                 \
+  PSE_COHERENT(rtcIntersect, RTCIntersectArguments, rtcInitIntersectArguments, W, valid, scene, rh)
 #define PSE_COHERENT_OCCLUSION(W, valid, scene, r)                                              \
-  do {                                                                                       \
-    struct RTCOccludedArguments args;                                                        \
-    rtcInitOccludedArguments(&args);                                                         \
-    args.flags = RTC_RAY_QUERY_FLAG_COHERENT;                                                \
-    rtcOccluded##W(valid, scene, r, &args);                                                  \
-  } while (0)
-#else
-#define PSE_COHERENT_OCCLUSION(W, valid, scene, r)                                              \
-  do {                                                                                       \
-    struct RTCIntersectContext ctx;                                                          \
-    rtcInitIntersectContext(&ctx);                                                           \
-    ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;                                         \
-    rtcOccluded##W(valid, scene, &ctx, r);                                                   \
-  } while (0)
-#endif
+  PSE_COHERENT(rtcOccluded, RTCOccludedArguments, rtcInitOccludedArguments, W, valid, scene, r)
 
 /* Fills lane k of ray packet `r` from ray fields. */
 #define PSE_FILL_RAY_LANE(r, k, ox, oy, oz, t0, dx, dy, dz, t1)                                 \
