@@ -334,6 +334,19 @@ void pse_intersect1(const pse_scene *scene, const pse_ray *ray, pse_hit *hit_out
     (rh).hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;                                         \
   } while (0)
 
+/* Fills the W lanes of packet `r` (FILL: PSE_FILL_LANE for a ray-hit packet, PSE_FILL_RAY_LANE for
+ * a ray packet) from rays i0 .. i0 + n of structure of arrays `rays`, over [0, inf), and their
+ * `valid` flags; lanes past n repeat ray i0 and are masked out. */
+#define PSE_FILL_SOA(W, FILL, r, valid, rays, i0, n)                                            \
+  do {                                                                                       \
+    for (size_t k = 0; k < W; ++k) {                                                         \
+      const size_t i = (i0) + (k < (n) ? k : 0);                                             \
+      (valid)[k] = k < (n) ? -1 : 0;                                                         \
+      FILL(r, k, (rays)->org_x[i], (rays)->org_y[i], (rays)->org_z[i], 0.0f,                 \
+           (rays)->dir_x[i], (rays)->dir_y[i], (rays)->dir_z[i], INFINITY);                  \
+    }                                                                                        \
+  } while (0)
+
 /* pse_intersect_packet##W: up to W rays (AoS) as one Embree packet, flagged coherent (packet
  * traversal): the same hits as single queries bit for bit in robust mode; for coherent rays faster
  * than single queries, for random rays into a large mesh several times slower (see BENCHMARKS.md).
@@ -368,12 +381,7 @@ void pse_intersect1(const pse_scene *scene, const pse_ray *ray, pse_hit *hit_out
                                            size_t i0, size_t n, const pse_points_soa *out) { \
     struct RTCRayHit##W rh __attribute__((aligned(64)));                                     \
     int valid[W];                                                                            \
-    for (size_t k = 0; k < W; ++k) {                                                         \
-      const size_t i = i0 + (k < n ? k : 0);                                                 \
-      valid[k] = k < n ? -1 : 0;                                                             \
-      PSE_FILL_LANE(rh, k, rays->org_x[i], rays->org_y[i], rays->org_z[i], 0.0f,             \
-                    rays->dir_x[i], rays->dir_y[i], rays->dir_z[i], INFINITY);               \
-    }                                                                                        \
+    PSE_FILL_SOA(W, PSE_FILL_LANE, rh, valid, rays, i0, n);                                  \
     PSE_COHERENT_QUERY(W, valid, scene, &rh);                                                \
     for (size_t k = 0; k < n; ++k) {                                                         \
       out->geom_id[i0 + k] = rh.hit.geomID[k];                                               \
@@ -386,12 +394,7 @@ void pse_intersect1(const pse_scene *scene, const pse_ray *ray, pse_hit *hit_out
                                      size_t n, uint8_t *out) {                               \
     struct RTCRay##W r __attribute__((aligned(64)));                                         \
     int valid[W];                                                                            \
-    for (size_t k = 0; k < W; ++k) {                                                         \
-      const size_t i = i0 + (k < n ? k : 0);                                                 \
-      valid[k] = k < n ? -1 : 0;                                                             \
-      PSE_FILL_RAY_LANE(r, k, rays->org_x[i], rays->org_y[i], rays->org_z[i], 0.0f,          \
-                        rays->dir_x[i], rays->dir_y[i], rays->dir_z[i], INFINITY);           \
-    }                                                                                        \
+    PSE_FILL_SOA(W, PSE_FILL_RAY_LANE, r, valid, rays, i0, n);                               \
     PSE_COHERENT_OCCLUSION(W, valid, scene, &r);                                             \
     for (size_t k = 0; k < n; ++k) {                                                         \
       out[i0 + k] = (isinf(r.tfar[k]) && r.tfar[k] < 0.0f) ? 1 : 0;                         \
@@ -401,6 +404,21 @@ void pse_intersect1(const pse_scene *scene, const pse_ray *ray, pse_hit *hit_out
 PSE_DEFINE_PACKETS(8)
 PSE_DEFINE_PACKETS(16)
 
+/* Calls PACKET##16 or PACKET##8 (the scene's packet width) on each packet of the n rays, with the
+ * arguments after PACKET: in them `i` is the packet's first ray and `m` its ray count. */
+#define PSE_EACH_PACKET(scene, n, PACKET, ...)                                                  \
+  do {                                                                                       \
+    const size_t w = (size_t)(scene)->packet_width;                                          \
+    for (size_t i = 0; i < (n); i += w) {                                                    \
+      const size_t m = (n) - i < w ? (n) - i : w;                                            \
+      if (w == 16) {                                                                         \
+        PACKET##16(__VA_ARGS__);                                                             \
+      } else {                                                                               \
+        PACKET##8(__VA_ARGS__);                                                              \
+      }                                                                                      \
+    }                                                                                        \
+  } while (0)
+
 void pse_intersect_batch(const pse_scene *scene, const pse_ray *rays, pse_hit *hits_out, size_t n) {
   for (size_t i = 0; i < n; ++i) {
     pse_intersect_one(scene->scene, &rays[i], &hits_out[i]);
@@ -409,41 +427,17 @@ void pse_intersect_batch(const pse_scene *scene, const pse_ray *rays, pse_hit *h
 
 void pse_intersect_packets(const pse_scene *scene, const pse_ray *rays, pse_hit *hits_out,
                            size_t n) {
-  const size_t w = (size_t)scene->packet_width;
-  for (size_t i = 0; i < n; i += w) {
-    const size_t m = n - i < w ? n - i : w;
-    if (w == 16) {
-      pse_intersect_packet16(scene->scene, &rays[i], &hits_out[i], m);
-    } else {
-      pse_intersect_packet8(scene->scene, &rays[i], &hits_out[i], m);
-    }
-  }
+  PSE_EACH_PACKET(scene, n, pse_intersect_packet, scene->scene, &rays[i], &hits_out[i], m);
 }
 
 void pse_surface_points_packets(const pse_scene *scene, const pse_rays_soa *rays, size_t n,
                                 const pse_points_soa *out) {
-  const size_t w = (size_t)scene->packet_width;
-  for (size_t i = 0; i < n; i += w) {
-    const size_t m = n - i < w ? n - i : w;
-    if (w == 16) {
-      pse_surface_points_packet16(scene->scene, rays, i, m, out);
-    } else {
-      pse_surface_points_packet8(scene->scene, rays, i, m, out);
-    }
-  }
+  PSE_EACH_PACKET(scene, n, pse_surface_points_packet, scene->scene, rays, i, m, out);
 }
 
 void pse_occluded_packets(const pse_scene *scene, const pse_rays_soa *rays, size_t n,
                           uint8_t *occluded_out) {
-  const size_t w = (size_t)scene->packet_width;
-  for (size_t i = 0; i < n; i += w) {
-    const size_t m = n - i < w ? n - i : w;
-    if (w == 16) {
-      pse_occluded_packet16(scene->scene, rays, i, m, occluded_out);
-    } else {
-      pse_occluded_packet8(scene->scene, rays, i, m, occluded_out);
-    }
-  }
+  PSE_EACH_PACKET(scene, n, pse_occluded_packet, scene->scene, rays, i, m, occluded_out);
 }
 
 int32_t pse_scene_packet_width(const pse_scene *scene) { return scene->packet_width; }

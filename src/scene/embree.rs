@@ -639,8 +639,9 @@ impl Scene {
 
     /// [`intersect_batch`](Self::intersect_batch) for coherent rays (neighbouring origins and
     /// directions, such as a camera's): Embree packets of [`packet_width`](Self::packet_width)
-    /// rays flagged coherent, the same hits bit for bit. About twice the rate of single queries on camera rays; for random rays into a
-    /// large mesh it is several times slower (`BENCHMARKS.md`), so use `intersect_batch` there.
+    /// rays flagged coherent, the same hits bit for bit. About twice the rate of single queries
+    /// on camera rays; for random rays into a large mesh it is several times slower
+    /// (`BENCHMARKS.md`), so use `intersect_batch` there.
     pub fn intersect_coherent(
         &self,
         rays: &[Ray],
@@ -662,42 +663,29 @@ impl Scene {
     /// The renderer's query: [`intersect_coherent`](Self::intersect_coherent) for rays over
     /// `[0, ∞)` given as structure of arrays, answering only what shading needs
     /// ([`SurfacePoint`]: no distance, no normal to normalise). The same hits, in the same packets
-    /// of 16 consecutive rays; the coordinates go to Embree column by column (rounded to f32), the
-    /// answers come back likewise.
+    /// of [`packet_width`](Self::packet_width) consecutive rays; the coordinates go to Embree
+    /// column by column (rounded to f32), the answers come back likewise.
     pub fn surface_points_coherent(
         &self,
         rays: RaysSoa<'_>,
         points: &mut [Option<SurfacePoint>],
     ) -> Result<(), EmbreeError> {
-        if rays.len() != points.len() {
-            return Err(EmbreeError::LengthMismatch {
-                rays: rays.len(),
-                results: points.len(),
-            });
-        }
-        let mut coords = [[0.0f32; SOA_CHUNK]; 6];
         let (mut geom_id, mut prim_id) = ([0u32; SOA_CHUNK], [0u32; SOA_CHUNK]);
         let (mut u, mut v) = ([0.0f32; SOA_CHUNK], [0.0f32; SOA_CHUNK]);
-        for (start, ps) in (0..rays.len())
-            .step_by(SOA_CHUNK)
-            .zip(points.chunks_mut(SOA_CHUNK))
-        {
-            let n = ps.len();
-            let soa = columns_f32(rays.slice(start..start + n), &mut coords);
+        self.soa_query_chunks(rays, points, "intersecting a batch of rays", |soa, ps| {
             let out = sys::pse_points_soa {
                 geom_id: geom_id.as_mut_ptr(),
                 prim_id: prim_id.as_mut_ptr(),
                 u: u.as_mut_ptr(),
                 v: v.as_mut_ptr(),
             };
-            // SAFETY: committed scene; `soa` points into `coords`, which like the four answer
-            // arrays holds SOA_CHUNK >= n values.
-            unsafe { sys::pse_surface_points_packets(self.scene.as_ptr(), &soa, n, &out) };
+            // SAFETY: committed scene; `soa` holds `ps.len()` <= SOA_CHUNK rays, and the four
+            // answer arrays SOA_CHUNK values each.
+            unsafe { sys::pse_surface_points_packets(self.scene.as_ptr(), soa, ps.len(), &out) };
             for (k, p) in ps.iter_mut().enumerate() {
                 *p = self.surface_point_of(geom_id[k], prim_id[k], u[k], v[k]);
             }
-        }
-        self.device.take_error("intersecting a batch of rays")
+        })
     }
 
     /// Whether anything blocks each of `rays` (over `[0, ∞)`, coherent): `occluded[i]` for ray
@@ -708,28 +696,49 @@ impl Scene {
         rays: RaysSoa<'_>,
         occluded: &mut [bool],
     ) -> Result<(), EmbreeError> {
-        if rays.len() != occluded.len() {
+        let mut out = [0u8; SOA_CHUNK];
+        self.soa_query_chunks(
+            rays,
+            occluded,
+            "occlusion-testing a batch of rays",
+            |soa, os| {
+                // SAFETY: committed scene; `soa` holds `os.len()` <= SOA_CHUNK rays, `out` SOA_CHUNK
+                // values.
+                unsafe {
+                    sys::pse_occluded_packets(self.scene.as_ptr(), soa, os.len(), out.as_mut_ptr())
+                };
+                for (dst, &src) in os.iter_mut().zip(&out) {
+                    *dst = src != 0;
+                }
+            },
+        )
+    }
+
+    /// The structure-of-arrays queries' frame: checks the lengths, hands `query` each chunk of
+    /// at most [`SOA_CHUNK`] rays as Embree's f32 columns with its slice of `answers`, and checks
+    /// the device's errors once at the end (`context` names the query in them).
+    fn soa_query_chunks<H>(
+        &self,
+        rays: RaysSoa<'_>,
+        answers: &mut [H],
+        context: &'static str,
+        mut query: impl FnMut(&sys::pse_rays_soa, &mut [H]),
+    ) -> Result<(), EmbreeError> {
+        if rays.len() != answers.len() {
             return Err(EmbreeError::LengthMismatch {
                 rays: rays.len(),
-                results: occluded.len(),
+                results: answers.len(),
             });
         }
         let mut coords = [[0.0f32; SOA_CHUNK]; 6];
-        let mut out = [0u8; SOA_CHUNK];
-        for (start, os) in (0..rays.len())
+        for (start, chunk) in (0..rays.len())
             .step_by(SOA_CHUNK)
-            .zip(occluded.chunks_mut(SOA_CHUNK))
+            .zip(answers.chunks_mut(SOA_CHUNK))
         {
-            let n = os.len();
-            let soa = columns_f32(rays.slice(start..start + n), &mut coords);
-            // SAFETY: committed scene; `soa` points into `coords`, which like `out` holds
-            // SOA_CHUNK >= n values.
-            unsafe { sys::pse_occluded_packets(self.scene.as_ptr(), &soa, n, out.as_mut_ptr()) };
-            for (dst, &src) in os.iter_mut().zip(&out) {
-                *dst = src != 0;
-            }
+            let soa = columns_f32(rays.slice(start..start + chunk.len()), &mut coords);
+            query(&soa, chunk);
         }
-        self.device.take_error("occlusion-testing a batch of rays")
+        self.device.take_error(context)
     }
 
     /// Asks Embree about `rays` in chunks, `to_sys` making each query and `from_sys` each answer.
