@@ -353,6 +353,45 @@ fn block_tracers_agree_on_aspheres_of_every_length() {
     }
 }
 
+/// Rays that start on the first surface's vertex and run along its tangent plane: the quadratic's
+/// q is 0 and the far root e / q is 0 / 0. The one-ray tracer calls that a miss and so do the block
+/// tracers (a `min` that keeps the number over NaN would take the near root t = 0 and refract).
+/// In both directions, on every lens whose entry surface is a sphere.
+#[test]
+fn block_tracers_miss_rays_tangent_where_they_start_like_the_scalar_tracer() {
+    let mut checked = 0;
+    for path in lens_files() {
+        let lens = load_lens(&path).unwrap();
+        let st = lens.design_state().unwrap();
+        for direction in [Direction::Forward, Direction::Reverse] {
+            let entry = match direction {
+                Direction::Forward => &st.surfaces[0],
+                Direction::Reverse => st.surfaces.last().unwrap(),
+            };
+            if !matches!(entry.profile, Profile::Sphere { .. }) {
+                continue;
+            }
+            let rays: Vec<Ray> = [(1.0, 0.0), (0.0, 1.0), (-0.6, 0.8)]
+                .iter()
+                .map(|&(x, y)| Ray::new(DVec3::new(0.0, 0.0, entry.z_mm), DVec3::new(x, y, 0.0)))
+                .collect();
+            for r in &rays {
+                assert!(
+                    trace(&st, *r, direction).passed().is_none(),
+                    "{} {direction:?}: the scalar tracer passes {r:?}",
+                    lens.name
+                );
+            }
+            let name = format!("{} {direction:?}, tangent at the vertex", lens.name);
+            let (passed, lost_first) =
+                assert_blocks_match_scalar(&st, &name, &rays, &[], direction);
+            assert_eq!((passed, lost_first), (0, rays.len()), "{name}");
+            checked += 1;
+        }
+    }
+    assert!(checked >= 4, "only {checked} spherical entry surfaces");
+}
+
 /// Blocks that lose most lanes at the first surface, so the compacting tracer moves the live ones
 /// together (once or more) and puts them back: every lane still matches the scalar tracer, in both
 /// directions, and lanes that came in dead keep their status. A block that loses every lane

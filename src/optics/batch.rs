@@ -243,10 +243,18 @@ macro_rules! soa_tracer {
             /// Root of the sphere (or plane, c = 0) through the vertex z = 0 for the ray p + t d
             /// (|d| = 1), by the stable quadratic: returns (t, disc, q). Of the two roots
             /// q · (1/c) (`inv_c`, hoisted by the caller) and e / q, pbrt's rule picks the one on
-            /// the vertex side. The caller decides validity from `disc ≥ 0` and the finiteness
-            /// of t.
+            /// the vertex side: the nearer if (d_z > 0) XOR (c < 0), else the farther. The caller
+            /// decides validity from `disc ≥ 0` and the finiteness of t.
+            ///
+            /// `NEG_C` is `c < 0`, fixed per surface: the caller runs its lane loop in the
+            /// variant for the surface's sign (with the sign a run-time bool, LLVM XORs it into
+            /// every lane's compare through a byte vector: six instructions per vector). The
+            /// nearer/farther root is a compare and select, not `min`/`max`, whose NaN rule
+            /// (keep the number) costs a compare and two blends per vector: the picks are the
+            /// same when neither root is NaN; a NaN `e / q` (q = 0: a ray tangent where it
+            /// starts on the surface) now gives NaN, a miss, as in the one-ray tracer.
             #[inline(always)]
-            fn sphere_root(
+            fn sphere_root<const NEG_C: bool>(
                 (px, py, pz): ($t, $t, $t),
                 (dx, dy, dz): ($t, $t, $t),
                 c: $t,
@@ -257,8 +265,8 @@ macro_rules! soa_tracer {
                 let disc = bb.mul_add(bb, -(c * e));
                 let q = -(bb + disc.max(0.0).sqrt().copysign(bb));
                 let (ta, tb) = (q * inv_c, e / q);
-                let closer = (dz > 0.0) ^ (c < 0.0);
-                (if closer { ta.min(tb) } else { ta.max(tb) }, disc, q)
+                let (near, far) = (sel(ta < tb, ta, tb), sel(ta > tb, ta, tb));
+                (sel((dz > 0.0) ^ NEG_C, near, far), disc, q)
             }
 
             /// Vector Snell at the normal n = N / |N| (either orientation) for unit direction d
@@ -290,6 +298,36 @@ macro_rules! soa_tracer {
                 )
             }
 
+            /// The intersection pass of [`sphere_step`] (`NEG_C` = c < 0, see [`sphere_root`]):
+            /// moves each lane to its hit point (the surface frame's z in `hz_rel`) and writes its
+            /// status after the hit and clip tests to `st1`.
+            #[inline(always)]
+            fn intersect<const NEG_C: bool>(
+                b: &mut Block,
+                lanes: usize,
+                (c, inv_c, z0, sd2): ($t, $t, $t, $t),
+                (cm, cv): (u32, u32),
+                hz_rel: &mut [$t; BLOCK],
+                st1: &mut [u32; BLOCK],
+            ) {
+                for l in 0..lanes {
+                    let (px, py, pz) = (b.ox[l], b.oy[l], b.oz[l] - z0);
+                    let (dx, dy, dz) = (b.dx[l], b.dy[l], b.dz[l]);
+                    let (t, disc, _) = sphere_root::<NEG_C>((px, py, pz), (dx, dy, dz), c, inv_c);
+                    let hit = disc >= 0.0 && t.is_finite();
+                    let t = sel(hit, t, 0.0);
+                    let (hx, hy, hz) = (t.mul_add(dx, px), t.mul_add(dy, py), t.mul_add(dz, pz));
+                    let inside = hx.mul_add(hx, hy * hy) <= sd2;
+                    b.ox[l] = hx;
+                    b.oy[l] = hy;
+                    b.oz[l] = hz + z0;
+                    hz_rel[l] = hz;
+                    let f = selu(inside, ALIVE, cv);
+                    let f = selu(hit, f, cm);
+                    st1[l] = next_status(b.status[l], f);
+                }
+            }
+
             /// Plane/sphere step over all lanes: intersect and clip in one pass, refract in a
             /// second (inlined into each clone of [`trace_block`]). The sphere normal
             /// (−c x, −c y, 1 − c z) has unit length on the surface. `REFRACT = false` (stop,
@@ -315,21 +353,11 @@ macro_rules! soa_tracer {
                 // of a lane's status is compiled to a masked store, slow on AMD (see
                 // `next_status`)
                 let mut st1 = [0u32; BLOCK];
-                for l in 0..lanes {
-                    let (px, py, pz) = (b.ox[l], b.oy[l], b.oz[l] - z0);
-                    let (dx, dy, dz) = (b.dx[l], b.dy[l], b.dz[l]);
-                    let (t, disc, _) = sphere_root((px, py, pz), (dx, dy, dz), c, inv_c);
-                    let hit = disc >= 0.0 && t.is_finite();
-                    let t = sel(hit, t, 0.0);
-                    let (hx, hy, hz) = (t.mul_add(dx, px), t.mul_add(dy, py), t.mul_add(dz, pz));
-                    let inside = hx.mul_add(hx, hy * hy) <= sd2;
-                    b.ox[l] = hx;
-                    b.oy[l] = hy;
-                    b.oz[l] = hz + z0;
-                    hz_rel[l] = hz;
-                    let f = selu(inside, ALIVE, cv);
-                    let f = selu(hit, f, cm);
-                    st1[l] = next_status(b.status[l], f);
+                let geometry = (c, inv_c, z0, sd2);
+                if c < 0.0 {
+                    intersect::<true>(b, lanes, geometry, (cm, cv), &mut hz_rel, &mut st1);
+                } else {
+                    intersect::<false>(b, lanes, geometry, (cm, cv), &mut hz_rel, &mut st1);
                 }
                 if !REFRACT {
                     b.status[..lanes].copy_from_slice(&st1[..lanes]);
@@ -342,6 +370,24 @@ macro_rules! soa_tracer {
                     let (d, k) = snell((dx, dy, dz), n, 1.0, eta);
                     (b.dx[l], b.dy[l], b.dz[l]) = d;
                     b.status[l] = next_status(st1[l], selu(k < 0.0, ct, ALIVE));
+                }
+            }
+
+            /// Newton's start for [`asphere_step`]: the base sphere's root per lane, 0 where it
+            /// has none (`NEG_C` = c < 0, see [`sphere_root`]).
+            #[inline(always)]
+            fn newton_start<const NEG_C: bool>(
+                b: &Block,
+                lanes: usize,
+                (c, inv_c, z0): ($t, $t, $t),
+                t: &mut [$t; BLOCK],
+            ) {
+                for l in 0..lanes {
+                    let p = (b.ox[l], b.oy[l], b.oz[l] - z0);
+                    let (tt, disc, q) =
+                        sphere_root::<NEG_C>(p, (b.dx[l], b.dy[l], b.dz[l]), c, inv_c);
+                    let ok = disc >= 0.0 && q != 0.0 && tt.is_finite();
+                    t[l] = sel(ok, tt, 0.0);
                 }
             }
 
@@ -363,11 +409,10 @@ macro_rules! soa_tracer {
                 // comes from the convergence below)
                 let mut t = [0.0 as $t; BLOCK];
                 let inv_c = 1.0 / c;
-                for l in 0..lanes {
-                    let p = (b.ox[l], b.oy[l], b.oz[l] - z0);
-                    let (tt, disc, q) = sphere_root(p, (b.dx[l], b.dy[l], b.dz[l]), c, inv_c);
-                    let ok = disc >= 0.0 && q != 0.0 && tt.is_finite();
-                    t[l] = sel(ok, tt, 0.0);
+                if c < 0.0 {
+                    newton_start::<true>(b, lanes, (c, inv_c, z0), &mut t);
+                } else {
+                    newton_start::<false>(b, lanes, (c, inv_c, z0), &mut t);
                 }
                 let mut converged = [false; BLOCK];
                 // |previous step| per lane, for the a-posteriori estimate below (0 before the
