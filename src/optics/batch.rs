@@ -328,6 +328,17 @@ macro_rules! soa_tracer {
                 }
             }
 
+            /// Per-lane working arrays of a step, made once per block and handed from surface to
+            /// surface: a fresh zeroed array per step cost a `memset` of each (3 kB per sphere) for
+            /// values every step writes before it reads them.
+            struct Scratch {
+                /// A sphere step's hit z in the surface frame, an asphere step's Newton t.
+                reals: [$t; BLOCK],
+                /// Lane statuses after a step's first pass, written out of place (see
+                /// [`next_status`]).
+                statuses: [u32; BLOCK],
+            }
+
             /// Plane/sphere step over all lanes: intersect and clip in one pass, refract in a
             /// second (inlined into each clone of [`trace_block`]). The sphere normal
             /// (−c x, −c y, 1 − c z) has unit length on the surface. `REFRACT = false` (stop,
@@ -342,22 +353,24 @@ macro_rules! soa_tracer {
                 sd2: $t,
                 eta: $t,
                 (cm, cv, ct): (u32, u32, u32),
+                scratch: &mut Scratch,
             ) {
                 // 1/c (±∞ for a plane: then t_a = ±∞ and the plane root t_b is chosen)
                 let inv_c = 1.0 / c;
                 // Two passes, intersection then refraction: each lane's chain of two square roots
                 // and a divide is split in two, so more lanes are in flight at once (one fused
-                // loop left the divider waiting on latency).
-                let mut hz_rel = [0.0 as $t; BLOCK];
-                // the statuses after the intersection, written out of place: an in-place update
-                // of a lane's status is compiled to a masked store, slow on AMD (see
-                // `next_status`)
-                let mut st1 = [0u32; BLOCK];
+                // loop left the divider waiting on latency). The statuses after the intersection
+                // go out of place: an in-place update of a lane's status is compiled to a masked
+                // store, slow on AMD (see `next_status`).
+                let Scratch {
+                    reals: hz_rel,
+                    statuses: st1,
+                } = scratch;
                 let geometry = (c, inv_c, z0, sd2);
                 if c < 0.0 {
-                    intersect::<true>(b, lanes, geometry, (cm, cv), &mut hz_rel, &mut st1);
+                    intersect::<true>(b, lanes, geometry, (cm, cv), hz_rel, st1);
                 } else {
-                    intersect::<false>(b, lanes, geometry, (cm, cv), &mut hz_rel, &mut st1);
+                    intersect::<false>(b, lanes, geometry, (cm, cv), hz_rel, st1);
                 }
                 if !REFRACT {
                     b.status[..lanes].copy_from_slice(&st1[..lanes]);
@@ -403,16 +416,20 @@ macro_rules! soa_tracer {
                 (kk, a): ($t, &[$t; 9]),
                 (eta, max_iterations): ($t, u32),
                 (cn, cv, ct): (u32, u32, u32),
+                scratch: &mut Scratch,
             ) {
                 let (c, z0, sd2, refract) = (s.c, s.z, s.sd2, s.refract);
+                let Scratch {
+                    reals: t,
+                    statuses: st_out,
+                } = scratch;
                 // Newton start: the base sphere / plane (t = 0 where it has no root; the status
                 // comes from the convergence below)
-                let mut t = [0.0 as $t; BLOCK];
                 let inv_c = 1.0 / c;
                 if c < 0.0 {
-                    newton_start::<true>(b, lanes, (c, inv_c, z0), &mut t);
+                    newton_start::<true>(b, lanes, (c, inv_c, z0), t);
                 } else {
-                    newton_start::<false>(b, lanes, (c, inv_c, z0), &mut t);
+                    newton_start::<false>(b, lanes, (c, inv_c, z0), t);
                 }
                 let mut converged = [false; BLOCK];
                 // |previous step| per lane, for the a-posteriori estimate below (0 before the
@@ -457,7 +474,6 @@ macro_rules! soa_tracer {
                 }
                 // fused: convergence status, hit point, clip, asphere normal, refraction (the
                 // statuses out of place, as in `sphere_step`)
-                let mut st_out = [0u32; BLOCK];
                 for l in 0..lanes {
                     let ok = converged[l] && t[l].is_finite();
                     let tl = sel(ok, t[l], 0.0);
@@ -536,6 +552,10 @@ macro_rules! soa_tracer {
                 }
                 let mut fate = [ALIVE; BLOCK];
                 let mut compacted = false;
+                let mut scratch = Scratch {
+                    reals: [0.0; BLOCK],
+                    statuses: [ALIVE; BLOCK],
+                };
                 let index = |step: usize| match direction {
                     Direction::Forward => step,
                     Direction::Reverse => n - 1 - step,
@@ -572,9 +592,9 @@ macro_rules! soa_tracer {
                         // Two copies of the loop: the stop and index-matched dummies skip the
                         // refraction arithmetic (same results: their directions pass unchanged).
                         if s.refract {
-                            sphere_step::<true>(b, lanes, c, z0, sd2, eta, codes);
+                            sphere_step::<true>(b, lanes, c, z0, sd2, eta, codes, &mut scratch);
                         } else {
-                            sphere_step::<false>(b, lanes, c, z0, sd2, eta, codes);
+                            sphere_step::<false>(b, lanes, c, z0, sd2, eta, codes, &mut scratch);
                         }
                         continue;
                     };
@@ -582,9 +602,9 @@ macro_rules! soa_tracer {
                     let (shape, iter) = ((kk, a), (eta, lens.max_iterations));
                     // the polynomial's length as a constant: most aspheres use 3-4 terms
                     match terms {
-                        0..=4 => asphere_step::<4>(b, lanes, &s, shape, iter, codes),
-                        5..=6 => asphere_step::<6>(b, lanes, &s, shape, iter, codes),
-                        _ => asphere_step::<9>(b, lanes, &s, shape, iter, codes),
+                        0..=4 => asphere_step::<4>(b, lanes, &s, shape, iter, codes, &mut scratch),
+                        5..=6 => asphere_step::<6>(b, lanes, &s, shape, iter, codes, &mut scratch),
+                        _ => asphere_step::<9>(b, lanes, &s, shape, iter, codes, &mut scratch),
                     }
                 }
                 if compacted {
