@@ -180,6 +180,20 @@ macro_rules! soa_tracer {
                 (a & m) | (b & !m)
             }
 
+            /// `x` with the sign bit of `-s` for `x` that is +0, positive or NaN with a clear sign
+            /// (what a square root plus |·| gives): `x` XOR the sign bit of !s.
+            #[inline(always)]
+            pub(crate) fn flip_sign_of(x: $t, s: $t) -> $t {
+                <$t>::from_bits(x.to_bits() ^ (!s.to_bits() & (-0.0 as $t).to_bits()))
+            }
+
+            /// `x.is_finite()` as `x − x == 0` (∞ − ∞ and NaN − NaN are NaN): a subtract and a
+            /// compare, no |x| and no ∞ constant to keep in a register.
+            #[inline(always)]
+            pub(crate) fn finite(x: $t) -> bool {
+                x - x == 0.0
+            }
+
             /// A lane's status after a step: a live lane's (`st` = [`ALIVE`], which is 0) becomes
             /// `fate`, a lost lane's stays. The kernels write it to another array than the one
             /// `st` came from: stored back in place, LLVM turns the update (in any form: a select,
@@ -263,7 +277,11 @@ macro_rules! soa_tracer {
                 let bb = c.mul_add(px.mul_add(dx, py.mul_add(dy, pz * dz)), -dz);
                 let e = c.mul_add(px.mul_add(px, py.mul_add(py, pz * pz)), -2.0 * pz);
                 let disc = bb.mul_add(bb, -(c * e));
-                let q = -(bb + disc.max(0.0).sqrt().copysign(bb));
+                // q = −(B + sign(B)·√disc), as |B| + √disc with the sign of −B (the two terms
+                // have one sign, so the sum's magnitude is the same bits): the square root is
+                // never negative, so the sign goes on with two bit operations, not a copysign's
+                // three
+                let q = flip_sign_of(bb.abs() + disc.max(0.0).sqrt(), bb);
                 let (ta, tb) = (q * inv_c, e / q);
                 let (near, far) = (sel(ta < tb, ta, tb), sel(ta > tb, ta, tb));
                 (sel((dz > 0.0) ^ NEG_C, near, far), disc, q)
@@ -314,7 +332,7 @@ macro_rules! soa_tracer {
                     let (px, py, pz) = (b.ox[l], b.oy[l], b.oz[l] - z0);
                     let (dx, dy, dz) = (b.dx[l], b.dy[l], b.dz[l]);
                     let (t, disc, _) = sphere_root::<NEG_C>((px, py, pz), (dx, dy, dz), c, inv_c);
-                    let hit = disc >= 0.0 && t.is_finite();
+                    let hit = disc >= 0.0 && finite(t);
                     let t = sel(hit, t, 0.0);
                     let (hx, hy, hz) = (t.mul_add(dx, px), t.mul_add(dy, py), t.mul_add(dz, pz));
                     let inside = hx.mul_add(hx, hy * hy) <= sd2;
@@ -848,4 +866,51 @@ pub fn throughput(
         scalar_rays_per_s: rays as f64 / t_scalar,
         passed_fraction: passed as f64 / rays as f64,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{f32x, f64x};
+
+    /// The kernels' bit tricks against the standard library's operations.
+    #[test]
+    fn sign_flip_and_finiteness_match_the_standard_operations() {
+        let signs = [
+            0.0,
+            -0.0,
+            2.5,
+            -2.5,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            1e-310,
+        ];
+        for x in [0.0, 1.5, 1e-310, f64::MAX, f64::INFINITY] {
+            for s in signs {
+                let want = -(x.copysign(s));
+                assert_eq!(
+                    f64x::flip_sign_of(x, s).to_bits(),
+                    want.to_bits(),
+                    "{x} {s}"
+                );
+                let want = -((x as f32).copysign(s as f32));
+                let got = f32x::flip_sign_of(x as f32, s as f32);
+                assert_eq!(got.to_bits(), want.to_bits(), "{x} {s} (f32)");
+            }
+        }
+        for x in [
+            0.0,
+            -0.0,
+            1.0,
+            -3.0,
+            f64::MAX,
+            f64::MIN,
+            1e-310,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ] {
+            assert_eq!(f64x::finite(x), x.is_finite(), "{x}");
+            assert_eq!(f32x::finite(x as f32), (x as f32).is_finite(), "{x} (f32)");
+        }
+    }
 }
