@@ -499,13 +499,16 @@ fn refract_lane(d: Xyz, n: Xyz, eta: f64) -> (Xyz, bool) {
     )
 }
 
-/// One lane of the rectangular-array microlens step: (origin, direction, weight, status).
+/// One lane of the rectangular-array microlens step: (origin, direction, weight, status). For the
+/// thick microlens, the first of two passes: the ray into the flat back face (origin on it,
+/// direction inside the glass), with the microlens centre `(cx, cy)` for [`thick_front_lane`] and
+/// the status so far (missed the array, or TIR at the back face).
 #[inline(always)]
 fn rect_lane<const THICK: bool>(
     s: &RectStep,
     (px, py): (f64, f64),
     (u, v): (f64, f64),
-) -> (Xyz, Xyz, f64, u32) {
+) -> (Xyz, Xyz, f64, u32, (f64, f64)) {
     let pz = s.sensor_z;
     // Mla::nearest(p / k)
     let (ls, lc) = s.lattice_rot;
@@ -540,33 +543,64 @@ fn rect_lane<const THICK: bool>(
     let weight = s.area * wz * wz / r2;
     if THICK {
         let (w1, tir1) = refract_lane((wx, wy, wz), (0.0, 0.0, 1.0), s.eta_in);
-        let (ox, oy, oz) = (bx - cx, by - cy, bz - s.sphere_centre_z);
-        let bq = ox * w1.0 + oy * w1.1 + oz * w1.2;
-        let disc = bq * bq - ((ox * ox + oy * oy + oz * oz) - s.radius * s.radius);
-        let missed = disc < 0.0;
-        let t = -bq + sel(missed, 0.0, disc).sqrt();
-        let (hx, hy, hz) = (bx + t * w1.0, by + t * w1.1, bz + t * w1.2);
-        let normal = (
-            (hx - cx) * s.inv_radius,
-            (hy - cy) * s.inv_radius,
-            (hz - s.sphere_centre_z) * s.inv_radius,
-        );
-        let (w2, tir2) = refract_lane(w1, normal, s.n);
-        let status = if !found || (!tir1 && missed) {
+        let status = if !found {
             STATUS_MISSED_MLA
-        } else if tir1 || tir2 {
+        } else if tir1 {
             STATUS_MLA_TIR
         } else {
             ALIVE
         };
-        ((hx, hy, hz), w2, weight, status)
+        ((bx, by, bz), w1, weight, status, (cx, cy))
     } else {
         let (sx, sy) = (wx / -wz, wy / -wz);
         let (ox, oy) = (sx - loc_x / s.f_m, sy - loc_y / s.f_m);
         let inv = 1.0 / (ox * ox + oy * oy + 1.0).sqrt();
         let status = if found { ALIVE } else { STATUS_MISSED_MLA };
-        ((bx, by, bz), (ox * inv, oy * inv, -inv), weight, status)
+        (
+            (bx, by, bz),
+            (ox * inv, oy * inv, -inv),
+            weight,
+            status,
+            (cx, cy),
+        )
     }
+}
+
+/// The thick microlens's second pass for one lane: from the back face `b` with direction `w1`
+/// inside the glass to the spherical front face of the microlens centred at `(cx, cy)`, refracted
+/// out. The status: `status` from the first pass if it lost the ray there, else missed (no hit on
+/// the sphere), TIR at the front face, or alive.
+#[inline(always)]
+fn thick_front_lane(
+    s: &RectStep,
+    b: Xyz,
+    w1: Xyz,
+    (cx, cy): (f64, f64),
+    status: u32,
+) -> (Xyz, Xyz, u32) {
+    let (bx, by, bz) = b;
+    let (ox, oy, oz) = (bx - cx, by - cy, bz - s.sphere_centre_z);
+    let bq = ox * w1.0 + oy * w1.1 + oz * w1.2;
+    let disc = bq * bq - ((ox * ox + oy * oy + oz * oz) - s.radius * s.radius);
+    let missed = disc < 0.0;
+    let t = -bq + sel(missed, 0.0, disc).sqrt();
+    let (hx, hy, hz) = (bx + t * w1.0, by + t * w1.1, bz + t * w1.2);
+    let normal = (
+        (hx - cx) * s.inv_radius,
+        (hy - cy) * s.inv_radius,
+        (hz - s.sphere_centre_z) * s.inv_radius,
+    );
+    let (w2, tir2) = refract_lane(w1, normal, s.n);
+    let status = if status != ALIVE {
+        status
+    } else if missed {
+        STATUS_MISSED_MLA
+    } else if tir2 {
+        STATUS_MLA_TIR
+    } else {
+        ALIVE
+    };
+    ((hx, hy, hz), w2, status)
 }
 
 /// The rectangular-array step over all lanes of a block (compiled for the baseline CPU and
@@ -584,12 +618,41 @@ fn rect_block(s: &RectStep, samples: &SampleBlock, out: &mut Block, weight: &mut
         out: &mut Block,
         weight: &mut [f64; BLOCK],
     ) {
+        if !THICK {
+            for l in 0..BLOCK {
+                let xy = (samples.x_mm[l], samples.y_mm[l]);
+                let (o, d, w, st, _) = rect_lane::<false>(s, xy, (samples.u[l], samples.v[l]));
+                (out.ox[l], out.oy[l], out.oz[l]) = o;
+                (out.dx[l], out.dy[l], out.dz[l]) = d;
+                weight[l] = w;
+                out.status[l] = st;
+            }
+            return;
+        }
+        // Thick: two passes, back face then front face, as the lens tracer's sphere step: each
+        // lane's chain of four square roots and two divides is split in two, so the loop bodies
+        // are short enough for the CPU to overlap lanes. The first pass's statuses go to `st1`,
+        // not in place (see the lens kernels' `next_status`: in-place updates become masked
+        // stores).
+        let mut centre = ([0.0; BLOCK], [0.0; BLOCK]);
+        let mut st1 = [ALIVE; BLOCK];
         for l in 0..BLOCK {
             let xy = (samples.x_mm[l], samples.y_mm[l]);
-            let (o, d, w, st) = rect_lane::<THICK>(s, xy, (samples.u[l], samples.v[l]));
+            let (o, d, w, st, c) = rect_lane::<true>(s, xy, (samples.u[l], samples.v[l]));
             (out.ox[l], out.oy[l], out.oz[l]) = o;
             (out.dx[l], out.dy[l], out.dz[l]) = d;
             weight[l] = w;
+            st1[l] = st;
+            (centre.0[l], centre.1[l]) = c;
+        }
+        for l in 0..BLOCK {
+            let (b, w1) = (
+                (out.ox[l], out.oy[l], out.oz[l]),
+                (out.dx[l], out.dy[l], out.dz[l]),
+            );
+            let (h, w2, st) = thick_front_lane(s, b, w1, (centre.0[l], centre.1[l]), st1[l]);
+            (out.ox[l], out.oy[l], out.oz[l]) = h;
+            (out.dx[l], out.dy[l], out.dz[l]) = w2;
             out.status[l] = st;
         }
     }
