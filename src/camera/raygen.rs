@@ -618,32 +618,28 @@ fn rect_block(s: &RectStep, samples: &SampleBlock, out: &mut Block, weight: &mut
         out: &mut Block,
         weight: &mut [f64; BLOCK],
     ) {
-        if !THICK {
-            for l in 0..BLOCK {
-                let xy = (samples.x_mm[l], samples.y_mm[l]);
-                let (o, d, w, st, _) = rect_lane::<false>(s, xy, (samples.u[l], samples.v[l]));
-                (out.ox[l], out.oy[l], out.oz[l]) = o;
-                (out.dx[l], out.dy[l], out.dz[l]) = d;
-                weight[l] = w;
-                out.status[l] = st;
-            }
-            return;
-        }
-        // Thick: two passes, back face then front face, as the lens tracer's sphere step: each
-        // lane's chain of four square roots and two divides is split in two, so the loop bodies
-        // are short enough for the CPU to overlap lanes. The first pass's statuses go to `st1`,
-        // not in place (see the lens kernels' `next_status`: in-place updates become masked
-        // stores).
+        // The first pass is the whole step for thin microlenses; thick ones refract at their
+        // back face there and at their front face in a second pass, as the lens tracer's sphere
+        // step does: each lane's chain of four square roots and two divides is split in two, so
+        // the loop bodies are short enough for the CPU to overlap lanes. The first pass's
+        // statuses go to `st1`, not in place (see the lens kernels' `next_status`: in-place
+        // updates become masked stores).
         let mut centre = ([0.0; BLOCK], [0.0; BLOCK]);
         let mut st1 = [ALIVE; BLOCK];
         for l in 0..BLOCK {
             let xy = (samples.x_mm[l], samples.y_mm[l]);
-            let (o, d, w, st, c) = rect_lane::<true>(s, xy, (samples.u[l], samples.v[l]));
+            let (o, d, w, st, c) = rect_lane::<THICK>(s, xy, (samples.u[l], samples.v[l]));
             (out.ox[l], out.oy[l], out.oz[l]) = o;
             (out.dx[l], out.dy[l], out.dz[l]) = d;
             weight[l] = w;
             st1[l] = st;
-            (centre.0[l], centre.1[l]) = c;
+            if THICK {
+                (centre.0[l], centre.1[l]) = c;
+            }
+        }
+        if !THICK {
+            out.status = st1;
+            return;
         }
         for l in 0..BLOCK {
             let (b, w1) = (
