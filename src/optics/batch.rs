@@ -40,7 +40,7 @@ pub const MISSED: u32 = 3;
 pub const NO_CONVERGENCE: u32 = 4;
 
 macro_rules! soa_tracer {
-    ($modname:ident, $t:ty, $tol:expr, $doc:expr) => {
+    ($modname:ident, $t:ty, $wide:ty, $tol:expr, $doc:expr) => {
         #[doc = $doc]
         pub mod $modname {
             use super::*;
@@ -173,13 +173,6 @@ macro_rules! soa_tracer {
                 }
             }
 
-            #[inline(always)]
-            fn selu(c: bool, a: u32, b: u32) -> u32 {
-                // branch-free select on integers (mask arithmetic)
-                let m = (c as u32).wrapping_neg();
-                (a & m) | (b & !m)
-            }
-
             /// `x` with the sign bit of `-s` for `x` that is +0, positive or NaN with a clear sign
             /// (what a square root plus |·| gives): `x` XOR the sign bit of !s.
             #[inline(always)]
@@ -194,13 +187,24 @@ macro_rules! soa_tracer {
                 x - x == 0.0
             }
 
+            /// `if c { a } else { b }` on status codes held at the lanes' width (`u64` for f64,
+            /// see [`next_status`]), branch-free (mask arithmetic).
+            #[inline(always)]
+            fn selw(c: bool, a: $wide, b: $wide) -> $wide {
+                let m = (c as $wide).wrapping_neg();
+                (a & m) | (b & !m)
+            }
+
             /// A lane's status after a step: a live lane's (`st` = [`ALIVE`], which is 0) becomes
             /// `fate`, a lost lane's stays. The kernels write it to another array than the one
             /// `st` came from: stored back in place, LLVM turns the update (in any form: a select,
-            /// this or-and-mask, a max) into a masked store (`vpmaskmovd`), slow on AMD.
+            /// this or-and-mask, a max) into a masked store (`vpmaskmovd`), slow on AMD. Within a
+            /// step the codes are held at the lanes' width (`u64` for f64), so the masks of the
+            /// f64 compares select without being packed to 32 bits first; they are narrowed
+            /// to the block's `u32` once, when stored.
             #[inline(always)]
-            fn next_status(st: u32, fate: u32) -> u32 {
-                st | (fate & ((st == ALIVE) as u32).wrapping_neg())
+            fn next_status(st: $wide, fate: $wide) -> $wide {
+                st | (fate & ((st == ALIVE as $wide) as $wide).wrapping_neg())
             }
 
             /// The even-asphere polynomial over ρ²: p = Σ A_{2j+4} ρ^j and dp = Σ (j + 2) A_{2j+4} ρ^j
@@ -326,7 +330,7 @@ macro_rules! soa_tracer {
                 (c, inv_c, z0, sd2): ($t, $t, $t, $t),
                 (cm, cv): (u32, u32),
                 hz_rel: &mut [$t; BLOCK],
-                st1: &mut [u32; BLOCK],
+                st1: &mut [$wide; BLOCK],
             ) {
                 for l in 0..lanes {
                     let (px, py, pz) = (b.ox[l], b.oy[l], b.oz[l] - z0);
@@ -340,9 +344,9 @@ macro_rules! soa_tracer {
                     b.oy[l] = hy;
                     b.oz[l] = hz + z0;
                     hz_rel[l] = hz;
-                    let f = selu(inside, ALIVE, cv);
-                    let f = selu(hit, f, cm);
-                    st1[l] = next_status(b.status[l], f);
+                    let f = selw(inside, ALIVE as $wide, cv as $wide);
+                    let f = selw(hit, f, cm as $wide);
+                    st1[l] = next_status(b.status[l] as $wide, f);
                 }
             }
 
@@ -353,8 +357,8 @@ macro_rules! soa_tracer {
                 /// A sphere step's hit z in the surface frame, an asphere step's Newton t.
                 reals: [$t; BLOCK],
                 /// Lane statuses after a step's first pass, written out of place (see
-                /// [`next_status`]).
-                statuses: [u32; BLOCK],
+                /// [`next_status`]), at the lanes' width (see [`selw`]).
+                statuses: [$wide; BLOCK],
             }
 
             /// Plane/sphere step over all lanes: intersect and clip in one pass, refract in a
@@ -391,7 +395,9 @@ macro_rules! soa_tracer {
                     intersect::<false>(b, lanes, geometry, (cm, cv), hz_rel, st1);
                 }
                 if !REFRACT {
-                    b.status[..lanes].copy_from_slice(&st1[..lanes]);
+                    for (d, &s) in b.status[..lanes].iter_mut().zip(&st1[..lanes]) {
+                        *d = s as u32;
+                    }
                     return;
                 }
                 for l in 0..lanes {
@@ -400,7 +406,7 @@ macro_rules! soa_tracer {
                     let n = (-c * hx, -c * hy, (-c).mul_add(hz, 1.0));
                     let (d, k) = snell((dx, dy, dz), n, 1.0, eta);
                     (b.dx[l], b.dy[l], b.dz[l]) = d;
-                    b.status[l] = next_status(st1[l], selu(k < 0.0, ct, ALIVE));
+                    b.status[l] = next_status(st1[l], selw(k < 0.0, ct as $wide, 0)) as u32;
                 }
             }
 
@@ -517,12 +523,14 @@ macro_rules! soa_tracer {
                     b.dx[l] = sel(refract, rx, dx);
                     b.dy[l] = sel(refract, ry, dy);
                     b.dz[l] = sel(refract, rz, dz);
-                    let f = selu(tir, ct, ALIVE);
-                    let f = selu(inside, f, cv);
-                    let f = selu(ok, f, cn);
-                    st_out[l] = next_status(b.status[l], f);
+                    let f = selw(tir, ct as $wide, ALIVE as $wide);
+                    let f = selw(inside, f, cv as $wide);
+                    let f = selw(ok, f, cn as $wide);
+                    st_out[l] = next_status(b.status[l] as $wide, f);
                 }
-                b.status[..lanes].copy_from_slice(&st_out[..lanes]);
+                for (d, &s) in b.status[..lanes].iter_mut().zip(&st_out[..lanes]) {
+                    *d = s as u32;
+                }
             }
 
             /// Traces every live lane of `b` through all surfaces in `direction`. Compiled for the
@@ -572,7 +580,7 @@ macro_rules! soa_tracer {
                 let mut compacted = false;
                 let mut scratch = Scratch {
                     reals: [0.0; BLOCK],
-                    statuses: [ALIVE; BLOCK],
+                    statuses: [ALIVE as $wide; BLOCK],
                 };
                 let index = |step: usize| match direction {
                     Direction::Forward => step,
@@ -691,12 +699,14 @@ const PADDING: u32 = (MISSED << 16) | 0xFFFF;
 soa_tracer!(
     f64x,
     f64,
+    u64,
     1e-12,
     "Block tracer in f64 (exact trace, same tolerance as the scalar one)."
 );
 soa_tracer!(
     f32x,
     f32,
+    u32,
     1e-5,
     "Block tracer in f32 (Newton tolerance 1e-5 mm)."
 );
