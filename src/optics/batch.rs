@@ -39,6 +39,8 @@ pub const MISSED: u32 = 3;
 /// Status kind: Newton did not converge.
 pub const NO_CONVERGENCE: u32 = 4;
 
+/// One block tracer: module name, float type, the unsigned integer of the float's width (status
+/// codes within a step, see `next_status`), Newton tolerance (mm), module doc.
 macro_rules! soa_tracer {
     ($modname:ident, $t:ty, $wide:ty, $tol:expr, $doc:expr) => {
         #[doc = $doc]
@@ -406,7 +408,8 @@ macro_rules! soa_tracer {
                     let n = (-c * hx, -c * hy, (-c).mul_add(hz, 1.0));
                     let (d, k) = snell((dx, dy, dz), n, 1.0, eta);
                     (b.dx[l], b.dy[l], b.dz[l]) = d;
-                    b.status[l] = next_status(st1[l], selw(k < 0.0, ct as $wide, 0)) as u32;
+                    b.status[l] =
+                        next_status(st1[l], selw(k < 0.0, ct as $wide, ALIVE as $wide)) as u32;
                 }
             }
 
