@@ -209,6 +209,15 @@ macro_rules! soa_tracer {
                 st | (fate & ((st == ALIVE as $wide) as $wide).wrapping_neg())
             }
 
+            /// Stores a step's statuses (held at the lanes' width, see [`next_status`]) to the
+            /// block's `u32` ones: the codes fit, so the narrowing keeps them.
+            #[inline(always)]
+            fn store_statuses(dst: &mut [u32], src: &[$wide]) {
+                for (d, &s) in dst.iter_mut().zip(src) {
+                    *d = s as u32;
+                }
+            }
+
             /// The even-asphere polynomial over ρ²: p = Σ A_{2j+4} ρ^j and dp = Σ (j + 2) A_{2j+4} ρ^j
             /// (so the sag's polynomial part is p ρ² and its ρ-derivative dp ρ).
             ///
@@ -397,9 +406,7 @@ macro_rules! soa_tracer {
                     intersect::<false>(b, lanes, geometry, (cm, cv), hz_rel, st1);
                 }
                 if !REFRACT {
-                    for (d, &s) in b.status[..lanes].iter_mut().zip(&st1[..lanes]) {
-                        *d = s as u32;
-                    }
+                    store_statuses(&mut b.status[..lanes], &st1[..lanes]);
                     return;
                 }
                 for l in 0..lanes {
@@ -531,9 +538,7 @@ macro_rules! soa_tracer {
                     let f = selw(ok, f, cn as $wide);
                     st_out[l] = next_status(b.status[l] as $wide, f);
                 }
-                for (d, &s) in b.status[..lanes].iter_mut().zip(&st_out[..lanes]) {
-                    *d = s as u32;
-                }
+                store_statuses(&mut b.status[..lanes], &st_out[..lanes]);
             }
 
             /// Traces every live lane of `b` through all surfaces in `direction`. Compiled for the
