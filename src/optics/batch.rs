@@ -238,57 +238,40 @@ macro_rules! soa_tracer {
                 (p, dp)
             }
 
-            /// Newton step f/f' for the sag equation f(t) = z(t) − sag(ρ(t)) at the point
-            /// (qx, qy, qz) of the ray with direction d, with one divide: with
+            /// Newton's step f/f' for the sag equation f(t) = z(t) − sag(ρ(t)) at the point
+            /// (qx, qy, qz) of the ray with direction d, as a fraction for one divide: with
             /// q = √(1 − (k + 1) c² ρ) the sag is cρ/(1 + q) + pρ², so f and f' share the
-            /// denominator q(1 + q) and the step is the ratio of the two numerators
+            /// denominator q(1 + q) and the step is the ratio of the two numerators returned here
             /// (f = z − cρ/(1 + q) − pρ², f' = d_z − 2 (q_x d_x + q_y d_y) dsag/dρ with
-            /// dsag/dρ = c/(2q) + dp ρ; p and dp from [`poly`]).
+            /// dsag/dρ = c/(2q) + dp ρ; p and dp from [`poly`]). The caller divides in a pass of
+            /// its own (see [`Scratch`]).
             #[inline(always)]
-            #[allow(clippy::too_many_arguments)]
-            fn newton_step<const TERMS: usize>(
+            fn newton_fraction<const TERMS: usize>(
                 c: $t,
                 kk: $t,
                 a: &[$t; 9],
                 rho: $t,
                 qz: $t,
                 (qx, qy): ($t, $t),
-                dx: $t,
-                dy: $t,
-                dz: $t,
-            ) -> $t {
+                (dx, dy, dz): ($t, $t, $t),
+            ) -> ($t, $t) {
                 let q = (-(kk * c * c)).mul_add(rho, 1.0).sqrt();
                 let (p, dp) = poly::<TERMS>(a, rho);
                 let den = q * (1.0 + q);
-                // f · den and f' · den
                 let f_num = (-(p * rho)).mul_add(rho * den, qz.mul_add(den, -(c * rho * q)));
                 let slope = 0.5 * c * (1.0 + q) + dp * rho * den;
                 let df_num = (-2.0 * slope).mul_add(qx.mul_add(dx, qy * dy), dz * den);
                 // q = 0 (the conic's rim, where both blow up) gives NaN, as the two-divide form
                 // does: never a zero step that would pass for convergence
-                sel(den > 0.0, f_num / df_num, <$t>::NAN)
+                (sel(den > 0.0, f_num, <$t>::NAN), df_num)
             }
 
-            /// Root of the sphere (or plane, c = 0) through the vertex z = 0 for the ray p + t d
-            /// (|d| = 1), by the stable quadratic: returns (t, disc, q). Of the two roots
-            /// q · (1/c) (`inv_c`, hoisted by the caller) and e / q, pbrt's rule picks the one on
-            /// the vertex side: the nearer if (d_z > 0) XOR (c < 0), else the farther. The caller
-            /// decides validity from `disc ≥ 0` and the finiteness of t.
-            ///
-            /// `NEG_C` is `c < 0`, fixed per surface: the caller runs its lane loop in the
-            /// variant for the surface's sign (with the sign a run-time bool, LLVM XORs it into
-            /// every lane's compare through a byte vector: six instructions per vector). The
-            /// nearer/farther root is a compare and select, not `min`/`max`, whose NaN rule
-            /// (keep the number) costs a compare and two blends per vector: the picks are the
-            /// same when neither root is NaN; a NaN `e / q` (q = 0: a ray tangent where it
-            /// starts on the surface) now gives NaN, a miss, as in the one-ray tracer.
+            /// The stable quadratic's q and e for the sphere (or plane, c = 0) through the vertex
+            /// z = 0 and the ray p + t d (|d| = 1): its roots are q · (1/c) and e / q (see
+            /// [`sphere_pick`]). Where the discriminant is negative (or NaN) q is NaN, the square
+            /// root's: the roots are then NaN and the caller's finiteness test is the hit test.
             #[inline(always)]
-            fn sphere_root<const NEG_C: bool>(
-                (px, py, pz): ($t, $t, $t),
-                (dx, dy, dz): ($t, $t, $t),
-                c: $t,
-                inv_c: $t,
-            ) -> ($t, $t, $t) {
+            fn sphere_q((px, py, pz): ($t, $t, $t), (dx, dy, dz): ($t, $t, $t), c: $t) -> ($t, $t) {
                 let bb = c.mul_add(px.mul_add(dx, py.mul_add(dy, pz * dz)), -dz);
                 let e = c.mul_add(px.mul_add(px, py.mul_add(py, pz * pz)), -2.0 * pz);
                 let disc = bb.mul_add(bb, -(c * e));
@@ -296,10 +279,26 @@ macro_rules! soa_tracer {
                 // have one sign, so the sum's magnitude is the same bits): the square root is
                 // never negative, so the sign goes on with two bit operations, not a copysign's
                 // three
-                let q = flip_sign_of(bb.abs() + disc.max(0.0).sqrt(), bb);
+                (flip_sign_of(bb.abs() + disc.sqrt(), bb), e)
+            }
+
+            /// The root of [`sphere_q`]'s (q, e) for a ray with direction z component `dz`: of
+            /// the two roots q · (1/c) (`inv_c`, hoisted by the caller; ±∞ for a plane, whose
+            /// root is then e / q) and e / q, pbrt's rule picks the one on the vertex side: the
+            /// nearer if (d_z > 0) XOR (c < 0), else the farther.
+            ///
+            /// `NEG_C` is `c < 0`, fixed per surface: the caller runs its lane loop in the
+            /// variant for the surface's sign (with the sign a run-time bool, LLVM XORs it into
+            /// every lane's compare through a byte vector: six instructions per vector). The
+            /// nearer/farther root is a compare and select, not `min`/`max`, whose NaN rule
+            /// (keep the number) costs a compare and two blends per vector: the picks are the
+            /// same when neither root is NaN; a NaN `e / q` (q = 0: a ray tangent where it
+            /// starts on the surface) gives NaN, a miss, as in the one-ray tracer.
+            #[inline(always)]
+            fn sphere_pick<const NEG_C: bool>(q: $t, e: $t, dz: $t, inv_c: $t) -> $t {
                 let (ta, tb) = (q * inv_c, e / q);
                 let (near, far) = (sel(ta < tb, ta, tb), sel(ta > tb, ta, tb));
-                (sel((dz > 0.0) ^ NEG_C, near, far), disc, q)
+                sel((dz > 0.0) ^ NEG_C, near, far)
             }
 
             /// Vector Snell at the normal n = N / |N| (either orientation) for unit direction d
@@ -331,9 +330,10 @@ macro_rules! soa_tracer {
                 )
             }
 
-            /// The intersection pass of [`sphere_step`] (`NEG_C` = c < 0, see [`sphere_root`]):
-            /// moves each lane to its hit point (the surface frame's z in `hz_rel`) and writes its
-            /// status after the hit and clip tests to `st1`.
+            /// The intersection of [`sphere_step`] in two passes (`NEG_C` = c < 0, see
+            /// [`sphere_pick`]): the stable quadratic's q and e (a square root), then the root (a
+            /// divide), the hit point and the clip test. Moves each lane to its hit point (the
+            /// surface frame's z in `hz_rel`) and writes its status to `st1`.
             #[inline(always)]
             fn intersect<const NEG_C: bool>(
                 b: &mut Block,
@@ -341,13 +341,18 @@ macro_rules! soa_tracer {
                 (c, inv_c, z0, sd2): ($t, $t, $t, $t),
                 (cm, cv): (u32, u32),
                 hz_rel: &mut [$t; BLOCK],
+                [qs, es]: &mut [[$t; BLOCK]; 2],
                 st1: &mut [$wide; BLOCK],
             ) {
                 for l in 0..lanes {
+                    let p = (b.ox[l], b.oy[l], b.oz[l] - z0);
+                    (qs[l], es[l]) = sphere_q(p, (b.dx[l], b.dy[l], b.dz[l]), c);
+                }
+                for l in 0..lanes {
                     let (px, py, pz) = (b.ox[l], b.oy[l], b.oz[l] - z0);
                     let (dx, dy, dz) = (b.dx[l], b.dy[l], b.dz[l]);
-                    let (t, disc, _) = sphere_root::<NEG_C>((px, py, pz), (dx, dy, dz), c, inv_c);
-                    let hit = disc >= 0.0 && finite(t);
+                    let t = sphere_pick::<NEG_C>(qs[l], es[l], dz, inv_c);
+                    let hit = finite(t);
                     let t = sel(hit, t, 0.0);
                     let (hx, hy, hz) = (t.mul_add(dx, px), t.mul_add(dy, py), t.mul_add(dz, pz));
                     let inside = hx.mul_add(hx, hy * hy) <= sd2;
@@ -364,18 +369,31 @@ macro_rules! soa_tracer {
             /// Per-lane working arrays of a step, made once per block and handed from surface to
             /// surface: a fresh zeroed array per step cost a `memset` of each (3 kB per sphere) for
             /// values every step writes before it reads them.
+            ///
+            /// A step runs as several lane loops, each ending at a square root or a divide, with
+            /// what the next needs carried in `handoff`: one loop over a lane's whole chain (in
+            /// a sphere step: three FMAs, a square root, a divide, the hit, the clip) left too
+            /// few lanes in flight, the out-of-order window filling with the waiting chain of
+            /// one or two vectors. In one process, same bits: the intersection split after its
+            /// square root traced 1.22× as fast on the Sironar and 1.10× on the Sony; Newton's
+            /// divide in a loop of its own 1.065× on the Sony; the asphere's normal and
+            /// refraction after the hit 1.02×. Splitting the refraction at its root, Newton's
+            /// start, or Newton's fraction at its root as well gained nothing (0.99–1.04).
             struct Scratch {
                 /// A sphere step's hit z in the surface frame, an asphere step's Newton t.
                 reals: [$t; BLOCK],
+                /// Values from one loop of a step to the next: the sphere root's (q, e),
+                /// Newton's fraction (f·den, f'·den), the asphere normal's (q, u).
+                handoff: [[$t; BLOCK]; 2],
                 /// Lane statuses after a step's first pass, written out of place (see
                 /// [`next_status`]), at the lanes' width (see [`selw`]).
                 statuses: [$wide; BLOCK],
             }
 
-            /// Plane/sphere step over all lanes: intersect and clip in one pass, refract in a
-            /// second (inlined into each clone of [`trace_block`]). The sphere normal
-            /// (−c x, −c y, 1 − c z) has unit length on the surface. `REFRACT = false` (stop,
-            /// dummies) keeps the directions.
+            /// Plane/sphere step over all lanes: intersect and clip (two passes, see
+            /// [`intersect`]), then refract in a third (inlined into each clone of
+            /// [`trace_block`]). The sphere normal (−c x, −c y, 1 − c z) has unit length on the
+            /// surface. `REFRACT = false` (stop, dummies) keeps the directions.
             #[inline(always)]
             #[allow(clippy::too_many_arguments)]
             fn sphere_step<const REFRACT: bool>(
@@ -390,20 +408,19 @@ macro_rules! soa_tracer {
             ) {
                 // 1/c (±∞ for a plane: then t_a = ±∞ and the plane root t_b is chosen)
                 let inv_c = 1.0 / c;
-                // Two passes, intersection then refraction: each lane's chain of two square roots
-                // and a divide is split in two, so more lanes are in flight at once (one fused
-                // loop left the divider waiting on latency). The statuses after the intersection
-                // go out of place: an in-place update of a lane's status is compiled to a masked
-                // store, slow on AMD (see `next_status`).
+                // Passes split at the square roots and the divide (see `Scratch`). The statuses
+                // after the intersection go out of place: an in-place update of a lane's status
+                // is compiled to a masked store, slow on AMD (see `next_status`).
                 let Scratch {
                     reals: hz_rel,
+                    handoff,
                     statuses: st1,
                 } = scratch;
                 let geometry = (c, inv_c, z0, sd2);
                 if c < 0.0 {
-                    intersect::<true>(b, lanes, geometry, (cm, cv), hz_rel, st1);
+                    intersect::<true>(b, lanes, geometry, (cm, cv), hz_rel, handoff, st1);
                 } else {
-                    intersect::<false>(b, lanes, geometry, (cm, cv), hz_rel, st1);
+                    intersect::<false>(b, lanes, geometry, (cm, cv), hz_rel, handoff, st1);
                 }
                 if !REFRACT {
                     store_statuses(&mut b.status[..lanes], &st1[..lanes]);
@@ -421,7 +438,7 @@ macro_rules! soa_tracer {
             }
 
             /// Newton's start for [`asphere_step`]: the base sphere's root per lane, 0 where it
-            /// has none (`NEG_C` = c < 0, see [`sphere_root`]).
+            /// has none (`NEG_C` = c < 0, see [`sphere_pick`]).
             #[inline(always)]
             fn newton_start<const NEG_C: bool>(
                 b: &Block,
@@ -431,17 +448,20 @@ macro_rules! soa_tracer {
             ) {
                 for l in 0..lanes {
                     let p = (b.ox[l], b.oy[l], b.oz[l] - z0);
-                    let (tt, disc, q) =
-                        sphere_root::<NEG_C>(p, (b.dx[l], b.dy[l], b.dz[l]), c, inv_c);
-                    let ok = disc >= 0.0 && q != 0.0 && tt.is_finite();
+                    let (q, e) = sphere_q(p, (b.dx[l], b.dy[l], b.dz[l]), c);
+                    let tt = sphere_pick::<NEG_C>(q, e, b.dz[l], inv_c);
+                    // a NaN q (no root) gives a NaN tt
+                    let ok = q != 0.0 && tt.is_finite();
                     t[l] = sel(ok, tt, 0.0);
                 }
             }
 
             /// Asphere step over all lanes: Newton's iteration on the sag equation from the base
-            /// sphere's root, then in one pass the convergence status, hit point, clip, normal and
-            /// refraction. `TERMS`: the polynomial's length (see [`poly`]). `refract = false` keeps
-            /// the directions; `codes` are the statuses (no convergence, vignetted, TIR).
+            /// sphere's root (each iteration in two passes: the fraction, then its divide and the
+            /// convergence test), then the convergence status, hit point and clip in one pass and
+            /// the normal and refraction in another (see [`Scratch`]). `TERMS`: the polynomial's
+            /// length (see [`poly`]). `refract = false` keeps the directions; `codes` are the
+            /// statuses (no convergence, vignetted, TIR).
             #[inline(always)]
             fn asphere_step<const TERMS: usize>(
                 b: &mut Block,
@@ -455,7 +475,8 @@ macro_rules! soa_tracer {
                 let (c, z0, sd2, refract) = (s.c, s.z, s.sd2, s.refract);
                 let Scratch {
                     reals: t,
-                    statuses: st_out,
+                    handoff: [h0, h1],
+                    statuses: st1,
                 } = scratch;
                 // Newton start: the base sphere / plane (t = 0 where it has no root; the status
                 // comes from the convergence below)
@@ -470,24 +491,18 @@ macro_rules! soa_tracer {
                 // first step: no estimate yet)
                 let mut prev = [0.0 as $t; BLOCK];
                 for _ in 0..max_iterations {
-                    // a count, not `all &= conv`: an integer sum reduction vectorises
-                    let mut n_conv = 0usize;
                     for l in 0..lanes {
                         let qx = t[l].mul_add(b.dx[l], b.ox[l]);
                         let qy = t[l].mul_add(b.dy[l], b.oy[l]);
                         let qz = t[l].mul_add(b.dz[l], b.oz[l] - z0);
                         let rho = qx.mul_add(qx, qy * qy);
-                        let stp = newton_step::<TERMS>(
-                            c,
-                            kk,
-                            a,
-                            rho,
-                            qz,
-                            (qx, qy),
-                            b.dx[l],
-                            b.dy[l],
-                            b.dz[l],
-                        );
+                        let d = (b.dx[l], b.dy[l], b.dz[l]);
+                        (h0[l], h1[l]) = newton_fraction::<TERMS>(c, kk, a, rho, qz, (qx, qy), d);
+                    }
+                    // a count, not `all &= conv`: an integer sum reduction vectorises
+                    let mut n_conv = 0usize;
+                    for l in 0..lanes {
+                        let stp = h0[l] / h1[l];
                         let done = converged[l] || b.status[l] != ALIVE;
                         t[l] = sel(done, t[l], t[l] - stp);
                         // Converged once the step is within the tolerance, or once Newton's
@@ -506,15 +521,15 @@ macro_rules! soa_tracer {
                         break;
                     }
                 }
-                // fused: convergence status, hit point, clip, asphere normal, refraction (the
-                // statuses out of place, as in `sphere_step`)
+                // convergence status, hit point and clip; the normal's q and u to the next pass
+                // (the statuses out of place, as in `sphere_step`)
+                let (qs, us) = (h0, h1);
                 for l in 0..lanes {
                     let ok = converged[l] && t[l].is_finite();
                     let tl = sel(ok, t[l], 0.0);
-                    let (dx, dy, dz) = (b.dx[l], b.dy[l], b.dz[l]);
-                    let hx = tl.mul_add(dx, b.ox[l]);
-                    let hy = tl.mul_add(dy, b.oy[l]);
-                    let hz = tl.mul_add(dz, b.oz[l] - z0);
+                    let hx = tl.mul_add(b.dx[l], b.ox[l]);
+                    let hy = tl.mul_add(b.dy[l], b.oy[l]);
+                    let hz = tl.mul_add(b.dz[l], b.oz[l] - z0);
                     let r2 = hx.mul_add(hx, hy * hy);
                     let inside = r2 <= sd2;
                     // Normal (−2x s', −2y s', 1) with s' = dsag/dρ = c/(2q) + dp ρ, scaled by
@@ -522,23 +537,29 @@ macro_rules! soa_tracer {
                     // Snell normalises N with the one divide 1/|N|².
                     let q = (-(kk * c * c)).mul_add(r2, 1.0).sqrt();
                     let (_, dp) = poly::<TERMS>(a, r2);
-                    let u = (2.0 * dp * r2).mul_add(q, c);
-                    let (nx, ny) = (-hx * u, -hy * u);
-                    let inv_m = 1.0 / nx.mul_add(nx, ny.mul_add(ny, q * q));
-                    let ((rx, ry, rz), k) = snell((dx, dy, dz), (nx, ny, q), inv_m, eta);
-                    let tir = refract && k < 0.0;
+                    qs[l] = q;
+                    us[l] = (2.0 * dp * r2).mul_add(q, c);
                     b.ox[l] = hx;
                     b.oy[l] = hy;
                     b.oz[l] = hz + z0;
+                    let f = selw(inside, ALIVE as $wide, cv as $wide);
+                    let f = selw(ok, f, cn as $wide);
+                    st1[l] = next_status(b.status[l] as $wide, f);
+                }
+                // normal and refraction
+                for l in 0..lanes {
+                    let (dx, dy, dz) = (b.dx[l], b.dy[l], b.dz[l]);
+                    let (q, u) = (qs[l], us[l]);
+                    let (nx, ny) = (-b.ox[l] * u, -b.oy[l] * u);
+                    let inv_m = 1.0 / nx.mul_add(nx, ny.mul_add(ny, q * q));
+                    let ((rx, ry, rz), k) = snell((dx, dy, dz), (nx, ny, q), inv_m, eta);
+                    let tir = refract && k < 0.0;
                     b.dx[l] = sel(refract, rx, dx);
                     b.dy[l] = sel(refract, ry, dy);
                     b.dz[l] = sel(refract, rz, dz);
-                    let f = selw(tir, ct as $wide, ALIVE as $wide);
-                    let f = selw(inside, f, cv as $wide);
-                    let f = selw(ok, f, cn as $wide);
-                    st_out[l] = next_status(b.status[l] as $wide, f);
+                    b.status[l] =
+                        next_status(st1[l], selw(tir, ct as $wide, ALIVE as $wide)) as u32;
                 }
-                store_statuses(&mut b.status[..lanes], &st_out[..lanes]);
             }
 
             /// Traces every live lane of `b` through all surfaces in `direction`. Compiled for the
@@ -588,6 +609,7 @@ macro_rules! soa_tracer {
                 let mut compacted = false;
                 let mut scratch = Scratch {
                     reals: [0.0; BLOCK],
+                    handoff: [[0.0; BLOCK]; 2],
                     statuses: [ALIVE as $wide; BLOCK],
                 };
                 let index = |step: usize| match direction {
