@@ -1,6 +1,7 @@
-//! Structure-of-arrays block tracing for throughput: blocks of [`BLOCK`] rays, one loop per surface
-//! over all lanes, written branch-free (selects instead of branches, masks for dead lanes) so the
-//! compiler vectorises it. Same physics as [`super::trace`]: vertex-cap sphere root (pbrt's rule), Newton for
+//! Structure-of-arrays block tracing for throughput: blocks of [`BLOCK`] rays, a few loops per
+//! surface over all lanes (each ending at a square root or a divide, see `Scratch`), written
+//! branch-free (selects instead of branches, masks for dead lanes) so the compiler vectorises
+//! them. Same physics as [`super::trace`]: vertex-cap sphere root (pbrt's rule), Newton for
 //! aspheres (all lanes iterate until every live lane converged or the cap), vector Snell, TIR,
 //! clear-aperture and stop tests. Generated for `f64` ([`f64x`]) and `f32` ([`f32x`]). The kernels
 //! use fused multiply-adds (`mul_add`: one rounding, `vfmadd` in the AVX2/AVX-512 clones), so their
