@@ -452,7 +452,7 @@ macro_rules! soa_tracer {
                     let (q, e) = sphere_q(p, (b.dx[l], b.dy[l], b.dz[l]), c);
                     let tt = sphere_pick::<NEG_C>(q, e, b.dz[l], inv_c);
                     // a NaN q (no root) gives a NaN tt
-                    let ok = q != 0.0 && tt.is_finite();
+                    let ok = q != 0.0 && finite(tt);
                     t[l] = sel(ok, tt, 0.0);
                 }
             }
@@ -526,7 +526,7 @@ macro_rules! soa_tracer {
                 // (the statuses out of place, as in `sphere_step`)
                 let (qs, us) = (h0, h1);
                 for l in 0..lanes {
-                    let ok = converged[l] && t[l].is_finite();
+                    let ok = converged[l] && finite(t[l]);
                     let tl = sel(ok, t[l], 0.0);
                     let hx = tl.mul_add(b.dx[l], b.ox[l]);
                     let hy = tl.mul_add(b.dy[l], b.oy[l]);
