@@ -41,6 +41,11 @@ pub const SENSOR_PRESETS: &[(&str, Sensor, &str)] = &[
         Sensor { width_px: 6000, height_px: 4000, s_px_mm: 0.0039 },
         "23.4 × 15.6 mm, 6000 × 4000 px of 3.9 µm",
     ),
+    (
+        "imx264",
+        Sensor { width_px: 2448, height_px: 2048, s_px_mm: 0.00345 },
+        "2/3\" small-pixel machine-vision format (as the Sony IMX264): 8.45 × 7.07 mm, 2448 × 2048 px of 3.45 µm",
+    ),
 ];
 
 impl Sensor {

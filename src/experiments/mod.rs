@@ -13,6 +13,7 @@
 //! - [`exp5`]: Experiment V, Table 2 (Pertuz et al., Eq. 32, fitted).
 //! - [`stability`]: where the models stop being trustworthy, per setup.
 //! - [`tradeoff`]: speed against accuracy, one knob at a time (time vs error in measured S).
+//! - [`diffraction`]: what diffraction changes: refocused-star MTF, small-pixel Experiment II.
 //! - [`paper`]: the paper's published summary figures.
 //! - [`report`]: shared CSV/Markdown table, plot and file helpers.
 //! - [`summary`]: `REPORT.md` with the paper's published figures beside ours.
@@ -20,6 +21,7 @@
 pub mod bias;
 pub mod budget;
 pub mod demo;
+pub mod diffraction;
 pub mod error;
 pub mod exp1;
 pub mod exp2;

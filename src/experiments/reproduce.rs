@@ -5,7 +5,8 @@
 //! 3. Render + decode + search per setup ([`super::measure`]).
 //! 4. Evaluate Experiments II–V ([`super::exp2`] … [`super::exp5`]) and Fig. 5 ([`super::fig5`]) on
 //!    the measurements.
-//! 5. Speed against accuracy ([`super::tradeoff`]) on its setup when that setup is selected.
+//! 5. Speed against accuracy ([`super::tradeoff`]) and what diffraction changes
+//!    ([`super::diffraction`]) on their setup when that setup is selected.
 //! 6. Figure 6 over the lens collection ([`super::figure6`]) when a library is given (`--full`
 //!    includes it), and write `REPORT.md` ([`super::summary`]).
 //!
@@ -23,6 +24,7 @@ use serde::Serialize;
 use sha2::{Digest, Sha256};
 
 use super::budget::{self, BudgetConfig, SetupBudget};
+use super::diffraction::{self, DiffractionConfig, DiffractionResult};
 use super::exp1::{self, Exp1Report, Exp1Setup};
 use super::exp2::{self, Exp2Report, Exp2Setup};
 use super::exp3::{self, ErrReport, Exp3Setup};
@@ -75,6 +77,8 @@ pub struct ReproduceOptions {
     pub figure6_library: Option<PathBuf>,
     /// Speed-against-accuracy study; `None`: not run. Runs only when its setup is among `setups`.
     pub tradeoff: Option<TradeoffConfig>,
+    /// What diffraction changes; `None`: not run. Runs only when its setup is among `setups`.
+    pub diffraction: Option<DiffractionConfig>,
 }
 
 impl ReproduceOptions {
@@ -92,6 +96,7 @@ impl ReproduceOptions {
                 exp1_rays_per_lens: 4,
                 figure6_library: None,
                 tradeoff: Some(TradeoffConfig::quick()),
+                diffraction: Some(DiffractionConfig::quick()),
             },
             Scale::Full => Self {
                 scale,
@@ -104,6 +109,7 @@ impl ReproduceOptions {
                 exp1_rays_per_lens: 4,
                 figure6_library: None,
                 tradeoff: Some(TradeoffConfig::full()),
+                diffraction: Some(DiffractionConfig::full()),
             },
         }
     }
@@ -143,6 +149,9 @@ pub struct ReproduceResult {
     /// Speed against accuracy (when run).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub tradeoff: Option<TradeoffResult>,
+    /// What diffraction changes (when run).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub diffraction: Option<DiffractionResult>,
     /// Error budget per setup (measured − exact − model; see [`super::budget`]).
     pub budget: Vec<SetupBudget>,
     /// Setups skipped.
@@ -330,6 +339,37 @@ pub fn reproduce(
         }
     }
 
+    // What diffraction changes, on its setup when that setup is selected.
+    let mut diffraction_result = None;
+    if let Some(dc) = &opts.diffraction {
+        if let Some(b) = built.iter().find(|b| b.spec.name == dc.setup) {
+            let key = hash_key(&(
+                CACHE_VERSION,
+                "diffraction",
+                &b.spec,
+                sensor,
+                opts.microlenses,
+                dc,
+            ))?;
+            let path = cache.join(format!("diffraction-{}-{key}.json", b.spec.name));
+            if let Some(r) = load_cached::<DiffractionResult>(&path) {
+                progress(&format!("[diffraction] {}: cached", b.spec.name));
+                cached.push(format!("diffraction:{}", b.spec.name));
+                diffraction_result = Some(r);
+            } else {
+                let line = |l: &str| progress(&format!("[diffraction] {l}"));
+                match diffraction::run(b, &opts.lenses_dir, dc, &line) {
+                    Ok(r) => {
+                        progress(&format!("[diffraction] done in {:.1} s", r.wall_s));
+                        store_cached(&path, &r)?;
+                        diffraction_result = Some(r);
+                    }
+                    Err(e) => progress(&format!("[diffraction] {}: failed: {e}", b.spec.name)),
+                }
+            }
+        }
+    }
+
     // 4. Evaluation.
     progress("[exp II–V, Fig. 5] evaluating and writing the report");
     let fig5 = Some(fig5::run(&out.join("fig5"))?);
@@ -471,13 +511,21 @@ pub fn reproduce(
             tradeoff::section_md(r, &files, out)?,
         ));
     }
+    if let Some(r) = &diffraction_result {
+        let files = diffraction::write_outputs(r, &out.join("diffraction"))?;
+        extra.push((
+            "Diffraction: what it changes".to_string(),
+            diffraction::section_md(r, &files, out)?,
+        ));
+    }
     extra.push((
         "Where the models stop being trustworthy".to_string(),
         format!(
             "Model limits per setup ([data]({})): the far distance beyond which a shift error of \
              {} px moves o by more than 1 % / 5 % (Eq. 7's sensitivity |do/dS|), the close-range λ = o/o_f \
              below which the X = 0 distance model is off by more than 10 %, the poles of Eqs. 14 and 16 \
-             and S(∞). Closer than o = f_M nothing images (α's pole, Eq. 3); the models return errors \
+             and S(∞); the last column is the microlens f-number against N* = s_px/(1.22 λ) at \
+             550 nm, beyond which its Airy radius exceeds one pixel. Closer than o = f_M nothing images (α's pole, Eq. 3); the models return errors \
              there, not numbers.\n\n{}\n\
              Measured: the Sironar-N at f/5.6 focuses 0.23–0.25 mm in front of its paraxial image \
              (spherical aberration; exact trace), so every measured S is ≈ 0.03–0.05 px below Eq. 6 \
@@ -539,6 +587,7 @@ pub fn reproduce(
         fig5,
         figure6,
         tradeoff: tradeoff_result,
+        diffraction: diffraction_result,
         budget: budget_rows,
         skipped,
         cached,

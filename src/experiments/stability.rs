@@ -6,6 +6,10 @@
 //! - **Near range** (λ → 0): the λ = o/o_f below which the X = 0 models are off by more than 10 %
 //!   (|ERR_õ| > 0.1, Eq. 13), and the closest real object, o = f_M (α has its pole there, Eq. 3).
 //! - **Poles** of ERR_õ (Eq. 14) and ERR_S̃ (Eq. 16) in λ, and the shift of infinity S(∞) (Eq. 7's pole).
+//! - **Diffraction**: the microlens f-number N* = s_px/(1.22 λ) at which the Airy radius 1.22 λ N
+//!   reaches one pixel (λ = 550 nm, [`super::diffraction::WAVELENGTH_NM`]), and whether the
+//!   setup's microlens (N = f_m/d_ML) is beyond it: then geometric ray tracing is sharper than the
+//!   real camera at the pixel.
 use serde::Serialize;
 
 use super::report::{fmt_opt, fmt_sig, Table};
@@ -36,6 +40,10 @@ pub struct StabilityRow {
     pub err_s_tilde_pole_lambda: Option<f64>,
     /// S(∞), px: shifts beyond it refocus past infinity (no real distance).
     pub shift_at_infinity_px: f64,
+    /// Microlens f-number f_m/d_ML.
+    pub microlens_f_number: f64,
+    /// N* = s_px/(1.22 λ) at 550 nm: the Airy radius exceeds one pixel beyond it.
+    pub airy_pixel_f_number: f64,
 }
 
 fn relative_distance_error(cam: &SpcParams, o_mm: f64) -> Result<f64, ModelError> {
@@ -73,6 +81,11 @@ pub fn limits(name: &str, cam: &SpcParams) -> Result<StabilityRow, ModelError> {
         err_o_tilde_pole_lambda: errors::err_o_tilde_pole_lambda(cam)?,
         err_s_tilde_pole_lambda: errors::err_s_tilde_pole_lambda(cam)?,
         shift_at_infinity_px: refocus::shift_at_infinity_px(cam)?,
+        microlens_f_number: super::diffraction::microlens_f_number(cam),
+        airy_pixel_f_number: super::diffraction::airy_limit_f_number(
+            cam.s_px_mm,
+            super::diffraction::WAVELENGTH_NM,
+        ),
     })
 }
 
@@ -90,6 +103,7 @@ pub fn table(rows: &[StabilityRow]) -> Result<Table, ExperimentError> {
             "ERR_õ pole λ",
             "ERR_S̃ pole λ",
             "S(∞) (px)",
+            "microlens N (Airy > 1 px beyond N*)",
         ],
     );
     for r in rows {
@@ -103,6 +117,16 @@ pub fn table(rows: &[StabilityRow]) -> Result<Table, ExperimentError> {
             fmt_opt(r.err_o_tilde_pole_lambda, 4),
             fmt_opt(r.err_s_tilde_pole_lambda, 4),
             fmt_sig(r.shift_at_infinity_px, 4),
+            format!(
+                "{:.2} ({} N* = {:.1})",
+                r.microlens_f_number,
+                if r.microlens_f_number > r.airy_pixel_f_number {
+                    "beyond"
+                } else {
+                    "below"
+                },
+                r.airy_pixel_f_number
+            ),
         ])?;
     }
     Ok(t)

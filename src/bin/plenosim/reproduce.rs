@@ -44,6 +44,10 @@ pub struct ReproduceArgs {
     /// selected).
     #[arg(long)]
     pub no_tradeoff: bool,
+    /// Skip the diffraction section (refocused-star MTF off/airy/hurb, small-pixel Experiment II;
+    /// it runs on the Sironar setup whenever that is selected).
+    #[arg(long)]
+    pub no_diffraction: bool,
     /// Print the result as JSON.
     #[arg(long)]
     pub json: bool,
@@ -88,6 +92,9 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
     }
     if args.no_tradeoff {
         opts.tradeoff = None;
+    }
+    if args.no_diffraction {
+        opts.diffraction = None;
     }
     // Figure 6 takes under a second: every run includes it when the collection is there; asked
     // for explicitly (--figure6 or --library), a missing collection is an error.
@@ -198,6 +205,9 @@ fn run_on_slurm(args: &ReproduceArgs, scale: Scale) -> anyhow::Result<()> {
     }
     if args.no_tradeoff {
         pass.push("--no-tradeoff".into());
+    }
+    if args.no_diffraction {
+        pass.push("--no-diffraction".into());
     }
     let flag = match scale {
         Scale::Quick => "--quick",

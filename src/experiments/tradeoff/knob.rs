@@ -13,6 +13,7 @@ use super::settings::TradeoffConfig;
 use crate::camera::mla::MicrolensModel;
 use crate::lightfield::{FocusMeasure, Interpolation, RefocusMethod};
 use crate::optics::batch::Precision;
+use crate::optics::diffraction::DiffractionMode;
 
 /// One knob of the simulation or the measurement. Serialised (JSON cache, `--json`) by its table
 /// name ([`Knob::name`]).
@@ -36,6 +37,9 @@ pub enum Knob {
     /// Paraxial Eq. 6 or the exact trace.
     #[serde(rename = "main-lens model")]
     MainLensModel,
+    /// Diffraction off, Airy or HURB at the stop and the microlenses (550 nm).
+    #[serde(rename = "diffraction")]
+    Diffraction,
 }
 
 /// The main-lens model: Eq. 6 or rendering through the traced lens.
@@ -69,17 +73,20 @@ pub enum Setting {
     TracePrecision(Precision),
     /// This main-lens model.
     MainLens(MainLensModel),
+    /// Renderer with this diffraction mode ([`crate::experiments::diffraction`]).
+    Diffraction(DiffractionMode),
 }
 
 impl Knob {
     /// Every knob, in the order of the study and its table.
-    pub const ALL: [Knob; 6] = [
+    pub const ALL: [Knob; 7] = [
         Knob::Spp,
         Knob::RefocusFocusMeasure,
         Knob::DecodeInterpolation,
         Knob::MlaModel,
         Knob::TracePrecision,
         Knob::MainLensModel,
+        Knob::Diffraction,
     ];
 
     /// The name in the table, the chart's legend and the JSON.
@@ -91,6 +98,7 @@ impl Knob {
             Knob::MlaModel => "MLA model",
             Knob::TracePrecision => "trace precision",
             Knob::MainLensModel => "main-lens model",
+            Knob::Diffraction => "diffraction",
         }
     }
 
@@ -122,6 +130,9 @@ impl Knob {
             Knob::MainLensModel => [MainLensModel::Paraxial, MainLensModel::ExactTrace]
                 .map(Setting::MainLens)
                 .to_vec(),
+            Knob::Diffraction => crate::experiments::diffraction::MODES
+                .map(Setting::Diffraction)
+                .to_vec(),
         }
     }
 
@@ -138,13 +149,15 @@ impl Knob {
             Knob::MlaModel => Setting::Mla(MicrolensModel::Thick),
             Knob::TracePrecision => Setting::TracePrecision(Precision::F64),
             Knob::MainLensModel => Setting::MainLens(MainLensModel::ExactTrace),
+            // Airy samples the aperture's Fraunhofer pattern exactly; HURB (costlier) approximates it.
+            Knob::Diffraction => Setting::Diffraction(DiffractionMode::Airy),
         }
     }
 
     /// The star images' spp of the knob's variants (for [`Knob::Spp`], its reference's).
     pub fn spp(self, cfg: &TradeoffConfig) -> u32 {
         match self {
-            Knob::MlaModel | Knob::TracePrecision => cfg.base_spp,
+            Knob::MlaModel | Knob::TracePrecision | Knob::Diffraction => cfg.base_spp,
             _ => cfg.reference_spp(),
         }
     }
@@ -161,7 +174,9 @@ impl Knob {
     /// stage on (a decoder knob does not pay for the renders it shares).
     pub fn timed(self) -> Stages {
         let (first, last) = match self {
-            Knob::Spp | Knob::MlaModel | Knob::MainLensModel => (Stage::Render, Stage::Search),
+            Knob::Spp | Knob::MlaModel | Knob::MainLensModel | Knob::Diffraction => {
+                (Stage::Render, Stage::Search)
+            }
             Knob::RefocusFocusMeasure => (Stage::Search, Stage::Search),
             Knob::DecodeInterpolation => (Stage::Decode, Stage::Search),
             Knob::TracePrecision => (Stage::Render, Stage::Render),
@@ -195,6 +210,7 @@ impl Setting {
             Setting::Mla(_) => Knob::MlaModel,
             Setting::TracePrecision(_) => Knob::TracePrecision,
             Setting::MainLens(_) => Knob::MainLensModel,
+            Setting::Diffraction(_) => Knob::Diffraction,
         }
     }
 
@@ -214,6 +230,7 @@ impl Setting {
             Setting::TracePrecision(Precision::F64) => "f64".into(),
             Setting::MainLens(MainLensModel::Paraxial) => "paraxial (Eq. 6)".into(),
             Setting::MainLens(MainLensModel::ExactTrace) => "exact trace".into(),
+            Setting::Diffraction(mode) => mode.name().into(),
         }
     }
 
@@ -245,6 +262,7 @@ mod tests {
                 "main-lens model",
                 "Eq. 6 evaluations / star renders + decodes + searches",
             ),
+            ("diffraction", "star renders + decodes + searches"),
         ];
         for (knob, (name, timed)) in Knob::ALL.iter().zip(expected) {
             assert_eq!(knob.name(), name);
@@ -270,5 +288,6 @@ mod tests {
         );
         assert_eq!(Knob::MlaModel.reference_name(&cfg), "thick (4 spp)");
         assert_eq!(Knob::Spp.reference_name(&cfg), "16 spp");
+        assert_eq!(Knob::Diffraction.reference_name(&cfg), "airy (4 spp)");
     }
 }

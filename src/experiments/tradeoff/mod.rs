@@ -38,6 +38,9 @@
 //! 6. **main-lens model**: there is no paraxial render mode, so the model side stands in: S from
 //!    the paraxial Eq. 6 (time: evaluating it) against the exact-trace measurement at the
 //!    reference spp.
+//! 7. **diffraction**: off, Airy and HURB at the main lens's stop and the microlenses (550 nm,
+//!    [`crate::experiments::diffraction`]) at the base spp with the same seeds and the shared
+//!    geometric white image; reference: Airy (the exact Fraunhofer sampling; HURB approximates it).
 //!
 //! ## Files
 //! `settings` (the study's settings), `knob` (knobs, their variants and what each times),

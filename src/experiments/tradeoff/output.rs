@@ -50,13 +50,14 @@ pub fn table(r: &TradeoffResult) -> Result<Table, ExperimentError> {
     Ok(t)
 }
 
-const KNOB_COLOURS: [(u8, u8, u8); 6] = [
+const KNOB_COLOURS: [(u8, u8, u8); 7] = [
     (31, 119, 180),
     (214, 39, 40),
     (44, 160, 44),
     (148, 103, 189),
     (255, 127, 14),
     (23, 190, 207),
+    (140, 86, 75),
 ];
 
 /// Writes `dir/tradeoff.csv` and `dir/tradeoff.png` (log time on x, mean |ΔS| on y, one series per

@@ -9,6 +9,7 @@ use super::settings::TradeoffConfig;
 use super::trace::compare_trace_precision;
 use crate::camera::mla::MicrolensModel;
 use crate::camera::Camera;
+use crate::experiments::diffraction::render_mono_diffracted;
 use crate::experiments::measure::{
     render_mono, render_mono_with, shift_search_options, star_world, target_distances_mm,
     MeasureConfig,
@@ -112,6 +113,7 @@ pub fn run_study(
         Knob::MainLensModel,
         vec![paraxial(&p, &distances_mm, &eq6)?, exact],
     )?;
+    knob_rows(Knob::Diffraction, study.diffraction()?)?;
 
     Ok(TradeoffResult {
         setup: name.to_string(),
@@ -347,6 +349,42 @@ impl Study<'_> {
                 precision,
                 &self.decoder,
             )?;
+            variants.push(variant(setting, setting.label(), &m));
+        }
+        Ok(variants)
+    }
+}
+
+impl Study<'_> {
+    /// Knob 7: diffraction off / Airy / HURB (stop and microlenses, 550 nm) at the base spp, the
+    /// same seeds and the shared (geometric) decoder, so only the star images change.
+    fn diffraction(&self) -> Result<Vec<Variant>, HarnessError> {
+        let knob = Knob::Diffraction;
+        let mut variants = Vec::new();
+        for setting in knob.settings(self.cfg) {
+            let Setting::Diffraction(mode) = setting else {
+                return Err(foreign(setting));
+            };
+            (self.progress)(&format!(
+                "{}: diffraction {} ({} spp)",
+                self.name(),
+                mode.name(),
+                self.cfg.base_spp
+            ));
+            let render = |q: usize| {
+                render_mono_diffracted(
+                    &self.setup.camera,
+                    &self.worlds[q],
+                    self.cfg.base_spp,
+                    self.cfg.star_seed(q),
+                    mode,
+                )
+            };
+            let input = Input::Render {
+                n: self.worlds.len(),
+                render: &render,
+            };
+            let m = measure(knob.timed(), input, &self.decoder, &self.search)?;
             variants.push(variant(setting, setting.label(), &m));
         }
         Ok(variants)
