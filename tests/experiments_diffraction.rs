@@ -52,20 +52,30 @@ fn airy_star_mtf_follows_the_circular_pupil_mtf() {
         .iter()
         .zip(&m_off)
         .map(|(a, o)| {
-            assert!(o.mtf > 0.8, "geometric MTF {} at ν = {}", o.mtf, o.frequency_cyc_per_px);
+            assert!(
+                o.mtf > 0.8,
+                "geometric MTF {} at ν = {}",
+                o.mtf,
+                o.frequency_cyc_per_px
+            );
             (a.frequency_cyc_per_px, a.mtf / o.mtf)
         })
         .collect();
     // Cutoff 1/(λN) in cycles per pixel.
     let deviation = |n: f64| {
         let nu_c = px_mm / (WAVELENGTH_NM * 1e-6 * n);
-        let d: Vec<f64> = ratio.iter().map(|&(nu, r)| r - diffraction_mtf(nu / nu_c)).collect();
+        let d: Vec<f64> = ratio
+            .iter()
+            .map(|&(nu, r)| r - diffraction_mtf(nu / nu_c))
+            .collect();
         let mean = d.iter().sum::<f64>() / d.len() as f64;
         let rms = (d.iter().map(|x| x * x).sum::<f64>() / d.len() as f64).sqrt();
         (mean, rms, d)
     };
     let (mean, rms, d) = deviation(n_w);
-    eprintln!("MTF_airy/MTF_off − closed form at N_w = {n_w:.3}: mean {mean:+.4}, RMS {rms:.4}: {d:.3?}");
+    eprintln!(
+        "MTF_airy/MTF_off − closed form at N_w = {n_w:.3}: mean {mean:+.4}, RMS {rms:.4}: {d:.3?}"
+    );
     // The sampled Airy kicks leave a per-radius scatter of ≈ 0.05 at 512 spp; the curve as a
     // whole lies on the closed form.
     assert!(mean.abs() < 0.03 && rms < 0.08, "mean {mean}, RMS {rms}");
@@ -83,7 +93,10 @@ fn refocused_star_mtf_is_high_at_low_frequency_and_falls() {
     let setup = common::paper_setup("sironar", "paper-small", 43);
     let cfg = DiffractionConfig::quick();
     let (o_mm, curves) = star_mtfs(&setup, &cfg, &|_| {}).unwrap();
-    assert!(o_mm > 100.0 && o_mm < 500.0, "star at {o_mm} mm (S > 0: nearer than o_f)");
+    assert!(
+        o_mm > 100.0 && o_mm < 500.0,
+        "star at {o_mm} mm (S > 0: nearer than o_f)"
+    );
     assert_eq!(curves.len(), 3);
     for c in &curves {
         let lo = c.points.first().unwrap();
@@ -99,10 +112,18 @@ fn refocused_star_mtf_is_high_at_low_frequency_and_falls() {
             c.mtf50_cyc_per_px
         );
         // The star is refocused where Eq. 6 puts it (within the Sironar's aberration, < 0.1 px).
-        assert!((c.shift_px - cfg.star_shift_px).abs() < 0.1, "{}", c.shift_px);
+        assert!(
+            (c.shift_px - cfg.star_shift_px).abs() < 0.1,
+            "{}",
+            c.shift_px
+        );
         assert!(lo.frequency_cyc_per_px < 0.15 && hi.frequency_cyc_per_px > 0.45);
         assert!(lo.mtf > 0.5, "{}: MTF {} at low ν", c.mode.name(), lo.mtf);
-        assert!(hi.mtf < lo.mtf - 0.2, "{}: MTF does not fall", c.mode.name());
+        assert!(
+            hi.mtf < lo.mtf - 0.2,
+            "{}: MTF does not fall",
+            c.mode.name()
+        );
     }
 }
 
@@ -122,6 +143,9 @@ fn stability_column_is_the_airy_pixel_f_number() {
         );
         assert_eq!(row.microlens_f_number > row.airy_pixel_f_number, beyond);
         let md = stability::table(&[row]).unwrap().to_markdown();
-        assert!(md.contains(if beyond { "beyond N*" } else { "below N*" }), "{md}");
+        assert!(
+            md.contains(if beyond { "beyond N*" } else { "below N*" }),
+            "{md}"
+        );
     }
 }

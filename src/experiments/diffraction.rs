@@ -117,7 +117,10 @@ fn bilinear(img: &PlanarImage, x: f64, y: f64) -> f64 {
     let (w, h) = (img.width, img.height);
     let xf = x.clamp(0.0, (w - 1) as f64);
     let yf = y.clamp(0.0, (h - 1) as f64);
-    let (x0, y0) = ((xf.floor() as usize).min(w - 1), (yf.floor() as usize).min(h - 1));
+    let (x0, y0) = (
+        (xf.floor() as usize).min(w - 1),
+        (yf.floor() as usize).min(h - 1),
+    );
     let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
     let (tx, ty) = (xf - x0 as f64, yf - y0 as f64);
     let at = |x: usize, y: usize| f64::from(img.data[y * w + x]);
@@ -196,7 +199,8 @@ pub fn mtf50(points: &[MtfPoint]) -> Option<f64> {
         let (a, b) = (w[0], w[1]);
         (a.mtf >= 0.5 && b.mtf < 0.5).then(|| {
             a.frequency_cyc_per_px
-                + (a.mtf - 0.5) / (a.mtf - b.mtf) * (b.frequency_cyc_per_px - a.frequency_cyc_per_px)
+                + (a.mtf - 0.5) / (a.mtf - b.mtf)
+                    * (b.frequency_cyc_per_px - a.frequency_cyc_per_px)
         })
     })
 }
@@ -361,8 +365,7 @@ fn decoder_in(
     seed: u64,
     views: Option<usize>,
 ) -> Result<Decoder, HarnessError> {
-    let white =
-        render_mono_diffracted(&setup.camera, &UniformEmitter([1.0; 3]), spp, seed, mode)?;
+    let white = render_mono_diffracted(&setup.camera, &UniformEmitter([1.0; 3]), spp, seed, mode)?;
     Ok(Decoder::from_white(&white, &decode_opts(setup, views))?)
 }
 
@@ -377,11 +380,15 @@ pub fn star_mtfs(
     let p = setup.params;
     let o = refocus::distance_mm(&p, cfg.star_shift_px)?;
     let world = mtf_star_world(setup, o, cfg.spokes)?;
-    let search = shift_search_options(&p, &[o], RefocusMethod::PhaseShift, FocusMeasure::Laplacian)?;
+    let search =
+        shift_search_options(&p, &[o], RefocusMethod::PhaseShift, FocusMeasure::Laplacian)?;
     let mut out = Vec::new();
     let mut centre = None;
     for mode in MODES {
-        progress(&format!("MTF star at {o:.1} mm, diffraction {}", mode.name()));
+        progress(&format!(
+            "MTF star at {o:.1} mm, diffraction {}",
+            mode.name()
+        ));
         let t = Instant::now();
         let decoder = decoder_in(setup, mode, cfg.white_spp, cfg.seed, cfg.views)?;
         let raw = render_mono_diffracted(&setup.camera, &world, cfg.spp, cfg.seed + 1, mode)?;
@@ -396,11 +403,17 @@ pub fn star_mtfs(
         if r_max <= r_min {
             return Err(invalid(
                 "diffraction MTF",
-                format!("image {}×{} px too small for {} spokes", img.width, img.height, cfg.spokes),
+                format!(
+                    "image {}×{} px too small for {} spokes",
+                    img.width, img.height, cfg.spokes
+                ),
             ));
         }
         let c = *centre.get_or_insert_with(|| {
-            let guess = [0.5 * (img.width as f64 - 1.0), 0.5 * (img.height as f64 - 1.0)];
+            let guess = [
+                0.5 * (img.width as f64 - 1.0),
+                0.5 * (img.height as f64 - 1.0),
+            ];
             find_star_centre(&img, guess, cfg.spokes, 0.5 * (r_min + r_max), 1.5)
         });
         let n = ((r_max - r_min) / 0.5).floor() as usize;
@@ -423,7 +436,9 @@ fn small_sensor(cfg: &DiffractionConfig) -> Result<Sensor, HarnessError> {
         setup: "(small-pixel sensor)".into(),
         source: Box::new(source),
     })?;
-    let side = (cfg.microlenses * 9).min(preset.width_px).min(preset.height_px);
+    let side = (cfg.microlenses * 9)
+        .min(preset.width_px)
+        .min(preset.height_px);
     Ok(Sensor {
         width_px: side,
         height_px: side,
@@ -464,7 +479,7 @@ fn small_pixel_exp2(
         let decoder = decoder_in(&setup, mode, cfg.white_spp, cfg.seed, cfg.views)?;
         for (q, w) in worlds.iter().enumerate() {
             progress(&format!(
-                "small pixels ({} µm): star {}/{}, diffraction {}",
+                "small pixels ({:.2} µm): star {}/{}, diffraction {}",
                 sensor.s_px_mm * 1e3,
                 q + 1,
                 worlds.len(),
@@ -545,7 +560,10 @@ pub struct DiffractionFiles {
 const MODE_COLOURS: [(u8, u8, u8); 3] = [(31, 119, 180), (214, 39, 40), (44, 160, 44)];
 
 /// Writes `dir/mtf.csv`, `dir/mtf.png` and the small-pixel Experiment II's CSV and plot.
-pub fn write_outputs(r: &DiffractionResult, dir: &Path) -> Result<DiffractionFiles, ExperimentError> {
+pub fn write_outputs(
+    r: &DiffractionResult,
+    dir: &Path,
+) -> Result<DiffractionFiles, ExperimentError> {
     report::ensure_dir(dir)?;
     let mut t = Table::new("mtf", &["mode", "radius_px", "frequency_cyc_per_px", "mtf"]);
     for m in &r.mtf {
@@ -600,7 +618,10 @@ pub fn write_outputs(r: &DiffractionResult, dir: &Path) -> Result<DiffractionFil
     })
 }
 
-fn write_small_pixel(s: &SmallPixelExp2, dir: &Path) -> Result<(PathBuf, PathBuf), ExperimentError> {
+fn write_small_pixel(
+    s: &SmallPixelExp2,
+    dir: &Path,
+) -> Result<(PathBuf, PathBuf), ExperimentError> {
     let mut t = Table::new(
         "small_pixel_exp2",
         &[
@@ -635,9 +656,15 @@ fn write_small_pixel(s: &SmallPixelExp2, dir: &Path) -> Result<(PathBuf, PathBuf
         series("measured, airy", MODE_COLOURS[1], &|p| p.s_measured_px[1]),
     ];
     let curves_d = vec![
-        series("S_exact − Eq. 6", (148, 103, 189), &|p| p.s_exact_px - p.s_eq6_px),
-        series("off − Eq. 6", MODE_COLOURS[0], &|p| p.s_measured_px[0] - p.s_eq6_px),
-        series("airy − Eq. 6", MODE_COLOURS[1], &|p| p.s_measured_px[1] - p.s_eq6_px),
+        series("S_exact − Eq. 6", (148, 103, 189), &|p| {
+            p.s_exact_px - p.s_eq6_px
+        }),
+        series("off − Eq. 6", MODE_COLOURS[0], &|p| {
+            p.s_measured_px[0] - p.s_eq6_px
+        }),
+        series("airy − Eq. 6", MODE_COLOURS[1], &|p| {
+            p.s_measured_px[1] - p.s_eq6_px
+        }),
     ];
     report::plot_panels(
         &png,
@@ -745,9 +772,8 @@ pub fn section_md(
                 ])?;
             }
             let err = |m: usize| mean_abs(s.points.iter().map(|p| p.s_measured_px[m] - p.s_eq6_px));
-            let err_x = |m: usize| {
-                mean_abs(s.points.iter().map(|p| p.s_measured_px[m] - p.s_exact_px))
-            };
+            let err_x =
+                |m: usize| mean_abs(s.points.iter().map(|p| p.s_measured_px[m] - p.s_exact_px));
             md.push_str(&format!(
                 "**Experiment II on small pixels.** `{}` re-designed on a {} × {} px crop of the `{}` \
                  preset ({:.2} µm pixels): microlens f/{:.2}, Airy radius 1.22 λN = {:.2} µm = {:.2} px \
@@ -793,8 +819,7 @@ mod tests {
     fn diffraction_mtf_landmarks() {
         assert!((diffraction_mtf(0.0) - 1.0).abs() < 1e-12);
         assert_eq!(diffraction_mtf(1.0), 0.0);
-        let mid = (2.0 / std::f64::consts::PI)
-            * (std::f64::consts::FRAC_PI_3 - 3f64.sqrt() / 4.0);
+        let mid = (2.0 / std::f64::consts::PI) * (std::f64::consts::FRAC_PI_3 - 3f64.sqrt() / 4.0);
         assert!((diffraction_mtf(0.5) - mid).abs() < 1e-12);
         assert!((mid - 0.3910).abs() < 1e-4);
     }
@@ -808,7 +833,9 @@ mod tests {
         let mut data = vec![0f32; w * w];
         for y in 0..w {
             for x in 0..w {
-                let th = (y as f64 - c).atan2(x as f64 - c).rem_euclid(2.0 * std::f64::consts::PI);
+                let th = (y as f64 - c)
+                    .atan2(x as f64 - c)
+                    .rem_euclid(2.0 * std::f64::consts::PI);
                 let sector = std::f64::consts::PI / f64::from(spokes);
                 data[y * w + x] = ((th / sector).floor() as i64 % 2) as f32;
             }
@@ -819,7 +846,10 @@ mod tests {
             assert!((m - 1.0).abs() < 0.02, "r {r}: {m}");
         }
         let found = find_star_centre(&img, [c + 0.5, c - 0.5], spokes, 40.0, 1.0);
-        assert!((found[0] - c).abs() <= 0.25 && (found[1] - c).abs() <= 0.25, "{found:?}");
+        assert!(
+            (found[0] - c).abs() <= 0.25 && (found[1] - c).abs() <= 0.25,
+            "{found:?}"
+        );
     }
 
     #[test]
