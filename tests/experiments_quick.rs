@@ -268,6 +268,15 @@ fn quick_run_measures_the_models() {
     assert!(
         report.contains("## Speed against accuracy") && report.contains("tradeoff/tradeoff.png")
     );
+    let d = r
+        .diffraction
+        .as_ref()
+        .expect("the diffraction section runs on the Sironar");
+    assert_eq!(d.mtf.len(), 3);
+    assert!(
+        report.contains("## Diffraction: what it changes")
+            && report.contains("diffraction/mtf.png")
+    );
     println!("quick run wall time {:.1} s", r.wall_s);
 
     // Restart: everything expensive comes from the cache.
@@ -279,6 +288,11 @@ fn quick_run_measures_the_models() {
     );
     assert!(
         again.cached.contains(&"tradeoff:sironar".to_string()),
+        "{:?}",
+        again.cached
+    );
+    assert!(
+        again.cached.contains(&"diffraction:sironar".to_string()),
         "{:?}",
         again.cached
     );
