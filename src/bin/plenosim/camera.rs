@@ -38,7 +38,7 @@ pub enum CameraCommand {
         /// f-number at infinity (default: the lens's nominal f-number).
         #[arg(long)]
         f_number: Option<f64>,
-        /// Sensor preset (paper, paper-small, full-frame, aps-c).
+        /// Sensor preset (paper, paper-small, full-frame, aps-c, imx264).
         #[arg(long, default_value = "paper")]
         sensor: String,
         /// Microlenses along the sensor width.
