@@ -595,12 +595,9 @@ pub fn write_outputs(
         .collect();
     report::plot_panels(
         &mtf_png,
-        &format!(
-            "{}: refocused Siemens star ({} spokes) at {:.0} mm, 550 nm",
-            r.setup, r.config.spokes, r.star_o_mm
-        ),
+        &format!("{}: refocused star, {} spokes", r.setup, r.config.spokes),
         &[Panel {
-            title: "MTF along circles".into(),
+            title: format!("MTF along circles, {WAVELENGTH_NM} nm"),
             x_label: "cycles per microlens pitch".into(),
             y_label: "MTF".into(),
             curves,
