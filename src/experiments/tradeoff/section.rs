@@ -10,6 +10,7 @@ use crate::experiments::report::{self, fmt_opt, fmt_sig, Table};
 use crate::experiments::ExperimentError;
 use crate::lightfield::{FocusMeasure, Interpolation, RefocusMethod};
 use crate::optics::batch::Precision;
+use crate::optics::diffraction::DiffractionMode;
 
 /// The `REPORT.md` section: setup, table, chart, one sentence per knob (what it costs and buys),
 /// and the link to the stability map for where the models fail.
@@ -61,6 +62,12 @@ pub fn section_md(
     let parax = r.row(Setting::MainLens(MainLensModel::Paraxial));
     let exact = r.row(Setting::MainLens(MainLensModel::ExactTrace));
     let tr = &r.trace;
+    let diffraction = |mode| r.row(Setting::Diffraction(mode));
+    let (d_off, d_airy, d_hurb) = (
+        diffraction(DiffractionMode::Off),
+        diffraction(DiffractionMode::Airy),
+        diffraction(DiffractionMode::Hurb),
+    );
     let sentences = [
         format!(
             "- **spp**: {lo} → {hi} spp costs {}× the time (renders dominate) and takes the error \
@@ -140,6 +147,16 @@ pub fn section_md(
             worst_other.map_or("", |x| x.knob.name()),
             worst_other.map_or("", |x| x.variant.as_str()),
             fmt_opt(worst_other.map(|x| x.error_px), 2),
+        ),
+        format!(
+            "- **diffraction** (550 nm, at the stop and the microlenses): Airy renders, decodes and \
+             searches in {}× the time of `off`, HURB in {}×; against Airy, `off` moves S by {} px \
+             and HURB by {} px, {}.",
+            fmt_opt(ratio(d_off, d_airy), 2),
+            fmt_opt(ratio(d_off, d_hurb), 2),
+            err(d_off),
+            err(d_hurb),
+            verdict(d_off.map(|x| x.error_px)),
         ),
     ];
     let mut t = Table::new(
