@@ -5,7 +5,9 @@
 #      centres against ours, its central view against ours (NCC ≥ 0.98, linear, upright);
 #   2. PlenoptiCam with our white.json (no calibration of its own): central view NCC ≥ 0.99;
 #   3. plenpy reads our sub-aperture mosaic; its refocus at slope 0 against ours at S = 0 (NCC ≥ 0.99);
-#   4. the HCI export of a depth-AOV render has its keys, one PNG per view and finite PFMs.
+#   4. the HCI export of a depth-AOV render has its keys, one PNG per view and finite PFMs;
+#   5. hex: PlenoptiCam's own calibration of a focused plenoptic camera's white image against our hex
+#      white.json (pattern, ptc_mean, centres), and its hex resampler run with our white.json.
 # Python venvs are cached in .interop/ (gitignored; PLENOSIM_INTEROP_DIR overrides), so only the
 # first run installs. Prints one closing line with the numbers.
 set -euo pipefail
@@ -71,10 +73,20 @@ log "depth AOV render (1 spp), decode --depth, export hci"
     --camera "$DEMO/camera.toml" -o "$WORK/gt.lf" >/dev/null
 "$BIN" export hci "$WORK/gt.lf" --camera "$DEMO/camera.toml" -o "$WORK/hci" >/dev/null
 
+log "hex lattice: focused plenoptic camera, white image, export plenopticam --camera"
+"$BIN" camera design --kind fpc-keplerian --lens lenses/zeiss-batis-85mm-f1.8.toml --f-number 2.8 \
+    --depth-range-mm 400:1000 --sensor paper-small --microlenses 15 -o "$WORK/fpc.toml" >/dev/null
+"$BIN" render --camera "$WORK/fpc.toml" --white --spp 4 --quiet -o "$WORK/fpc-white.exr"
+"$BIN" export plenopticam "$WORK/fpc-white.exr" --white "$WORK/fpc-white.exr" \
+    --camera "$WORK/fpc.toml" -o "$WORK/pcam-hex" >/dev/null
+
 # --- the clients ---
 log "PlenoptiCam: own calibration and our white.json"
 "$PCAM/bin/python" scripts/interop/pcam_check.py "$WORK/pcam" "$WORK/plenpy/lf.sai.tiff" \
     "$WORK/plenpy/lf.sai.json" "$WORK/pcam.json"
+log "PlenoptiCam: hex calibration and resampling with our white.json"
+"$PCAM/bin/python" scripts/interop/pcam_hex_check.py "$WORK/pcam-hex" "$WORK/pcam-hex.json" \
+    >"$WORK/pcam-hex.log" 2>&1 || { cat "$WORK/pcam-hex.log" >&2; exit 1; }
 log "plenpy: mosaic and refocus at slope 0"
 "$PLENPY/bin/python" scripts/interop/plenpy_check.py "$WORK/plenpy" "$WORK/refocus0.tiff" \
     "$WORK/plenpy.json" >"$WORK/plenpy.log" 2>&1 || { cat "$WORK/plenpy.log" >&2; exit 1; }
@@ -87,6 +99,7 @@ w = sys.argv[1]
 p = json.load(open(f"{w}/pcam.json"))
 q = json.load(open(f"{w}/plenpy.json"))
 h = json.load(open(f"{w}/hci.json"))
+x = json.load(open(f"{w}/pcam-hex.json"))
 checks = [
     ("PlenoptiCam own calibration: centre count within 2 % of ours",
      abs(p["own_count"] - p["our_count"]) <= 0.02 * p["our_count"]),
@@ -100,6 +113,12 @@ checks = [
      p["json_ncc"] >= p["own_ncc"]),
     ("plenpy refocus at slope 0 vs ours at S = 0: NCC >= 0.99", q["refocus_ncc"] >= 0.99),
     ("HCI export: keys, one PNG per view, PFMs of the view size with varying finite values", h["ok"]),
+    ("hex: PlenoptiCam's own calibration of our white image finds a hex pattern", x["own_pat_type"] == "hex"),
+    ("hex: its ptc_mean within 2 % of our white.json's [p*sqrt(3)/2, p]",
+     all(abs(a - b) <= 0.02 * b for a, b in zip(x["own_ptc_mean"], x["our_ptc_mean"]))),
+    ("hex: our centres within 0.5 px of its own (median)", x["centre_dist_median_px"] <= 0.5),
+    ("hex: its hex resampler runs on our white.json (finite, one micro-image row per lens row)",
+     x["aligned_finite"] and abs(x["aligned_rows_per_lens"] - round(x["aligned_rows_per_lens"])) < 1e-9),
 ]
 failed = [name for name, ok in checks if not ok]
 for name in failed:
@@ -107,7 +126,10 @@ for name in failed:
 print(f"interop: PlenoptiCam own calibration {p['own_count']} centres ({p['own_lenses'][0]}x{p['own_lenses'][1]}) "
       f"pitch {p['own_pitch_px']:.4f} px vs ours {p['our_count']} ({p['our_lenses'][0]}x{p['our_lenses'][1]}) "
       f"{p['our_pitch_px']:.4f} px, central view NCC {p['own_ncc']:.6f}; with our white.json NCC {p['json_ncc']:.6f}; "
-      f"plenpy refocus NCC {q['refocus_ncc']:.6f}; HCI {h['views']} views, disparity {h['disp_min']:.3f}..{h['disp_max']:.3f} px")
+      f"plenpy refocus NCC {q['refocus_ncc']:.6f}; HCI {h['views']} views, disparity {h['disp_min']:.3f}..{h['disp_max']:.3f} px; "
+      f"hex {x['our_count']} centres ({x['our_lenses'][0]}x{x['our_lenses'][1]}), its own {x['own_count']} {x['own_pat_type']} "
+      f"ptc_mean {x['own_ptc_mean'][0]:.4f},{x['own_ptc_mean'][1]:.4f} vs ours {x['our_ptc_mean'][0]:.4f},{x['our_ptc_mean'][1]:.4f} px, "
+      f"centre distance median {x['centre_dist_median_px']:.3f} px")
 print(f"{len(checks) - len(failed)} passed, {len(failed)} failed")
 sys.exit(1 if failed else 0)
 PYEOF

@@ -220,14 +220,16 @@ fn hci_export_has_the_benchmark_keys_views_and_ground_truth() {
     }
     assert!(!out.join(format!("input_Cam{:03}.png", nk * nl)).exists());
 
-    // ground truth of the view size: depth 600 mm on the star (infinity beside it), disparity
+    // ground truth of the view size: depth 0.6 m on the star (in metres, as the HCI toolkit's
+    // depth2disp takes it with focus_distance_m), a finite far value (> 100 m) beside it, disparity
     // finite everywhere and varying
     let (w, h, depth) = read_pfm(&out.join("gt_depth_lowres.pfm"));
     assert_eq!((w, h), (ni, nj));
-    let on_star: Vec<f32> = depth.iter().copied().filter(|v| v.is_finite()).collect();
+    assert!(depth.iter().all(|v| v.is_finite()));
+    let on_star: Vec<f32> = depth.iter().copied().filter(|v| *v < 100.0).collect();
     assert!(on_star.len() > 10);
     assert!(
-        on_star.iter().all(|v| (v - 600.0).abs() < 0.01),
+        on_star.iter().all(|v| (v - 0.6).abs() < 1e-5),
         "{on_star:?}"
     );
     let (_, _, disp) = read_pfm(&out.join("gt_disp_lowres.pfm"));

@@ -44,13 +44,14 @@ def main():
     depth = read_pfm(os.path.join(d, "gt_depth_lowres.pfm"))
     ok_disp = disp.shape == (h, w) and np.isfinite(disp).all() and np.ptp(disp) > 0
     finite_depth = depth[np.isfinite(depth)]
-    ok_depth = depth.shape == (h, w) and finite_depth.size > 0 and np.ptp(finite_depth) > 0
+    # depth in metres, finite everywhere (background at a finite far value)
+    ok_depth = depth.shape == (h, w) and finite_depth.size == depth.size and np.ptp(finite_depth) > 0
     ok = not missing and set(views) == want and ok_disp and ok_depth
     json.dump({"ok": bool(ok), "missing_keys": missing, "views": len(views), "want_views": n,
                "disp_min": float(disp.min()), "disp_max": float(disp.max()),
                "depth_finite_fraction": float(finite_depth.size / depth.size),
-               "depth_min_mm": float(finite_depth.min()) if finite_depth.size else None,
-               "depth_max_mm": float(finite_depth.max()) if finite_depth.size else None},
+               "depth_min_m": float(finite_depth.min()) if finite_depth.size else None,
+               "depth_max_m": float(finite_depth.max()) if finite_depth.size else None},
               open(out, "w"), indent=1)
 
 

@@ -24,6 +24,7 @@
 
 pub mod decode;
 pub mod depth;
+pub mod exact_disparity;
 pub mod export;
 pub mod field;
 pub mod focus;

@@ -41,6 +41,12 @@ pub enum LightFieldCommand {
         /// into `NAME.disparity.EXT` (px).
         #[arg(long, requires = "depth")]
         camera: Option<PathBuf>,
+        /// With --camera: the disparity by the paper's Eq. 6 (`model`, default: no ray tracing,
+        /// the file stays the documented Eq. 6) or the exact-ray shift of `camera truth`
+        /// tabulated over the depth range (`exact`, a few seconds of tracing; see
+        /// `plenosim::lightfield::exact_disparity`).
+        #[arg(long, default_value = "model")]
+        disparity: plenosim::lightfield::exact_disparity::DisparityModel,
         /// Print the result as JSON.
         #[arg(long)]
         json: bool,
@@ -119,8 +125,14 @@ pub fn run(cmd: LightFieldCommand) -> anyhow::Result<()> {
             pitch_hint,
             depth,
             camera,
+            disparity,
             json,
         } => {
+            if disparity == plenosim::lightfield::exact_disparity::DisparityModel::Exact
+                && camera.is_none()
+            {
+                anyhow::bail!("--disparity exact needs --depth and --camera (the camera traced)");
+            }
             let raw_img = PlanarImage::load(&raw)?;
             let white_img = PlanarImage::load(&white)?;
             let opts = DecodeOptions {
@@ -134,9 +146,14 @@ pub fn run(cmd: LightFieldCommand) -> anyhow::Result<()> {
                 format!("decoding {} with white {}", raw.display(), white.display())
             })?;
             let mut extra = Vec::new();
+            let mut exact = None;
             if let Some(depth_path) = &depth {
                 use plenosim::lightfield::depth::{
                     companion_path, decode_depth, disparity_field, load_depth_exr,
+                };
+                use plenosim::lightfield::exact_disparity::{
+                    depth_range_mm, exact_disparity_field, DisparityModel, ExactShiftTable,
+                    DEFAULT_NODES, DEFAULT_TRUTH_RAYS,
                 };
                 let z = load_depth_exr(depth_path)?;
                 let z_lf = decode_depth(&dec, &z)
@@ -149,7 +166,27 @@ pub fn run(cmd: LightFieldCommand) -> anyhow::Result<()> {
                             anyhow::anyhow!("{}: the camera has no [mla] table", cam_path.display())
                         })?;
                     let p = companion_path(&output, "disparity");
-                    disparity_field(&z_lf, &params)?.save(&p)?;
+                    match disparity {
+                        DisparityModel::Model => disparity_field(&z_lf, &params)?.save(&p)?,
+                        DisparityModel::Exact => {
+                            let range = depth_range_mm(z_lf.data()).ok_or_else(|| {
+                                anyhow::anyhow!(
+                                    "--disparity exact: {} has no finite depth",
+                                    depth_path.display()
+                                )
+                            })?;
+                            let table = ExactShiftTable::new(
+                                &cam,
+                                range,
+                                DEFAULT_NODES,
+                                DEFAULT_TRUTH_RAYS,
+                                z_lf.n_k(),
+                            )
+                            .with_context(|| format!("exact disparity of {}", cam_path.display()))?;
+                            exact_disparity_field(&z_lf, &table)?.save(&p)?;
+                            exact = Some(table);
+                        }
+                    }
                     extra.push(p);
                 }
                 let p = companion_path(&output, "depth");
@@ -162,6 +199,7 @@ pub fn run(cmd: LightFieldCommand) -> anyhow::Result<()> {
                 let v = serde_json::json!({
                     "output": output, "n_i": lf.n_i(), "n_j": lf.n_j(), "n_k": lf.n_k(), "n_l": lf.n_l(),
                     "channels": lf.channels(), "mode": dec.mode(), "grid": g, "also_written": extra,
+                    "exact_disparity": exact,
                 });
                 println!("{}", serde_json::to_string_pretty(&v)?);
             } else {
@@ -188,6 +226,13 @@ pub fn run(cmd: LightFieldCommand) -> anyhow::Result<()> {
                 println!("extraction   {:?}", dec.mode());
                 for p in &extra {
                     println!("also wrote   {}", p.display());
+                }
+                if let Some(t) = &exact {
+                    println!(
+                        "disparity    exact-ray, {} nodes, interpolation error ≤ {:.2e} px",
+                        t.nodes.len(),
+                        t.interpolation_error_px
+                    );
                 }
             }
         }

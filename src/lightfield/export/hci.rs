@@ -9,21 +9,50 @@
 //!   `s` the view column toward the photographer's right, `t` the view row downward; upright, see
 //!   [`super`]).
 //! - `gt_disp_lowres.pfm`, `gt_depth_lowres.pfm` of the centre view ([`super::pfm`]): the
-//!   disparity S(o) of the paper's Eq. 6 (exact, with the exit pupil) in view pixels per view step,
-//!   and the depth o in mm from H_scene. Where no object was hit the scene is taken to be at
-//!   infinity: disparity S(∞), depth +∞.
+//!   disparity in view pixels per view step — the exact-ray shift S_exact(o)
+//!   ([`crate::lightfield::exact_disparity`], default) or the paper's Eq. 6 S(o) — and the depth o
+//!   in **metres** from H_scene (the unit of `focus_distance_m`: the benchmark toolkit's
+//!   `depth2disp` combines the depth map with `focus_distance_m` directly).
+//! - **Background** (no object hit; the renderer's background lies at infinity): disparity
+//!   S(∞) (S_exact(∞) with the exact model); depth a finite far value Z_far, the distance whose
+//!   disparity differs from that of infinity by [`BACKGROUND_DISP_TOL_PX`] by Eq. 6 and by the
+//!   toolkit's own depth→disparity formula (the larger of the two). Not +∞: the toolkit's MSE and
+//!   Q25 mask non-finite ground truth but its BadPix does not (|algo − ∞| > t counts every
+//!   background pixel as bad, NaN counts as good), and the benchmark's own scenes have finite
+//!   ground truth everywhere. `mask_objects_lowres.png` (8-bit, 255 = an object, 0 = background)
+//!   marks which pixels carry a rendered depth, for evaluations that want to leave the
+//!   background out.
 //!
 //! **Equivalent camera array of an SPC** (derived in the README): every view is a pinhole camera
 //! in the main lens's principal plane with image distance d (H_cam → MLA) and one pixel per
 //! microlens (pitch d_ML), so `focal_length_mm = d` and `sensor_size_mm = max(n_i, n_j)·d_ML`;
 //! neighbouring views are sub-apertures `baseline_mm = s_px·d/f_m` apart. HCI's conversion
 //! `disp = baseline·f_px·(1/Z − 1/Z_f)` with `f_px = focal_length_mm·max(res)/sensor_size_mm` then
-//! reproduces Eq. 9 (the exit pupil ignored, X = 0); the PFM holds the exact Eq. 6.
+//! reproduces Eq. 9 (the exit pupil ignored, X = 0); the PFM holds S_exact (or Eq. 6).
 use std::path::Path;
 
 use super::{pfm, rgb8, upright, white_point, write_png_rgb8, write_text};
+use crate::camera::Camera;
+use crate::lightfield::exact_disparity::{
+    depth_range_mm, exact_disparity_field, DisparityModel, ExactShiftTable,
+};
 use crate::lightfield::{depth::disparity_field, LightField, LightFieldError, PlanarImage};
 use crate::model::{refocus::shift_px, SpcParams};
+
+/// Disparity difference (px) between the background's finite far depth and infinity: a tenth
+/// of the benchmark's finest BadPix threshold (0.01 px).
+pub const BACKGROUND_DISP_TOL_PX: f64 = 1e-3;
+
+/// The exact-ray disparity's camera and sampling (see [`crate::lightfield::exact_disparity`]).
+#[derive(Debug, Clone)]
+pub struct ExactSpec {
+    /// The camera traced.
+    pub camera: Camera,
+    /// Pupil grid of the truth.
+    pub rays_across: u32,
+    /// Nodes of the table.
+    pub nodes: usize,
+}
 
 /// What the HCI parameters need of the camera.
 #[derive(Debug, Clone)]
@@ -36,6 +65,23 @@ pub struct HciCamera {
     pub focus_mm: Option<f64>,
     /// Scene name for `[meta] scene`.
     pub scene: String,
+    /// The exact-ray disparity (`None`: Eq. 6).
+    pub exact: Option<ExactSpec>,
+}
+
+/// The background's finite far depth Z_far (mm, see the module docs) for a light field of
+/// `n_i × n_j` views.
+pub fn background_depth_mm(p: &SpcParams, n_i: usize, n_j: usize) -> Result<f64, LightFieldError> {
+    let s = |o: f64| {
+        shift_px(p, o).map_err(|e| LightFieldError::param("camera", e.to_string()))
+    };
+    // Eq. 6: S(o) − S(∞) → c/o for large o
+    let o_ref = 1e9;
+    let c_eq6 = (s(o_ref)? - s(f64::INFINITY)?).abs() * o_ref;
+    // the toolkit: disp = b·f_px·(1/Z − 1/Z_f), so disp(Z) − disp(∞) = b·f_px/Z
+    let (f, sensor, b) = equivalent_array(p, n_i, n_j);
+    let c_hci = b * f * n_i.max(n_j) as f64 / sensor;
+    Ok(c_eq6.max(c_hci) / BACKGROUND_DISP_TOL_PX)
 }
 
 /// The equivalent camera array: (focal_length_mm, sensor_size_mm, baseline_mm).
@@ -130,6 +176,15 @@ pub struct HciReport {
     pub disp_range: (f64, f64),
     /// Whether ground truth was written (a depth light field was given).
     pub ground_truth: bool,
+    /// The disparity written.
+    pub disparity: DisparityModel,
+    /// The exact-ray table (with its nodes and interpolation error).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub exact: Option<ExactShiftTable>,
+    /// Depth written for the background (m), when there is background.
+    pub background_depth_m: Option<f64>,
+    /// Centre-view pixels of background.
+    pub background_pixels: usize,
 }
 
 /// Writes the HCI layout into `dir` from a light field (and its depth light field, for the ground
@@ -148,6 +203,9 @@ pub fn export(
     let scale = 1.0 / white_point(&centre.luminance().data);
     let mut disp_range = (f64::NAN, f64::NAN);
     let mut ground_truth = false;
+    let mut exact = None;
+    let mut background_depth_m = None;
+    let mut background_pixels = 0;
     if let Some(depth) = depth {
         if (depth.n_i(), depth.n_j(), depth.n_k(), depth.n_l()) != (ni, nj, nk, nl) {
             return Err(LightFieldError::shape(
@@ -167,22 +225,57 @@ pub fn export(
             .iter()
             .map(|&z| if z.is_finite() { z } else { f32::INFINITY })
             .collect();
-        let s_inf = shift_px(&cam.params, f64::INFINITY)
-            .map_err(|e| LightFieldError::param("camera", e.to_string()))?
-            as f32;
         let depth_view = LightField::new(ni, nj, 1, 1, 1, o.clone())?;
-        let disp: Vec<f32> = disparity_field(&depth_view, &cam.params)?
-            .data()
-            .iter()
-            .zip(&o)
-            .map(|(&s, &z)| if z == f32::INFINITY { s_inf } else { s })
-            .collect();
+        let disp = match &cam.exact {
+            None => disparity_field(&depth_view, &cam.params)?,
+            Some(spec) => {
+                let range = depth_range_mm(&o).ok_or_else(|| {
+                    LightFieldError::param(
+                        "depth light field",
+                        "the centre view has no finite depth to trace the exact disparity at",
+                    )
+                })?;
+                let table =
+                    ExactShiftTable::new(&spec.camera, range, spec.nodes, spec.rays_across, nk)?;
+                let d = exact_disparity_field(&depth_view, &table)?;
+                exact = Some(table);
+                d
+            }
+        };
+        let disp = disp.data().to_vec();
         let finite = disp.iter().filter(|v| v.is_finite()).map(|&v| f64::from(v));
         disp_range = finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
             (a.min(v), b.max(v))
         });
+        background_pixels = o.iter().filter(|z| **z == f32::INFINITY).count();
+        let far_mm = background_depth_mm(&cam.params, ni, nj)?;
+        if background_pixels > 0 {
+            background_depth_m = Some(far_mm / 1000.0);
+        }
+        let depth_m: Vec<f32> = o
+            .iter()
+            .map(|&z| {
+                if z == f32::INFINITY {
+                    (far_mm / 1000.0) as f32
+                } else {
+                    z / 1000.0
+                }
+            })
+            .collect();
+        let mask: Vec<u8> = o
+            .iter()
+            .map(|&z| if z == f32::INFINITY { 0 } else { 255 })
+            .collect();
         pfm::write(&dir.join("gt_disp_lowres.pfm"), ni, nj, &disp)?;
-        pfm::write(&dir.join("gt_depth_lowres.pfm"), ni, nj, &o)?;
+        pfm::write(&dir.join("gt_depth_lowres.pfm"), ni, nj, &depth_m)?;
+        let mask_path = dir.join("mask_objects_lowres.png");
+        crate::fsutil::write_png(
+            &mask_path,
+            (ni as u32, nj as u32),
+            image::ExtendedColorType::L8,
+            &mask,
+        )
+        .map_err(|e| LightFieldError::file(&mask_path, e))?;
         ground_truth = true;
     }
     for t in 0..nl {
@@ -203,5 +296,13 @@ pub fn export(
         height: nj,
         disp_range,
         ground_truth,
+        disparity: if cam.exact.is_some() {
+            DisparityModel::Exact
+        } else {
+            DisparityModel::Model
+        },
+        exact,
+        background_depth_m,
+        background_pixels,
     })
 }
