@@ -113,12 +113,15 @@ checks = [
      p["json_ncc"] >= p["own_ncc"]),
     ("plenpy refocus at slope 0 vs ours at S = 0: NCC >= 0.99", q["refocus_ncc"] >= 0.99),
     ("HCI export: keys, one PNG per view, PFMs of the view size with varying finite values", h["ok"]),
-    ("hex: PlenoptiCam's own calibration of our white image finds a hex pattern", x["own_pat_type"] == "hex"),
-    ("hex: its ptc_mean within 2 % of our white.json's [p*sqrt(3)/2, p]",
-     all(abs(a - b) <= 0.02 * b for a, b in zip(x["own_ptc_mean"], x["our_ptc_mean"]))),
-    ("hex: our centres within 0.5 px of its own (median)", x["centre_dist_median_px"] <= 0.5),
-    ("hex: its hex resampler runs on our white.json (finite, one micro-image row per lens row)",
-     x["aligned_finite"] and abs(x["aligned_rows_per_lens"] - round(x["aligned_rows_per_lens"])) < 1e-9),
+    ("hex: PlenoptiCam's own calibration of our white image finds a hex pattern and our lens grid",
+     x["own_pat_type"] == "hex" and x["own_lenses"] == x["our_lenses"]),
+    ("hex: its lattice pitch within 1 % of ours, our row spacing = pitch*sqrt(3)/2 = ptc_mean[0]",
+     abs(x["own_pitch_px"] - x["our_pitch_px"]) <= 0.01 * x["our_pitch_px"]
+     and abs(x["our_row_px"] - x["our_ptc_mean"][0]) < 1e-6
+     and abs(x["our_ptc_mean"][0] / x["our_ptc_mean"][1] - 3 ** 0.5 / 2) < 1e-9),
+    ("hex: our centres at least as close to the white image's micro-image centroids as its own",
+     x["our_centroid_rms_px"] <= x["own_centroid_rms_px"]),
+    ("hex: its hex resampler runs on our white.json (finite output)", x["aligned_finite"]),
 ]
 failed = [name for name, ok in checks if not ok]
 for name in failed:
@@ -127,9 +130,9 @@ print(f"interop: PlenoptiCam own calibration {p['own_count']} centres ({p['own_l
       f"pitch {p['own_pitch_px']:.4f} px vs ours {p['our_count']} ({p['our_lenses'][0]}x{p['our_lenses'][1]}) "
       f"{p['our_pitch_px']:.4f} px, central view NCC {p['own_ncc']:.6f}; with our white.json NCC {p['json_ncc']:.6f}; "
       f"plenpy refocus NCC {q['refocus_ncc']:.6f}; HCI {h['views']} views, disparity {h['disp_min']:.3f}..{h['disp_max']:.3f} px; "
-      f"hex {x['our_count']} centres ({x['our_lenses'][0]}x{x['our_lenses'][1]}), its own {x['own_count']} {x['own_pat_type']} "
-      f"ptc_mean {x['own_ptc_mean'][0]:.4f},{x['own_ptc_mean'][1]:.4f} vs ours {x['our_ptc_mean'][0]:.4f},{x['our_ptc_mean'][1]:.4f} px, "
-      f"centre distance median {x['centre_dist_median_px']:.3f} px")
+      f"hex {x['our_count']} centres ({x['our_lenses'][0]}x{x['our_lenses'][1]}) pitch {x['our_pitch_px']:.4f} px, "
+      f"its own {x['own_count']} {x['own_pat_type']} ({x['own_lenses'][0]}x{x['own_lenses'][1]}) pitch {x['own_pitch_px']:.4f} px; "
+      f"centroid rms ours {x['our_centroid_rms_px']:.3f} px, its own {x['own_centroid_rms_px']:.3f} px")
 print(f"{len(checks) - len(failed)} passed, {len(failed)} failed")
 sys.exit(1 if failed else 0)
 PYEOF

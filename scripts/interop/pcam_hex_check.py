@@ -18,6 +18,41 @@ from plenopticam.lfp_calibrator import LfpCalibrator
 from plenopticam.lfp_aligner import LfpAligner
 
 
+def lattice(mics):
+    """(mean x step within lens rows, mean spacing of the lens rows' mean y) of a [y, x, ly, lx] list."""
+    m = np.asarray(mics, dtype=np.float64)
+    dx, ys = [], []
+    for ly in np.unique(m[:, 2]):
+        r = m[m[:, 2] == ly]
+        r = r[np.argsort(r[:, 3])]
+        dx.extend(np.diff(r[:, 1]).tolist())
+        ys.append(r[:, 0].mean())
+    return float(np.mean(dx)), float(np.mean(np.diff(ys)))
+
+
+def centroid_rms(white, mics, pitch, iterations=20):
+    """RMS distance (px) of the listed centres from the white image's micro-image centroids, over
+    the lenses off the list's border (the independent reference): the intensity centroid in a
+    disc of radius pitch/2, re-centred on itself until it settles (a window that stayed on the
+    guess would be biased toward it inside a flat micro-image)."""
+    w = white.mean(axis=-1) if white.ndim == 3 else white
+    m = np.asarray(mics, dtype=np.float64)
+    rows, cols = m[:, 2].max(), m[:, 3].max()
+    yy, xx = np.mgrid[0:w.shape[0], 0:w.shape[1]]
+    r2 = (0.5 * pitch) ** 2
+    d2 = []
+    for y, x, ly, lx in m:
+        if ly in (0, rows) or lx in (0, cols):
+            continue
+        cy, cx = y, x
+        for _ in range(iterations):
+            sel = (yy - cy) ** 2 + (xx - cx) ** 2 <= r2
+            s = w[sel].sum()
+            cy, cx = (w[sel] * yy[sel]).sum() / s, (w[sel] * xx[sel]).sum() / s
+        d2.append((cy - y) ** 2 + (cx - x) ** 2)
+    return float(np.sqrt(np.mean(d2)))
+
+
 def main():
     export_dir, out_json = sys.argv[1:3]
     white = tifffile.imread(os.path.join(export_dir, "white.tiff")).astype(np.float64)
@@ -43,11 +78,10 @@ def main():
     LfpCalibrator(white.copy(), cfg, sta).main()
     mics = np.asarray(cfg.calibs[cfg.mic_list], dtype=np.float64)
     own_pat = cfg.calibs.get(cfg.pat_type)
-    own_ptc = [float(v) for v in np.ravel(cfg.calibs[cfg.ptc_mean])]
-    # distance from each of our centres to its nearest centre of PlenoptiCam's
-    d = np.sqrt(((our[:, None, :2] - mics[None, :, :2]) ** 2).sum(axis=-1)).min(axis=1)
+    own_px, own_row = lattice(mics)
+    our_px, our_row = lattice(our)
 
-    # 2. its hex resampler with our white.json
+    # 2. its hex resampler with our white.json (no calibration of its own)
     cfg = config()
     cfg.calibs = {k: ours[k] for k in ("pat_type", "ptc_mean", "mic_list")}
     al = LfpAligner(white.copy(), cfg=cfg, sta=sta, wht_img=white.copy())
@@ -57,10 +91,13 @@ def main():
     json.dump({
         "our_pat_type": ours["pat_type"], "our_ptc_mean": ours["ptc_mean"],
         "our_count": int(len(our)), "our_lenses": [rows, cols],
-        "own_pat_type": own_pat, "own_ptc_mean": own_ptc, "own_count": int(len(mics)),
-        "centre_dist_median_px": float(np.median(d)), "centre_dist_p90_px": float(np.percentile(d, 90)),
+        "our_pitch_px": our_px, "our_row_px": our_row,
+        "own_pat_type": own_pat, "own_count": int(len(mics)),
+        "own_lenses": [int(mics[:, 2].max()) + 1, int(mics[:, 3].max()) + 1],
+        "own_pitch_px": own_px, "own_row_px": own_row,
+        "our_centroid_rms_px": centroid_rms(white, our, our_px),
+        "own_centroid_rms_px": centroid_rms(white, mics, own_px),
         "aligned_shape": list(aligned.shape), "aligned_finite": bool(np.isfinite(aligned).all()),
-        "aligned_rows_per_lens": aligned.shape[0] / rows,
     }, open(out_json, "w"), indent=1)
 
 

@@ -50,15 +50,15 @@ pub fn decode_depth(decoder: &Decoder, depth: &PlanarImage) -> Result<LightField
     Ok(out)
 }
 
-/// Per sample, S(o) of Eq. 6 (px) for the depth o of `depth` (mm from H_scene); NaN where the
-/// depth is NaN or outside Eq. 6's domain (o ≤ 0, or at its pole).
+/// Per sample, S(o) of Eq. 6 (px) for the depth o of `depth` (mm from H_scene; +∞ gives S(∞));
+/// NaN where the depth is NaN or outside Eq. 6's domain (o ≤ 0, or at its pole).
 pub fn disparity_field(depth: &LightField, cam: &SpcParams) -> Result<LightField, LightFieldError> {
     cam.validate()
         .map_err(|e| LightFieldError::param("camera", e.to_string()))?;
     let mut out = depth.clone();
     for v in out.data_mut() {
         let o = f64::from(*v);
-        *v = if o.is_finite() {
+        *v = if o > 0.0 {
             shift_px(cam, o).map_or(f32::NAN, |s| s as f32)
         } else {
             f32::NAN

@@ -142,8 +142,12 @@ impl ExactShiftTable {
             })
         };
         let (u_lo, u_hi) = (1.0 / far, 1.0 / near);
-        // one depth only: one node, exact there
-        let n = if (u_hi - u_lo) <= 1e-12 * u_hi { 1 } else { nodes };
+        // one depth only (within 1 ppm, e.g. a plane decoded in f32): one node, exact there
+        let n = if (u_hi - u_lo) <= 1e-6 * u_hi {
+            1
+        } else {
+            nodes
+        };
         let u_of = |k: f64| u_lo + (u_hi - u_lo) * k / (n.max(2) - 1) as f64;
         let table_nodes = (0..n)
             .map(|k| at(if n == 1 { u_hi } else { u_of(k as f64) }))
@@ -183,7 +187,11 @@ impl ExactShiftTable {
     /// S_exact(o) interpolated (px); `o_mm` > 0 or +∞ (errors where Eq. 6 has none).
     pub fn shift_px(&self, o_mm: f64) -> Result<f64, LightFieldError> {
         let s = shift_px(&self.params, o_mm).map_err(truth_err)?;
-        let u = if o_mm == f64::INFINITY { 0.0 } else { 1.0 / o_mm };
+        let u = if o_mm == f64::INFINITY {
+            0.0
+        } else {
+            1.0 / o_mm
+        };
         Ok(self.shift_at_u(u, s))
     }
 }

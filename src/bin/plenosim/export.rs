@@ -4,8 +4,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use clap::{Args, ValueEnum};
-use plenosim::camera::Camera;
 use plenosim::camera::mla::Lattice;
+use plenosim::camera::Camera;
 use plenosim::lightfield::depth::companion_path;
 use plenosim::lightfield::exact_disparity::{DisparityModel, DEFAULT_NODES, DEFAULT_TRUTH_RAYS};
 use plenosim::lightfield::export::{hci, lftoolbox, plenopticam, plenpy};

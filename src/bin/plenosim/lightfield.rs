@@ -182,7 +182,9 @@ pub fn run(cmd: LightFieldCommand) -> anyhow::Result<()> {
                                 DEFAULT_TRUTH_RAYS,
                                 z_lf.n_k(),
                             )
-                            .with_context(|| format!("exact disparity of {}", cam_path.display()))?;
+                            .with_context(|| {
+                                format!("exact disparity of {}", cam_path.display())
+                            })?;
                             exact_disparity_field(&z_lf, &table)?.save(&p)?;
                             exact = Some(table);
                         }

@@ -72,9 +72,7 @@ pub struct HciCamera {
 /// The background's finite far depth Z_far (mm, see the module docs) for a light field of
 /// `n_i × n_j` views.
 pub fn background_depth_mm(p: &SpcParams, n_i: usize, n_j: usize) -> Result<f64, LightFieldError> {
-    let s = |o: f64| {
-        shift_px(p, o).map_err(|e| LightFieldError::param("camera", e.to_string()))
-    };
+    let s = |o: f64| shift_px(p, o).map_err(|e| LightFieldError::param("camera", e.to_string()));
     // Eq. 6: S(o) − S(∞) → c/o for large o
     let o_ref = 1e9;
     let c_eq6 = (s(o_ref)? - s(f64::INFINITY)?).abs() * o_ref;

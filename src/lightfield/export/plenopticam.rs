@@ -86,8 +86,8 @@ impl MicCentres {
             ])
         };
         let (nx, ny) = (mla.count_x, mla.count_y);
-        let pitch_px = match (px(0, 0), px(1.min(nx - 1), 0)) {
-            (Some(a), Some(b)) if nx > 1 => (b[0] - a[0]).hypot(b[1] - a[1]),
+        let pitch_px = match (nx > 1).then(|| (px(0, 0), px(1, 0))) {
+            Some((Some(a), Some(b))) => (b[0] - a[0]).hypot(b[1] - a[1]),
             _ => {
                 return Err(LightFieldError::param(
                     "mla",
@@ -97,14 +97,15 @@ impl MicCentres {
         };
         let half = 0.5 * pitch_px;
         let inside = |c: [f64; 2]| {
-            c[0] - half >= -0.5 && c[0] + half <= w - 0.5 && c[1] - half >= -0.5 && c[1] + half <= h - 0.5
+            c[0] - half >= -0.5
+                && c[0] + half <= w - 0.5
+                && c[1] - half >= -0.5
+                && c[1] + half <= h - 0.5
         };
         // per row, the range of lenses whose micro-image lies on the sensor
         let mut rows: Vec<(u32, u32, u32)> = Vec::new();
         for j in 0..ny {
-            let ok: Vec<u32> = (0..nx)
-                .filter(|&i| px(i, j).is_some_and(inside))
-                .collect();
+            let ok: Vec<u32> = (0..nx).filter(|&i| px(i, j).is_some_and(inside)).collect();
             if let (Some(&a), Some(&b)) = (ok.first(), ok.last()) {
                 rows.push((j, a, b));
             }
