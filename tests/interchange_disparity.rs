@@ -276,7 +276,10 @@ fn interpolated_exact_shift_matches_the_truth_between_nodes() {
     let table = ExactShiftTable::new(&camera, (400.0, 2000.0), 5, 100, views).unwrap();
     assert_eq!(table.nodes.len(), 5);
     for q in &table.nodes {
-        eprintln!("node {:?}: S_exact {:.5}, Eq. 6 {:.5}", q.o_mm, q.s_exact_px, q.s_model_px);
+        eprintln!(
+            "node {:?}: S_exact {:.5}, Eq. 6 {:.5}",
+            q.o_mm, q.s_exact_px, q.s_model_px
+        );
     }
     assert!(
         table.interpolation_error_px < 0.1,
