@@ -162,6 +162,12 @@ if "$BIN" slurm render --shards 2 --cpus 1 --camera "$W/flaky.toml" --white --sp
     exit 1
 fi
 grep -q "tasks failed twice: shard 1/2" "$W/flaky.out" || { cat "$W/flaky.out" >&2; exit 1; }
+# ... and it really ran twice: both attempts are in the task's log, and it left failed/1.
+for a in 1 2; do
+    grep -q "task 1 attempt $a failed" "$W/cluster/flaky.slurm/logs/render-1.log" \
+        || { cat "$W/cluster/flaky.slurm/logs/render-1.log" >&2; exit 1; }
+done
+[ -e "$W/cluster/flaky.slurm/failed/1" ] || { echo "no failed/1 marker" >&2; exit 1; }
 [ -z "$(squeue -h)" ] || { echo "jobs left in the queue: $(squeue -h)" >&2; exit 1; }
 
 # --- 2. reproduce --quick on the cluster = locally -----------------------------------------------

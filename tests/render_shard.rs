@@ -104,11 +104,74 @@ fn check_merge_equals_one_piece(dir: &Path, args: &[&str], n: u32) {
             );
         }
     }
+    // Through the library without the preview: the same EXR, no PNG; every block of the tile
+    // rows dealt whole (all but the last `rows mod n` of the 32 px tile rows, two ZIP16 blocks
+    // each) copied without decoding, the others re-encoded.
+    let lib = dir.join("lib.exr");
+    let m = plenosim::render::merge::merge_with(&shard_files, &lib, false).unwrap();
+    assert!(read(&lib) == read(&one), "library-merged EXR bytes differ");
+    assert!(!lib.with_extension("png").exists());
+    let h = sidecar(&one)["height_px"].as_u64().unwrap() as usize;
+    let files = 1 + sidecar(&one)["aovs"].as_array().map_or(0, |a| a.len());
+    let rows = h.div_ceil(32);
+    let whole = rows / n as usize * n as usize;
+    assert_eq!(
+        m.blocks_copied + m.blocks_recompressed,
+        files * h.div_ceil(16)
+    );
+    assert!(
+        m.blocks_copied >= files * 2 * whole && m.blocks_recompressed <= files * 2 * (rows - whole),
+        "{} copied, {} re-encoded, {rows} tile rows of which {whole} whole, {files} files",
+        m.blocks_copied,
+        m.blocks_recompressed
+    );
     // The sidecar: the one-piece metadata plus `merged_shards`, render time aside.
     let mut merged = sidecar(&sharded);
     assert_eq!(merged["merged_shards"], n);
     merged.as_object_mut().unwrap().remove("merged_shards");
     assert_eq!(merged, sidecar(&one));
+}
+
+/// The render's EXR writer (block by block, zero blocks shared) against `exr`'s own image writer
+/// (the reference): the same bytes, for an image with all-zero blocks, a partial last block and
+/// values of every kind.
+#[test]
+fn the_exr_writer_gives_the_bytes_of_exrs_image_writer() {
+    use exr::prelude::{Encoding, Layer, LayerAttributes, SpecificChannels, Vec2, WritableImage};
+    let (w, h) = (70usize, 53usize);
+    let mut img = plenosim::render::Image::new(w, h);
+    for (i, p) in img.pixels.iter_mut().enumerate() {
+        let (x, y) = (i % w, i / w);
+        // rows 16…31 (one ZIP16 block) and the first 5 rows stay zero
+        if !(16..32).contains(&y) && y >= 5 {
+            *p = [
+                x as f32 * 0.25,
+                (y as f32).sqrt(),
+                if x == 3 { f32::NAN } else { -1.5 },
+            ];
+        }
+    }
+    let ours = plenosim::render::output::encode_exr(&img).unwrap();
+    let channels = SpecificChannels::rgb(|pos: Vec2<usize>| {
+        let p = img.pixels[pos.y() * w + pos.x()];
+        (p[0], p[1], p[2])
+    });
+    let layer = Layer::new(
+        (w, h),
+        LayerAttributes::named("raw"),
+        Encoding::SMALL_LOSSLESS,
+        channels,
+    );
+    let mut reference = std::io::Cursor::new(Vec::new());
+    exr::image::Image::from_layer(layer)
+        .write()
+        .non_parallel()
+        .to_buffered(&mut reference)
+        .unwrap();
+    assert!(
+        ours == reference.into_inner(),
+        "EXR bytes differ from exr's image writer"
+    );
 }
 
 #[test]

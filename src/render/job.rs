@@ -415,7 +415,11 @@ impl<'a> Job<'a> {
         let px: usize = all
             .iter()
             .enumerate()
-            .filter(|(i, _)| self.render.shard.is_none_or(|s| s.owns(*i, per_row)))
+            .filter(|(i, _)| {
+                self.render
+                    .shard
+                    .is_none_or(|s| s.owns(*i, per_row, all.len()))
+            })
             .map(|(_, t)| t.w * t.h)
             .sum();
         px as u64 * u64::from(self.render.spp)

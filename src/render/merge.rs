@@ -4,12 +4,15 @@
 //! a shard missing or given twice, shards of different shard counts, tile sizes or assignments,
 //! and shards of different inputs (the SHA-256 inputs hash every job and checkpoint carries, which
 //! covers camera, lens, scene and housing files, white, dispersion, precision, spp and seed). Then
-//! it reads every shard's EXR with all its layers and channels (the RGB `raw` layer and any other
-//! layer, e.g. AOVs, whatever their sample type), copies each tile from the shard that owns it,
-//! and writes the EXR with the same encoding: the bytes equal the one-piece render's. The PNG
-//! preview is made from the RGB layer by the same code as a render's, so it is identical too.
-//! The AOV files of the shards (`OUT.shard-K-of-N.<aov>.exr`, named in the sidecars' `aovs`) are
-//! joined the same way into `OUT.<aov>.exr`, written before the radiance EXR.
+//! it joins the shards' EXRs block by block ([`super::exr_blocks`]): every layer and channel (the
+//! RGB `raw` layer and any other, e.g. AOVs, whatever the sample type); a block that one shard
+//! owns whole is copied as its compressed bytes, a block shared by several shards is decoded from
+//! each, joined and encoded again, by the same routine as a render's writer. So the bytes equal
+//! the one-piece render's, and with the shard assignment of [`super::shard`] almost nothing is
+//! decoded or encoded. The PNG preview is made from the joined RGB layer by the same code as a
+//! render's, so it is identical too ([`merge_with`] can leave it out: it is most of the merge's
+//! time). The AOV files of the shards (`OUT.shard-K-of-N.<aov>.exr`, named in the sidecars' `aovs`)
+//! are joined the same way into `OUT.<aov>.exr`, written before the radiance EXR.
 //!
 //! **Sidecar.** The merged `OUT.exr.json` is the shards' common metadata (identical in every
 //! shard but for `render_seconds` and `shard`) without `shard`, with `render_seconds` the sum over
@@ -19,11 +22,10 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use exr::prelude::{FlatSamples, WritableImage};
-
+use super::exr_blocks::{self, Joined};
 use super::output::{encode_png_preview, sidecar_path, write_atomic, write_atomic_with};
 use super::shard::{tiles_per_row, Shard, ASSIGNMENT};
-use super::{tiles, Image, RenderError};
+use super::{tiles, RenderError, Tile};
 
 /// What [`merge`] wrote.
 #[derive(Debug, Clone)]
@@ -42,6 +44,14 @@ pub struct MergeOutcome {
     pub render_seconds: f64,
     /// Wall time of the merge (s): reading, joining and writing.
     pub merge_seconds: f64,
+    /// Of which: reading the shards and joining their blocks (s).
+    pub join_seconds: f64,
+    /// Of which: the PNG preview, decoding the RGB layer and encoding (s; 0 without it).
+    pub png_seconds: f64,
+    /// EXR blocks copied as compressed bytes (all files).
+    pub blocks_copied: usize,
+    /// EXR blocks shared by several shards: decoded, joined and encoded again (all files).
+    pub blocks_recompressed: usize,
 }
 
 /// One shard's sidecar, checked.
@@ -203,76 +213,20 @@ fn check_set(mut metas: Vec<ShardMeta>, output: &Path) -> Result<Vec<ShardMeta>,
     Ok(metas)
 }
 
-type FlatImage = exr::image::FlatImage;
-
-/// One layer's layout: name, size (px), channels (name, sample type).
-type LayerLayout = (String, (usize, usize), Vec<(String, &'static str)>);
-
-/// The layout of an EXR's layers.
-fn layout(img: &FlatImage) -> Vec<LayerLayout> {
-    img.layer_data
-        .iter()
-        .map(|l| {
-            let name = l
-                .attributes
-                .layer_name
-                .as_ref()
-                .map(|t| t.to_string())
-                .unwrap_or_default();
-            let channels = l
-                .channel_data
-                .list
-                .iter()
-                .map(|c| {
-                    let kind = match c.sample_data {
-                        FlatSamples::F16(_) => "f16",
-                        FlatSamples::F32(_) => "f32",
-                        FlatSamples::U32(_) => "u32",
-                    };
-                    (c.name.to_string(), kind)
-                })
-                .collect();
-            (name, (l.size.x(), l.size.y()), channels)
-        })
-        .collect()
-}
-
-/// Copies the pixels of tile rectangle (col0, row0, w, h) of a `width`-wide row-major plane.
-fn copy_rect<T: Copy>(dst: &mut [T], src: &[T], width: usize, t: &super::Tile) {
-    for r in t.row0..t.row0 + t.h {
-        let a = r * width + t.col0;
-        dst[a..a + t.w].copy_from_slice(&src[a..a + t.w]);
-    }
-}
-
-/// The RGB image of the first layer with f32 R, G and B channels (for the PNG preview).
-fn rgb_image(img: &FlatImage) -> Option<Image> {
-    img.layer_data.iter().find_map(|l| {
-        let ch = |n: &str| {
-            l.channel_data
-                .list
-                .iter()
-                .find(|c| c.name.eq(n))
-                .and_then(|c| match &c.sample_data {
-                    FlatSamples::F32(v) => Some(v),
-                    _ => None,
-                })
-        };
-        let (r, g, b) = (ch("R")?, ch("G")?, ch("B")?);
-        let (w, h) = (l.size.x(), l.size.y());
-        let pixels = (0..w * h).map(|i| [r[i], g[i], b[i]]).collect();
-        Some(Image {
-            width: w,
-            height: h,
-            pixels,
-        })
-    })
-}
-
 /// Merges the shard EXRs `shard_files` (all N shards of one render, any order) into `output`
 /// with its PNG preview and sidecar (see the module docs). Nothing is written unless the set is
 /// complete and consistent.
 pub fn merge(shard_files: &[PathBuf], output: &Path) -> Result<MergeOutcome, RenderError> {
+    merge_with(shard_files, output, true)
+}
+
+/// [`merge`], with the PNG preview only if `png` (without it the merge writes the EXR, its AOV
+/// files and the sidecar; the preview is most of the merge's time at 16 M px).
+pub fn merge_with(
+    shard_files: &[PathBuf],
+    output: &Path,
+    png: bool,
+) -> Result<MergeOutcome, RenderError> {
     let started = Instant::now();
     if shard_files.is_empty() {
         return Err(refuse("no shard files given".into()));
@@ -332,36 +286,43 @@ pub fn merge(shard_files: &[PathBuf], output: &Path) -> Result<MergeOutcome, Ren
         n,
     };
     let files: Vec<PathBuf> = metas.iter().map(|m| m.file.clone()).collect();
-    let (merged, layers) = join(&files, &grid)?;
+    let merged = join(&files, &grid)?;
     let mut aov_images = Vec::with_capacity(aov_names.len());
     for name in &aov_names {
         let files: Vec<PathBuf> = files.iter().map(|f| aov_path(f, name)).collect();
-        aov_images.push((aov_path(output, name), join(&files, &grid)?.0));
+        aov_images.push((aov_path(output, name), join(&files, &grid)?));
     }
+    let join_seconds = started.elapsed().as_secs_f64();
+    let layers = merged.layers();
+    let (blocks_copied, blocks_recompressed) = std::iter::once(&merged)
+        .chain(aov_images.iter().map(|(_, j)| j))
+        .fold((0, 0), |(c, r), j| (c + j.copied, r + j.recompressed));
     let render_seconds: f64 = metas.iter().map(|m| m.render_seconds).sum();
     let mut meta = metas[0].common.clone();
     meta["render_seconds"] = serde_json::json!(render_seconds);
     meta["merged_shards"] = serde_json::json!(n);
     let json = serde_json::to_vec_pretty(&meta).expect("metadata serialises");
-    // The same order as a render's outputs: preview, sidecar, then the EXR (its presence means the
-    // set is complete).
-    // AOV files first: the radiance EXR, renamed into place last, marks the set whole.
-    for (path, img) in &aov_images {
-        write_atomic_with(path, |f| {
-            img.write()
-                .to_buffered(f)
-                .map_err(crate::fsutil::exr_io_error)
-        })?;
+    // The same order as a render's outputs: AOV files, preview, sidecar, then the EXR (renamed
+    // into place last, its presence means the set is complete).
+    for (path, img) in aov_images {
+        write_atomic_with(&path, |f| img.write(f).map_err(crate::fsutil::exr_io_error))?;
     }
-    if let Some(rgb) = rgb_image(&merged) {
-        write_atomic(&png_path, &encode_png_preview(&rgb)?)?;
+    let png_started = Instant::now();
+    if png {
+        if let Some(rgb) = merged.rgb_image()? {
+            write_atomic(&png_path, &encode_png_preview(&rgb)?)?;
+        }
     }
+    let png_seconds = if png {
+        png_started.elapsed().as_secs_f64()
+    } else {
+        // A preview left by an earlier merge would not show this EXR.
+        let _ = std::fs::remove_file(&png_path);
+        0.0
+    };
     write_atomic(&side, &json)?;
     write_atomic_with(output, |f| {
-        merged
-            .write()
-            .to_buffered(f)
-            .map_err(crate::fsutil::exr_io_error)
+        merged.write(f).map_err(crate::fsutil::exr_io_error)
     })?;
     Ok(MergeOutcome {
         output: output.to_path_buf(),
@@ -371,6 +332,10 @@ pub fn merge(shard_files: &[PathBuf], output: &Path) -> Result<MergeOutcome, Ren
         layers,
         render_seconds,
         merge_seconds: started.elapsed().as_secs_f64(),
+        join_seconds,
+        png_seconds,
+        blocks_copied,
+        blocks_recompressed,
     })
 }
 
@@ -383,68 +348,40 @@ struct Grid {
     n: u32,
 }
 
-/// Joins `files` (shard 1 … N of one image, in order) tile by tile from their owners; returns the
-/// image and its layer count. One shard in memory at a time besides the result (each is a full
-/// frame).
-fn join(files: &[PathBuf], grid: &Grid) -> Result<(FlatImage, usize), RenderError> {
-    let (width, height) = (grid.width, grid.height);
-    let read = |file: &Path| {
-        exr::prelude::read_all_flat_layers_from_file(file).map_err(|e| RenderError::Decode {
-            path: file.to_path_buf(),
-            reason: e.to_string(),
-        })
-    };
-    let mut merged = read(&files[0])?;
-    let want = layout(&merged);
-    let check = |file: &Path, img: &FlatImage| -> Result<(), RenderError> {
-        let got = layout(img);
-        if got != want {
-            return Err(refuse(format!(
-                "{} has layers {got:?} but {} has {want:?}",
-                file.display(),
-                files[0].display()
-            )));
-        }
-        if let Some((name, size, _)) = got.iter().find(|(_, s, _)| *s != (width, height)) {
-            return Err(refuse(format!(
-                "{}: layer {name:?} is {} × {} px, the sidecar says {width} × {height}",
-                file.display(),
-                size.0,
-                size.1
-            )));
-        }
-        Ok(())
-    };
-    check(&files[0], &merged)?;
-    // Start from shard 1 and copy every other shard's tiles in, layer by layer, channel by channel.
-    let all = tiles(width, height, grid.tile_px);
+/// Joins `files` (shard 1 … N of one image, in order) block by block (see
+/// [`super::exr_blocks::join`]): each block's parts are its intersections with the render's
+/// tiles, owned by the tiles' shards.
+fn join(files: &[PathBuf], grid: &Grid) -> Result<Joined, RenderError> {
+    let all = tiles(grid.width, grid.height, grid.tile_px);
     let per_row = tiles_per_row(&all);
-    for (k, file) in (2..=grid.n).zip(&files[1..]) {
-        let img = read(file)?;
-        check(file, &img)?;
-        let owned: Vec<&super::Tile> = all
-            .iter()
-            .enumerate()
-            .filter(|(i, _)| Shard::owner(grid.n, *i, per_row) == k)
-            .map(|(_, t)| t)
-            .collect();
-        for (dst_layer, src_layer) in merged.layer_data.iter_mut().zip(&img.layer_data) {
-            for (dst, src) in dst_layer
-                .channel_data
-                .list
-                .iter_mut()
-                .zip(&src_layer.channel_data.list)
-            {
-                for t in &owned {
-                    match (&mut dst.sample_data, &src.sample_data) {
-                        (FlatSamples::F16(d), FlatSamples::F16(s)) => copy_rect(d, s, width, t),
-                        (FlatSamples::F32(d), FlatSamples::F32(s)) => copy_rect(d, s, width, t),
-                        (FlatSamples::U32(d), FlatSamples::U32(s)) => copy_rect(d, s, width, t),
-                        _ => unreachable!("layouts checked equal"),
-                    }
+    let n_tiles = all.len();
+    let tp = grid.tile_px;
+    let parts = |b: &Tile| -> Vec<(Tile, u32)> {
+        let mut out = Vec::new();
+        if b.w == 0 || b.h == 0 {
+            return out;
+        }
+        for tr in b.row0 / tp..=(b.row0 + b.h - 1) / tp {
+            for tc in b.col0 / tp..=(b.col0 + b.w - 1) / tp {
+                let i = tr * per_row + tc;
+                let Some(t) = all.get(i) else { continue };
+                let (c0, r0) = (t.col0.max(b.col0), t.row0.max(b.row0));
+                let (c1, r1) = (
+                    (t.col0 + t.w).min(b.col0 + b.w),
+                    (t.row0 + t.h).min(b.row0 + b.h),
+                );
+                if c1 > c0 && r1 > r0 {
+                    let part = Tile {
+                        col0: c0,
+                        row0: r0,
+                        w: c1 - c0,
+                        h: r1 - r0,
+                    };
+                    out.push((part, Shard::owner(grid.n, i, per_row, n_tiles)));
                 }
             }
         }
-    }
-    Ok((merged, want.len()))
+        out
+    };
+    exr_blocks::join(files, grid.width, grid.height, &parts)
 }

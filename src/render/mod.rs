@@ -29,6 +29,7 @@ pub mod aov;
 pub mod checkpoint;
 pub mod diffraction;
 mod error;
+mod exr_blocks;
 mod job;
 mod main_lens;
 pub mod merge;

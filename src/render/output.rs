@@ -70,27 +70,14 @@ pub fn encode_exr(image: &Image) -> Result<Vec<u8>, RenderError> {
     Ok(out.into_inner())
 }
 
-/// Encodes an image as a ZIP-compressed f32 RGB EXR into `out` (which the encoder seeks back in).
+/// Encodes an image as a ZIP-compressed f32 RGB EXR into `out` (which the encoder seeks back in):
+/// layer `raw`, the bytes of `exr`'s image writer, written block by block (see
+/// [`super::exr_blocks`]).
 fn encode_exr_to(
     image: &Image,
     out: impl std::io::Write + std::io::Seek,
 ) -> Result<(), exr::error::Error> {
-    use exr::prelude::{Encoding, Layer, LayerAttributes, SpecificChannels, Vec2, WritableImage};
-    let (w, h) = (image.width, image.height);
-    let channels = SpecificChannels::rgb(|pos: Vec2<usize>| {
-        let p = image.pixels[pos.y() * w + pos.x()];
-        (p[0], p[1], p[2])
-    });
-    let layer = Layer::new(
-        (w, h),
-        LayerAttributes::named("raw"),
-        Encoding::SMALL_LOSSLESS,
-        channels,
-    );
-    exr::image::Image::from_layer(layer)
-        .write()
-        .non_parallel()
-        .to_buffered(out)
+    super::exr_blocks::write_rgb_exr(image, out)
 }
 
 /// Reads an RGB(A) EXR into an [`Image`] (alpha ignored).
@@ -122,8 +109,8 @@ pub fn encode_png_preview(image: &Image) -> Result<Vec<u8>, RenderError> {
         1.0
     }
     .max(1e-20);
-    let to_srgb = |v: f32| {
-        let x = (v / white).clamp(0.0, 1.0);
+    // x = v / white in [0, 1] → 8-bit sRGB code.
+    let srgb = |x: f32| {
         let s = if x <= 0.003_130_8 {
             12.92 * x
         } else {
@@ -131,17 +118,55 @@ pub fn encode_png_preview(image: &Image) -> Result<Vec<u8>, RenderError> {
         };
         (s * 255.0 + 0.5) as u8
     };
+    // `srgb` is monotone in x, so it is a step function: `first[k]` is the smallest x > 0 (as f32
+    // bits, which order positive floats) that maps to k or more, found by bisection on `srgb`
+    // itself. A value then costs a few comparisons instead of a `powf`, for the same code (48 M
+    // `powf` took about a second at 16 M px).
+    let mut first = [0u32; 256];
+    for (k, f) in first.iter_mut().enumerate().skip(1) {
+        let (mut lo, mut hi) = (1u32, 1.0f32.to_bits());
+        while lo < hi {
+            let mid = lo + (hi - lo) / 2;
+            if usize::from(srgb(f32::from_bits(mid))) >= k {
+                hi = mid;
+            } else {
+                lo = mid + 1;
+            }
+        }
+        *f = lo;
+    }
+    let to_srgb = |v: f32| -> u8 {
+        let x = (v / white).clamp(0.0, 1.0);
+        if x > 0.0 {
+            first[1..].partition_point(|&t| t <= x.to_bits()) as u8
+        } else {
+            srgb(x) // 0, −0 and NaN
+        }
+    };
     let mut buf = image::RgbImage::new(image.width as u32, image.height as u32);
     for (dst, src) in buf.pixels_mut().zip(&image.pixels) {
         *dst = image::Rgb([to_srgb(src[0]), to_srgb(src[1]), to_srgb(src[2])]);
     }
-    let mut out = std::io::Cursor::new(Vec::new());
-    buf.write_to(&mut out, image::ImageFormat::Png)
-        .map_err(|e| RenderError::Encode {
-            what: "PNG".into(),
-            reason: e.to_string(),
-        })?;
-    Ok(out.into_inner())
+    // fdeflate (`Fast`) with adaptive filters, named here rather than left to the `image` crate's
+    // default (which is the same today: the bytes did not change).
+    let mut out = Vec::new();
+    use image::ImageEncoder;
+    image::codecs::png::PngEncoder::new_with_quality(
+        &mut out,
+        image::codecs::png::CompressionType::Fast,
+        image::codecs::png::FilterType::Adaptive,
+    )
+    .write_image(
+        buf.as_raw(),
+        buf.width(),
+        buf.height(),
+        image::ExtendedColorType::Rgb8,
+    )
+    .map_err(|e| RenderError::Encode {
+        what: "PNG".into(),
+        reason: e.to_string(),
+    })?;
+    Ok(out)
 }
 
 /// Writes `raw.exr`, its PNG preview (`raw.png`) and metadata sidecar (`raw.exr.json`), each atomically.

@@ -93,7 +93,7 @@ pub fn render_with_aovs(
     let per_px = u64::from(settings.spp);
     // A shard renders only its tiles (see `shard`); the rest of the image stays black.
     let per_row = tiles_per_row(&all);
-    let mine = |i: usize| settings.shard.is_none_or(|s| s.owns(i, per_row));
+    let mine = |i: usize| settings.shard.is_none_or(|s| s.owns(i, per_row, all.len()));
     let samples_total: u64 = (0..all.len())
         .filter(|&i| mine(i))
         .map(|i| (all[i].w * all[i].h) as u64 * per_px)

@@ -6,13 +6,19 @@
 //! [`super::tile`]). So any subset of tiles can be rendered anywhere and the pieces copied
 //! together.
 //!
-//! **Assignment** (fixed; part of the file format, named [`ASSIGNMENT`]): the tiles of the sensor
-//! in row-major order, `i = r · tiles_per_row + c` for tile row `r` and column `c`, are dealt out
-//! round robin, tile i to shard `(i mod N) + 1`; when N divides the tiles per row (every row
-//! would then start at shard 1, and each shard would get whole columns) each row is shifted by
-//! one more, `((i + r) mod N) + 1`. Either way the shards' tile counts differ by at most one and
-//! every shard has tiles spread over the whole sensor, the bright centre and the vignetted corners
-//! alike (tested on the paper sensor's 37 × 37 tiles).
+//! **Assignment** (fixed; part of the file format, named [`ASSIGNMENT`]): the sensor's tiles in
+//! row-major order, `i = r · tiles_per_row + c` for tile row `r` of `R` and column `c`. With
+//! `q = ⌊R / N⌋`, the first `q · N` tile rows are dealt out whole, round robin: row `r` to shard
+//! `(r mod N) + 1`. The last `R mod N` rows are dealt tile by tile, numbered `j` from the first of
+//! them: tile j to shard `(j mod N) + 1`, and when N divides the tiles per row (each row would then
+//! start at shard 1, and shards would get whole columns) each of these rows is shifted by one
+//! more, `((j + row) mod N) + 1`. So the shards' tile counts differ by at most one, every shard has
+//! rows spread over the whole sensor (the bright centre and the vignetted top and bottom alike,
+//! and each row its vignetted left and right ends), and (32 px tiles being two 16-line ZIP blocks
+//! of the EXR) all but the last `R mod N` tile rows of the merged file are copied from their shard
+//! as compressed bytes (see [`super::exr_blocks`]). The first assignment (`round-robin-1`, tile by
+//! tile everywhere) balanced as well but made every block of the EXR shared by several shards, so
+//! the merge had to decode and re-encode the whole image.
 //!
 //! Shard K of N of the output `OUT.exr` is written to `OUT.shard-K-of-N.exr` (full frame, the
 //! tiles of other shards black) with a sidecar `OUT.shard-K-of-N.exr.json` that carries the
@@ -26,7 +32,7 @@ use std::str::FromStr;
 use super::Tile;
 
 /// Name of the tile assignment (stored in each shard's sidecar; [`super::merge`] refuses others).
-pub const ASSIGNMENT: &str = "round-robin-1";
+pub const ASSIGNMENT: &str = "rows-then-tiles-1";
 
 /// Shard `index` of `count` (1 ≤ index ≤ count).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -63,26 +69,31 @@ impl Shard {
         Ok(Shard { index, count })
     }
 
-    /// The shard a tile belongs to (see the module docs), `1..=count`.
-    pub fn owner(count: u32, tile_index: usize, tiles_per_row: usize) -> u32 {
+    /// The shard a tile belongs to (see the module docs), `1..=count`, for a tiling of `n_tiles`
+    /// tiles, `tiles_per_row` per row.
+    pub fn owner(count: u32, tile_index: usize, tiles_per_row: usize, n_tiles: usize) -> u32 {
         let (n, per_row) = (count.max(1) as usize, tiles_per_row.max(1));
-        let shift = if per_row % n == 0 {
-            tile_index / per_row
-        } else {
-            0
-        };
-        ((tile_index + shift) % n) as u32 + 1
+        let rows = n_tiles.div_ceil(per_row);
+        let whole = rows / n * n;
+        let r = tile_index / per_row;
+        if r < whole {
+            return (r % n) as u32 + 1;
+        }
+        let j = tile_index - whole * per_row;
+        let shift = if per_row % n == 0 { r - whole } else { 0 };
+        ((j + shift) % n) as u32 + 1
     }
 
-    /// Whether tile `tile_index` of a sensor `tiles_per_row` tiles wide is this shard's.
-    pub fn owns(&self, tile_index: usize, tiles_per_row: usize) -> bool {
-        Self::owner(self.count, tile_index, tiles_per_row) == self.index
+    /// Whether tile `tile_index` of a tiling of `n_tiles` tiles, `tiles_per_row` per row, is this
+    /// shard's.
+    pub fn owns(&self, tile_index: usize, tiles_per_row: usize, n_tiles: usize) -> bool {
+        Self::owner(self.count, tile_index, tiles_per_row, n_tiles) == self.index
     }
 
-    /// Indices (row-major) of this shard's tiles among `tiles`, `tiles_per_row` per row.
+    /// Indices (row-major) of this shard's tiles among `n_tiles`, `tiles_per_row` per row.
     pub fn tile_indices(&self, n_tiles: usize, tiles_per_row: usize) -> Vec<usize> {
         (0..n_tiles)
-            .filter(|&i| self.owns(i, tiles_per_row))
+            .filter(|&i| self.owns(i, tiles_per_row, n_tiles))
             .collect()
     }
 
@@ -143,14 +154,15 @@ mod tests {
 
     #[test]
     fn every_tile_has_exactly_one_shard_and_shards_are_balanced() {
-        // 37 × 37 tiles (the paper sensor at 32 px tiles) and 32 × 32, 2 to 16 shards: sizes
-        // differ by at most one.
-        for per_row in [37usize, 32] {
-            for n in 2..=16u32 {
+        // 37 × 37 tiles (the paper sensor at 32 px tiles), 32 × 32 and 125 × 125 (4000 px), 2 to
+        // 16 shards and more shards than rows: sizes differ by at most one.
+        for per_row in [37usize, 32, 125] {
+            let n_tiles = per_row * per_row;
+            for n in (2..=16u32).chain([40, 200]) {
                 let mut sizes = vec![0usize; n as usize];
-                for i in 0..per_row * per_row {
+                for i in 0..n_tiles {
                     let owners: Vec<u32> = (1..=n)
-                        .filter(|&k| Shard { index: k, count: n }.owns(i, per_row))
+                        .filter(|&k| Shard { index: k, count: n }.owns(i, per_row, n_tiles))
                         .collect();
                     assert_eq!(owners.len(), 1);
                     sizes[owners[0] as usize - 1] += 1;
@@ -159,11 +171,29 @@ mod tests {
                 assert!(hi - lo <= 1, "{per_row} per row, {n} shards: {sizes:?}");
             }
         }
-        // With as many shards as tiles per row, no shard gets a whole tile column.
+        // 37 rows in 8 shards: rows 0…31 whole (row r to shard r mod 8 + 1), rows 32…36 shared.
+        let whole_rows = |n: u32| {
+            (0..37)
+                .filter(|r| {
+                    let o = Shard::owner(n, r * 37, 37, 37 * 37);
+                    (0..37).all(|c| Shard::owner(n, r * 37 + c, 37, 37 * 37) == o)
+                })
+                .count()
+        };
+        assert_eq!(whole_rows(8), 32);
+        assert_eq!(Shard::owner(8, 9 * 37 + 5, 37, 37 * 37), 2);
+        // With as many shards as tiles per row in the shared rows, no shard gets a whole column
+        // there: 5 rows of 4 tiles in 4 shards (row 4 is shared).
         let s = Shard { index: 1, count: 4 };
-        let cols: std::collections::BTreeSet<usize> =
-            s.tile_indices(16, 4).iter().map(|i| i % 4).collect();
-        assert_eq!(cols.len(), 4);
+        let cols: std::collections::BTreeSet<usize> = s
+            .tile_indices(20, 4)
+            .iter()
+            .filter(|i| *i / 4 == 4)
+            .map(|i| i % 4)
+            .collect();
+        assert_eq!(cols.len(), 1);
+        let shared: Vec<u32> = (16..20).map(|i| Shard::owner(4, i, 4, 20)).collect();
+        assert_eq!(shared, [1, 2, 3, 4]);
     }
 
     #[test]

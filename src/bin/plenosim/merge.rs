@@ -14,6 +14,10 @@ pub struct MergeArgs {
     /// The merged EXR (its PNG preview and .json sidecar are written beside it).
     #[arg(short, long)]
     pub output: PathBuf,
+    /// No PNG preview (most of the merge's time for large sensors; an older preview beside the
+    /// output is removed).
+    #[arg(long)]
+    pub no_png: bool,
     /// No summary line.
     #[arg(long)]
     pub quiet: bool,
@@ -21,17 +25,21 @@ pub struct MergeArgs {
 
 /// Merges and prints one summary line.
 pub fn run(args: MergeArgs) -> anyhow::Result<()> {
-    let m = plenosim::render::merge::merge(&args.shards, &args.output)?;
+    let m = plenosim::render::merge::merge_with(&args.shards, &args.output, !args.no_png)?;
     if !args.quiet {
         eprintln!(
-            "merged {} shards into {} ({} × {} px, {} layer(s), shards' render time {:.1} s, merge {:.2} s)",
+            "merged {} shards into {} ({} × {} px, {} layer(s), shards' render time {:.1} s, merge {:.2} s: join {:.2} s, PNG {:.2} s; EXR blocks {} copied, {} re-encoded)",
             m.shards,
             m.output.display(),
             m.width,
             m.height,
             m.layers,
             m.render_seconds,
-            m.merge_seconds
+            m.merge_seconds,
+            m.join_seconds,
+            m.png_seconds,
+            m.blocks_copied,
+            m.blocks_recompressed
         );
     }
     Ok(())
