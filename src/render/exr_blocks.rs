@@ -90,17 +90,21 @@ fn write_blocks(
             None => {
                 let header = &headers[index.layer];
                 let key = (index.layer, index.pixel_size.x(), index.pixel_size.y());
-                if !zero.contains_key(&key) {
-                    let data = vec![0u8; header.channels.bytes_per_pixel * index.pixel_size.area()];
-                    let c = UncompressedBlock { index, data }.compress_to_chunk(&headers)?;
-                    match c.compressed_block {
-                        CompressedBlock::ScanLine(s) => {
-                            zero.insert(key, s.compressed_pixels_le);
+                let bytes = match zero.entry(key) {
+                    std::collections::hash_map::Entry::Occupied(e) => e.get().clone(),
+                    std::collections::hash_map::Entry::Vacant(e) => {
+                        let data =
+                            vec![0u8; header.channels.bytes_per_pixel * index.pixel_size.area()];
+                        let c = UncompressedBlock { index, data }.compress_to_chunk(&headers)?;
+                        match c.compressed_block {
+                            CompressedBlock::ScanLine(s) => {
+                                e.insert(s.compressed_pixels_le).clone()
+                            }
+                            _ => unreachable!("zero blocks are reused for scan lines only"),
                         }
-                        _ => unreachable!("zero blocks are reused for scan lines only"),
                     }
-                }
-                scan_line_chunk(header, &index, zero[&key].clone())
+                };
+                scan_line_chunk(header, &index, bytes)
             }
         };
         chunks.push((i, chunk));
@@ -409,7 +413,7 @@ pub(super) fn join(
         out.push((slot.index_in_header, chunk));
     }
     Ok(Joined {
-        meta: meta.clone(),
+        meta,
         copied: out.len() - n_recompressed,
         recompressed: n_recompressed,
         chunks: out,
