@@ -274,7 +274,8 @@ fn interpolated_exact_shift_matches_the_truth_between_nodes() {
     let camera = Camera::load(&cam).unwrap();
     let views = 9;
     let table = ExactShiftTable::new(&camera, (400.0, 2000.0), 5, 100, views).unwrap();
-    assert_eq!(table.nodes.len(), 5);
+    // 5 starting nodes, refined where a midpoint misses by more than REFINE_TOL_PX
+    assert!(table.nodes.len() >= 5, "{}", table.nodes.len());
     for q in &table.nodes {
         eprintln!(
             "node {:?}: S_exact {:.5}, Eq. 6 {:.5}",
@@ -286,7 +287,7 @@ fn interpolated_exact_shift_matches_the_truth_between_nodes() {
         "{}",
         table.interpolation_error_px
     );
-    // 700 mm and 1300 mm are no nodes (nodes equally spaced in 1/o from 1/2000 to 1/400)
+    // 700 mm and 1300 mm are no starting nodes (equally spaced in 1/o from 1/2000 to 1/400)
     for o in [700.0, 1300.0] {
         let t = truth_at(&camera, Some(o), views);
         let got = table.shift_px(o).unwrap();
@@ -296,6 +297,8 @@ fn interpolated_exact_shift_matches_the_truth_between_nodes() {
             t.s_exact_px, t.s_model_px, table.interpolation_error_px
         );
         assert!(err <= 2.0 * table.interpolation_error_px + 2e-4, "{err}");
+        // finer than the HCI benchmark's finest BadPix threshold (0.01 px)
+        assert!(err < 0.01, "{err}");
     }
 }
 

@@ -16,9 +16,12 @@
 //!   the nodes (constant beyond the end nodes). Eq. 6 carries the 1/o shape exactly; the optics
 //!   term Δ is nearly linear in u (on the demo camera its slope in u changes by < 2 % from 500 mm
 //!   to 2 m), so a few nodes suffice.
-//! - **Interpolation error**: the table traces the truth also at every interval's midpoint in u
-//!   and reports the largest |S_exact − interpolated| there as `interpolation_error_px` (the
-//!   error of linear interpolation is largest near the midpoints).
+//! - **Refinement and interpolation error**: the table traces the truth also at every interval's
+//!   midpoint in u (the error of linear interpolation is largest near the midpoints); an interval
+//!   whose midpoint misses by more than [`REFINE_TOL_PX`] is split at it, until every midpoint is
+//!   within it or the table has [`MAX_NODES`] nodes. The largest remaining miss is reported as
+//!   `interpolation_error_px` (the truth's own sampling noise, about 0.001–0.003 px, is part of
+//!   it, so it does not fall far below that).
 //!
 //! The truth is on axis: the field dependence of S_exact (see `plenosim camera truth`'s field map)
 //! is not in the table, so off-axis samples carry the on-axis optics term.
@@ -31,8 +34,14 @@ use crate::camera::truth::{exact_shift_px, spc_params, TruthOptions};
 use crate::camera::Camera;
 use crate::model::{refocus::shift_px, SpcParams};
 
-/// Default number of nodes of an [`ExactShiftTable`].
+/// Default number of starting nodes of an [`ExactShiftTable`].
 pub const DEFAULT_NODES: usize = 5;
+
+/// An interval whose midpoint misses the interpolation by more than this gets split (px).
+pub const REFINE_TOL_PX: f64 = 0.002;
+
+/// Most nodes a table grows to by refinement.
+pub const MAX_NODES: usize = 33;
 
 /// Default pupil grid of the truth traced at each node (as `plenosim camera truth`).
 pub const DEFAULT_TRUTH_RAYS: u32 = 100;
@@ -149,20 +158,38 @@ impl ExactShiftTable {
             nodes
         };
         let u_of = |k: f64| u_lo + (u_hi - u_lo) * k / (n.max(2) - 1) as f64;
-        let table_nodes = (0..n)
-            .map(|k| at(if n == 1 { u_hi } else { u_of(k as f64) }))
-            .collect::<Result<Vec<_>, _>>()?;
         let mut table = Self {
             params,
-            nodes: table_nodes,
+            nodes: (0..n)
+                .map(|k| at(if n == 1 { u_hi } else { u_of(k as f64) }))
+                .collect::<Result<Vec<_>, _>>()?,
             interpolation_error_px: 0.0,
             rays_across,
             views,
         };
-        for k in 0..n.saturating_sub(1) {
-            let mid = at(u_of(k as f64 + 0.5))?;
+        if n == 1 {
+            return Ok(table);
+        }
+        // Adaptive refinement: trace every interval's midpoint; an interval whose midpoint misses
+        // the interpolation by more than REFINE_TOL_PX gets the midpoint as a new node, and its
+        // two halves are checked again, until every midpoint is within the tolerance or the table
+        // has MAX_NODES nodes. The reported error is the largest miss of the final intervals.
+        let mut pending: Vec<(f64, f64)> = table
+            .nodes
+            .windows(2)
+            .map(|w| (w[0].u_per_mm, w[1].u_per_mm))
+            .collect();
+        while let Some((a, b)) = pending.pop() {
+            let mid = at(0.5 * (a + b))?;
             let err = (mid.s_exact_px - table.shift_at_u(mid.u_per_mm, mid.s_model_px)).abs();
-            table.interpolation_error_px = table.interpolation_error_px.max(err);
+            if err > REFINE_TOL_PX && table.nodes.len() < MAX_NODES {
+                let k = table.nodes.partition_point(|q| q.u_per_mm < mid.u_per_mm);
+                table.nodes.insert(k, mid);
+                pending.push((a, mid.u_per_mm));
+                pending.push((mid.u_per_mm, b));
+            } else {
+                table.interpolation_error_px = table.interpolation_error_px.max(err);
+            }
         }
         Ok(table)
     }
