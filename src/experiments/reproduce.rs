@@ -407,7 +407,12 @@ pub fn reproduce(
             },
         };
         match stability::limits(spec.name, &b.params) {
-            Ok(r) => stability_rows.push(r),
+            Ok(mut r) => {
+                if let Some(bud) = budget_rows.iter().find(|x| x.name == spec.name) {
+                    stability::with_truth(&mut r, bud);
+                }
+                stability_rows.push(r)
+            }
             Err(e) => progress(&format!("[stability] {}: {e}", spec.name)),
         }
     }
@@ -478,7 +483,9 @@ pub fn reproduce(
              {} px moves o by more than 1 % / 5 % (Eq. 7's sensitivity |do/dS|), the close-range λ = o/o_f \
              below which the X = 0 distance model is off by more than 10 %, the poles of Eqs. 14 and 16 \
              and S(∞). Closer than o = f_M nothing images (α's pole, Eq. 3); the models return errors \
-             there, not numbers.\n\n{}\n\
+             there, not numbers. The last two columns set Eq. 6 and Eq. 7 against the exact-ray truth \
+             (setups with an error budget): the largest |S_exact − S(o)| over the measured distances and \
+             the largest relative distance error of o(S) against o_exact(S).\n\n{}\n\
              Measured: the Sironar-N at f/5.6 focuses 0.23–0.25 mm in front of its paraxial image \
              (spherical aberration; exact trace), so every measured S is ≈ 0.03–0.05 px below Eq. 6 \
              and ERR_õ differs from Eq. 13 by ≈ 0.013; the paraxial models hold only as far as the lens \

@@ -6,6 +6,12 @@
 //! - **Near range** (λ → 0): the λ = o/o_f below which the X = 0 models are off by more than 10 %
 //!   (|ERR_õ| > 0.1, Eq. 13), and the closest real object, o = f_M (α has its pole there, Eq. 3).
 //! - **Poles** of ERR_õ (Eq. 14) and ERR_S̃ (Eq. 16) in λ, and the shift of infinity S(∞) (Eq. 7's pole).
+//!
+//! Against the exact-ray truth ([`crate::camera::truth`]), for the setups whose error budget was
+//! computed ([`with_truth`], from [`super::budget`]): the largest |S_exact − S(o)| over the measured
+//! distances (how far the paraxial Eq. 6 is from the truth at all) and the largest
+//! |o(S) − o_exact(S)| / o_exact over the preset shifts (what that does to the distance, Eq. 7).
+//! The model-only columns stay beside them.
 use serde::Serialize;
 
 use super::report::{fmt_opt, fmt_sig, Table};
@@ -36,6 +42,26 @@ pub struct StabilityRow {
     pub err_s_tilde_pole_lambda: Option<f64>,
     /// S(∞), px: shifts beyond it refocus past infinity (no real distance).
     pub shift_at_infinity_px: f64,
+    /// Largest |S_exact − S(o)| over the measured distances (px); `None`: no budget for the setup.
+    pub exact_max_shift_error_px: Option<f64>,
+    /// Largest |o(S) − o_exact(S)| / o_exact over the preset shifts; `None`: no budget.
+    pub exact_max_rel_distance_error: Option<f64>,
+}
+
+/// Fills `row`'s exact-ray columns from the setup's error budget (its S_exact at the measured
+/// distances and o_exact at the preset shifts).
+pub fn with_truth(row: &mut StabilityRow, budget: &super::budget::SetupBudget) {
+    let max = |v: Vec<f64>| v.into_iter().reduce(f64::max);
+    row.exact_max_shift_error_px = max(budget
+        .shifts
+        .iter()
+        .map(|p| (p.s_exact_px - p.s_model_px).abs())
+        .collect());
+    row.exact_max_rel_distance_error = max(budget
+        .distances
+        .iter()
+        .map(|p| ((p.o_model_mm - p.o_exact_mm) / p.o_exact_mm).abs())
+        .collect());
 }
 
 fn relative_distance_error(cam: &SpcParams, o_mm: f64) -> Result<f64, ModelError> {
@@ -73,6 +99,8 @@ pub fn limits(name: &str, cam: &SpcParams) -> Result<StabilityRow, ModelError> {
         err_o_tilde_pole_lambda: errors::err_o_tilde_pole_lambda(cam)?,
         err_s_tilde_pole_lambda: errors::err_s_tilde_pole_lambda(cam)?,
         shift_at_infinity_px: refocus::shift_at_infinity_px(cam)?,
+        exact_max_shift_error_px: None,
+        exact_max_rel_distance_error: None,
     })
 }
 
@@ -90,6 +118,8 @@ pub fn table(rows: &[StabilityRow]) -> Result<Table, ExperimentError> {
             "ERR_õ pole λ",
             "ERR_S̃ pole λ",
             "S(∞) (px)",
+            "max |S_exact − S| (px)",
+            "max |o(S) − o_exact|/o_exact (%)",
         ],
     );
     for r in rows {
@@ -103,6 +133,8 @@ pub fn table(rows: &[StabilityRow]) -> Result<Table, ExperimentError> {
             fmt_opt(r.err_o_tilde_pole_lambda, 4),
             fmt_opt(r.err_s_tilde_pole_lambda, 4),
             fmt_sig(r.shift_at_infinity_px, 4),
+            fmt_opt(r.exact_max_shift_error_px, 2),
+            fmt_opt(r.exact_max_rel_distance_error.map(|e| 100.0 * e), 2),
         ])?;
     }
     Ok(t)

@@ -38,6 +38,7 @@ use super::{
     output, render_with_aovs, AovImage, AovSet, Housed, Image, Progress, RenderError,
     RenderSettings, RenderStats, SceneRadiance, Shard, UniformEmitter,
 };
+use crate::camera::mla::MicrolensModel;
 use crate::camera::{Camera, CameraError};
 use crate::optics::batch::Precision;
 use crate::scene::{SceneFile, SceneFileError, World};
@@ -91,6 +92,9 @@ pub struct JobSettings {
     /// Ground-truth outputs (depth, normal, object-id) written beside the output as
     /// `NAME.<aov>.exr` (see [`super::aov`]); none by default.
     pub aovs: AovSet,
+    /// Microlens model to render with instead of the camera file's (`render --microlens`, or the
+    /// `--tolerance-px` plan); `None`: the file's.
+    pub microlens_model: Option<MicrolensModel>,
 }
 
 impl JobSettings {
@@ -112,6 +116,7 @@ impl JobSettings {
             resume: false,
             shard: None,
             aovs: AovSet::none(),
+            microlens_model: None,
         }
     }
 
@@ -210,6 +215,10 @@ impl Job<'static> {
         })?;
         let base = settings.camera.parent().unwrap_or(Path::new("."));
         let camera = Camera::from_toml_str(&camera_text, &settings.camera, base)?;
+        let camera = match settings.microlens_model {
+            Some(m) => super::tolerance::with_microlens_model(&camera, m),
+            None => camera,
+        };
         let (scene, scene_text) = match &settings.scene {
             SceneChoice::White => (JobScene::White(UniformEmitter([1.0; 3])), None),
             SceneChoice::File(path) => {
@@ -343,6 +352,10 @@ fn inputs_hash(
     ));
     if !s.aovs.is_empty() {
         hasher.update(format!(" aovs={}", s.aovs.names()));
+    }
+    // A microlens override adds itself only when given, so earlier checkpoints stay valid.
+    if let Some(m) = s.microlens_model {
+        hasher.update(format!(" microlens={m:?}"));
     }
     // Diffraction adds its settings only when on, so earlier checkpoints stay valid.
     let d = &s.diffraction;

@@ -24,7 +24,8 @@
 //! [`tile`](Tile) (tiles and the work of one tile), the [`parallel`](render) loop with progress,
 //! [`stats`](RenderStats), [`job`](Job), [`checkpoint`], [`output`] and [`sampler`]; [`aov`]
 //! (ground-truth outputs beside the radiance), [`shard`] (a render split into N pieces) and
-//! [`merge`] (the pieces joined, byte-identical to one piece).
+//! [`merge`] (the pieces joined, byte-identical to one piece); [`tolerance`] (the cheapest settings
+//! that keep the shift within `--tolerance-px` of the most exact model).
 pub mod aov;
 pub mod checkpoint;
 pub mod diffraction;
@@ -41,6 +42,7 @@ mod settings;
 pub mod shard;
 mod stats;
 mod tile;
+pub mod tolerance;
 
 pub use aov::{Aov, AovImage, AovSet};
 pub use error::RenderError;

@@ -19,6 +19,7 @@ mod render;
 mod reproduce;
 mod scene;
 mod slurm;
+mod tolerance;
 
 use clap::{Parser, Subcommand};
 

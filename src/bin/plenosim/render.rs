@@ -18,9 +18,9 @@ pub struct RenderArgs {
     /// Scene file (TOML); not needed with --white.
     #[arg(long, required_unless_present = "white")]
     pub scene: Option<PathBuf>,
-    /// Samples per pixel.
-    #[arg(long, default_value_t = 64)]
-    pub spp: u32,
+    /// Samples per pixel [default: 64].
+    #[arg(long)]
+    pub spp: Option<u32>,
     /// Seed of the sample streams.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -38,8 +38,15 @@ pub struct RenderArgs {
     pub dispersion: bool,
     /// Arithmetic of the main-lens trace: f64 (exact) or f32 (about twice the lens throughput;
     /// positions off by ~1e-5 mm, see BENCHMARKS.md).
-    #[arg(long, value_enum, default_value_t = TracePrecision::F64)]
-    pub trace_precision: TracePrecision,
+    /// [default: f64]
+    #[arg(long, value_enum)]
+    pub trace_precision: Option<TracePrecision>,
+    /// Microlens model to render with instead of the camera file's.
+    #[arg(long, value_enum)]
+    pub microlens: Option<crate::tolerance::MicrolensArg>,
+    /// The planner: cheapest settings within a shift tolerance.
+    #[command(flatten)]
+    pub tolerance: crate::tolerance::ToleranceArgs,
     /// Ground-truth outputs, comma-separated: depth (axial distance from H_scene, mm), normal,
     /// object-id; each written as OUTPUT.<name>.exr (NaN where no sample hit an object).
     #[arg(long, value_parser = AovSet::parse, default_value = "")]
@@ -86,12 +93,13 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         (Some(s), false) => SceneChoice::File(s.clone()),
         (None, false) => anyhow::bail!("--scene is required unless --white is given"),
     };
-    let settings = JobSettings {
+    let mut settings = JobSettings {
         housing: args.housing.clone(),
-        spp: args.spp,
+        spp: args.spp(),
         seed: args.seed,
         dispersion: args.dispersion,
-        trace_precision: args.trace_precision.into(),
+        trace_precision: args.trace_precision().into(),
+        microlens_model: args.microlens.map(Into::into),
         diffraction: args.diffraction.settings()?,
         output: Some(args.output.clone()),
         checkpoint_interval_s: Some(args.checkpoint_every_s),
@@ -100,6 +108,14 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         aovs: args.aov.clone(),
         ..JobSettings::new(&args.camera, scene)
     };
+    let fixed = plenosim::render::tolerance::Fixed {
+        spp: args.spp,
+        dispersion: args.dispersion.then_some(true),
+        precision: args.trace_precision.map(Into::into),
+        microlens: args.microlens.map(Into::into),
+        ..Default::default()
+    };
+    crate::tolerance::plan_render(&args.tolerance, &mut settings, fixed)?;
     // Everything is loaded and checked (outputs writable, no stale checkpoint) before any pixel
     // is rendered.
     let job = Job::load(&settings)?;
@@ -140,12 +156,25 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
             outcome.written.as_deref().unwrap_or(&args.output).display(),
             outcome.image.width,
             outcome.image.height,
-            args.spp,
+            settings.spp,
             seconds,
             total as f64 / seconds / 1e6
         );
     }
     Ok(())
+}
+
+impl RenderArgs {
+    /// `--spp`, or its default (64).
+    pub fn spp(&self) -> u32 {
+        self.spp
+            .unwrap_or(plenosim::render::tolerance::RENDER_DEFAULT_SPP)
+    }
+
+    /// `--trace-precision`, or its default (f64).
+    pub fn trace_precision(&self) -> TracePrecision {
+        self.trace_precision.unwrap_or(TracePrecision::F64)
+    }
 }
 
 /// `--trace-precision`.

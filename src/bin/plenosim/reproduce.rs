@@ -44,6 +44,9 @@ pub struct ReproduceArgs {
     /// selected).
     #[arg(long)]
     pub no_tradeoff: bool,
+    /// The planner: the star images' spp for a shift tolerance.
+    #[command(flatten)]
+    pub tolerance: crate::tolerance::ToleranceArgs,
     /// Print the result as JSON.
     #[arg(long)]
     pub json: bool,
@@ -69,6 +72,9 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
         Scale::Full
     };
     if args.slurm {
+        if args.tolerance.tolerance_px.is_some() {
+            anyhow::bail!("--tolerance-px is not passed to Slurm tasks yet: run it without --slurm to see the plan, then give its --spp");
+        }
         return run_on_slurm(&args, scale);
     }
     let o = &args.slurm_options;
@@ -89,6 +95,7 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
     if args.no_tradeoff {
         opts.tradeoff = None;
     }
+    crate::tolerance::plan_reproduce(&args.tolerance, &mut opts, args.spp)?;
     // Figure 6 takes under a second: every run includes it when the collection is there; asked
     // for explicitly (--figure6 or --library), a missing collection is an error.
     match find_library_dir(args.library.as_deref()) {

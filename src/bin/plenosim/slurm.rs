@@ -370,13 +370,13 @@ fn render_argv(r: &RenderArgs) -> anyhow::Result<Vec<String>> {
     if r.dispersion {
         a.push("--dispersion".into());
     }
-    let precision = match r.trace_precision {
+    let precision = match r.trace_precision() {
         crate::render::TracePrecision::F64 => "f64",
         crate::render::TracePrecision::F32 => "f32",
     };
     a.extend([
         "--spp".into(),
-        r.spp.to_string(),
+        r.spp().to_string(),
         "--seed".into(),
         r.seed.to_string(),
         "--trace-precision".into(),
@@ -404,6 +404,9 @@ fn render(args: SlurmRenderArgs) -> anyhow::Result<()> {
     if r.shard.is_some() {
         bail!("--shard is set per task by `plenosim slurm render`; give --shards N instead");
     }
+    if r.tolerance.tolerance_px.is_some() || r.microlens.is_some() {
+        bail!("--tolerance-px and --microlens are not passed to the shards yet: plan with `plenosim render --tolerance-px` and give its choices (--spp, --trace-precision, ...) here");
+    }
     let out = abs(&r.output)?;
     // Load shard 1 as its task will (every input read and checked, outputs writable) before
     // anything is submitted; its inputs hash tells finished shards from stale ones.
@@ -414,10 +417,10 @@ fn render(args: SlurmRenderArgs) -> anyhow::Result<()> {
     };
     let probe = JobSettings {
         housing: r.housing.clone(),
-        spp: r.spp,
+        spp: r.spp(),
         seed: r.seed,
         dispersion: r.dispersion,
-        trace_precision: r.trace_precision.into(),
+        trace_precision: r.trace_precision().into(),
         output: Some(out.clone()),
         checkpoint_interval_s: Some(r.checkpoint_every_s),
         resume: true,

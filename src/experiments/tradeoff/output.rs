@@ -32,6 +32,7 @@ pub fn table(r: &TradeoffResult) -> Result<Table, ExperimentError> {
             "error_vs_eq6_px",
             "timed",
             "searches_at_range_edge",
+            "error_vs_exact_px",
         ],
     );
     for row in &r.rows {
@@ -45,6 +46,7 @@ pub fn table(r: &TradeoffResult) -> Result<Table, ExperimentError> {
             fmt_sig(row.error_vs_eq6_px, 3),
             row.timed.clone(),
             row.at_range_edge.to_string(),
+            crate::experiments::report::fmt_opt(row.error_vs_exact_px, 3),
         ])?;
     }
     Ok(t)

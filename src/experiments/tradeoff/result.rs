@@ -24,6 +24,11 @@ pub struct TradeoffRow {
     pub max_error_px: f64,
     /// Mean |S − S_Eq.6(o)| (px).
     pub error_vs_eq6_px: f64,
+    /// Mean |S − S_exact(o)| (px): against the exact-ray truth of the thick camera
+    /// ([`crate::camera::truth`]), the reference where the knob's question is optics; `None` in
+    /// results cached before it existed.
+    #[serde(default)]
+    pub error_vs_exact_px: Option<f64>,
     /// What the error is measured against.
     pub reference: String,
     /// What `time_s` covers.
@@ -53,6 +58,12 @@ pub struct TradeoffResult {
     pub thin_predicted_shift_change_px: f64,
     /// Mean of S_thin − S_thick measured at the base spp.
     pub thin_measured_shift_change_px: f64,
+    /// S_exact per distance (exact-ray truth, thick camera, the study's views; px).
+    #[serde(default)]
+    pub exact_shifts_px: Vec<f64>,
+    /// Mean of S_exact(thin) − S_exact(thick): the thin array's shift change in the truth.
+    #[serde(default)]
+    pub thin_exact_shift_change_px: Option<f64>,
     /// f32 vs f64 on rays.
     pub trace: TraceComparison,
     /// Wall time of the whole study (s).
@@ -132,6 +143,7 @@ pub(super) fn rows_against(
                 error_px,
                 max_error_px,
                 error_vs_eq6_px: mean_abs_diff(&v.shifts_px, eq6).0,
+                error_vs_exact_px: None,
                 reference: reference_name.clone(),
                 timed: timed.clone(),
                 shifts_px: v.shifts_px,
@@ -142,7 +154,7 @@ pub(super) fn rows_against(
 }
 
 /// Mean and largest |a − b| over the pairs.
-fn mean_abs_diff(a: &[f64], b: &[f64]) -> (f64, f64) {
+pub(super) fn mean_abs_diff(a: &[f64], b: &[f64]) -> (f64, f64) {
     let d: Vec<f64> = a.iter().zip(b).map(|(x, y)| (x - y).abs()).collect();
     let n = d.len().max(1) as f64;
     (

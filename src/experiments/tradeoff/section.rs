@@ -101,7 +101,8 @@ pub fn section_md(
              {} px on average ({:+.4} px signed; the sampling noise at {} spp is {} px), {}. A plain \
              shift of the array's principal plane by t(1 − 1/n) (the thin lens sits at the thick \
              lens's rear principal plane) predicts {:+.4} px through Eq. 6: the size matches, the \
-             sign need not (the thin model also drops the microlens's own aberrations).",
+             sign need not (the thin model also drops the microlens's own aberrations). The \
+             exact-ray truth, free of image processing, moves S by {} px.",
             fmt_opt(ratio(thick, thin), 2),
             err(thin),
             r.thin_measured_shift_change_px,
@@ -109,6 +110,8 @@ pub fn section_md(
             fmt_opt(base_noise, 2),
             verdict(thin.map(|x| x.error_px)),
             r.thin_predicted_shift_change_px,
+            r.thin_exact_shift_change_px
+                .map_or("(not computed)".to_string(), |v| format!("{v:+.4}")),
         ),
         format!(
             "- **trace precision**: the f32 main-lens trace renders the stars in {}× the f64 time \
@@ -129,13 +132,15 @@ pub fn section_md(
         ),
         format!(
             "- **main-lens model**: Eq. 6 gives S in {} s instead of {} s of rendering and \
-             searching, and is off the exact-trace measurement by {} px on average (max {} px): \
+             searching, and is off the exact-trace measurement by {} px on average (max {} px; \
+             off the exact-ray truth S_exact, the optics alone, by {} px): \
              for this lens at f/5.6 the paraxial model is {} (largest error of the other knobs: \
              {} {}, {} px; the stability map below says where the models fail outright).",
             fmt_opt(parax.map(|x| x.time_s), 2),
             fmt_opt(exact.map(|x| x.time_s), 3),
             err(parax),
             fmt_opt(parax.map(|x| x.max_error_px), 2),
+            fmt_opt(parax.and_then(|x| x.error_vs_exact_px), 2),
             verdict(parax.map(|x| x.error_px)),
             worst_other.map_or("", |x| x.knob.name()),
             worst_other.map_or("", |x| x.variant.as_str()),
@@ -151,6 +156,7 @@ pub fn section_md(
             "mean |ΔS| (px)",
             "max |ΔS| (px)",
             "mean |S − Eq. 6| (px)",
+            "mean |S − S_exact| (px)",
             "reference",
             "timed",
         ],
@@ -163,6 +169,7 @@ pub fn section_md(
             fmt_sig(x.error_px, 2),
             fmt_sig(x.max_error_px, 2),
             fmt_sig(x.error_vs_eq6_px, 2),
+            fmt_opt(x.error_vs_exact_px, 2),
             x.reference.clone(),
             x.timed.clone(),
         ])?;
@@ -171,8 +178,8 @@ pub fn section_md(
         "Setup `{}`, {} target distances ({:.0} … {:.0} mm), {} views; white images at {} spp. Each \
          knob is varied alone; the error is the mean over the distances of |S − S_reference| (paper \
          sign), the reference being the knob's most expensive variant (Eq. 6 is not the truth for \
-         a real lens: the Sironar's spherical aberration moves every S by ≈ −0.03 px, see the last \
-         column). Times are wall times of this run on this machine (shared cores: ratios mean more \
+         a real lens: the Sironar's spherical aberration moves every S by ≈ −0.03 px, see the \
+         Eq. 6 column; S_exact, the exact-ray truth of the optics, is the column beside it). Times are wall times of this run on this machine (shared cores: ratios mean more \
          than absolute values). Where each model stops being trustworthy at all is the stability \
          map (next section, [stability.csv](stability.csv)). [data]({})\n\n![speed against accuracy]({})\n\n{}\n{}\n",
         r.setup,

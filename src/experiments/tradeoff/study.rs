@@ -4,10 +4,11 @@ use std::time::Instant;
 
 use super::knob::{Knob, MainLensModel, Setting};
 use super::pipeline::{measure, Input, Measured};
-use super::result::{rows_against, TradeoffResult, Variant};
+use super::result::{mean_abs_diff, rows_against, TradeoffResult, Variant};
 use super::settings::TradeoffConfig;
 use super::trace::compare_trace_precision;
 use crate::camera::mla::MicrolensModel;
+use crate::camera::truth::{exact_shift_px, TruthOptions};
 use crate::camera::Camera;
 use crate::experiments::measure::{
     render_mono, render_mono_with, shift_search_options, star_world, target_distances_mm,
@@ -20,8 +21,12 @@ use crate::lightfield::{
 };
 use crate::model::{refocus, SpcParams};
 use crate::optics::batch::Precision;
+use crate::render::tolerance::with_microlens_model;
 use crate::render::UniformEmitter;
 use crate::scene::World;
+
+/// Pupil grid of the exact-ray truth at the study's distances (as the quick error budget).
+const TRUTH_RAYS_ACROSS: u32 = 60;
 
 /// Runs the study on `setup` (built with the thick MLA); `lenses_dir` resolves the thin-MLA twin.
 pub fn run_study(
@@ -113,6 +118,36 @@ pub fn run_study(
         vec![paraxial(&p, &distances_mm, &eq6)?, exact],
     )?;
 
+    // The exact-ray truth at the distances (thick and thin camera): the optics' reference.
+    progress(&format!("{name}: exact-ray truth at the distances"));
+    let truth = TruthOptions {
+        rays_across: TRUTH_RAYS_ACROSS,
+        views: cfg.views,
+    };
+    let thin_camera = with_microlens_model(&setup.camera, MicrolensModel::Thin);
+    let exact_at = |camera: &Camera| -> Result<Vec<f64>, HarnessError> {
+        distances_mm
+            .iter()
+            .map(|&o| {
+                exact_shift_px(camera, Some(o), &truth)
+                    .map_err(|e| invalid(format!("{name}: exact shift at {o} mm"), e.to_string()))
+            })
+            .collect()
+    };
+    let exact_shifts_px = exact_at(&setup.camera)?;
+    let thin_exact = exact_at(&thin_camera)?;
+    let thin_exact_shift_change_px = Some(
+        thin_exact
+            .iter()
+            .zip(&exact_shifts_px)
+            .map(|(a, b)| a - b)
+            .sum::<f64>()
+            / exact_shifts_px.len().max(1) as f64,
+    );
+    for row in &mut rows {
+        row.error_vs_exact_px = Some(mean_abs_diff(&row.shifts_px, &exact_shifts_px).0);
+    }
+
     Ok(TradeoffResult {
         setup: name.to_string(),
         params: p,
@@ -122,6 +157,8 @@ pub fn run_study(
         rows,
         thin_predicted_shift_change_px,
         thin_measured_shift_change_px,
+        exact_shifts_px,
+        thin_exact_shift_change_px,
         trace,
         wall_s: t_all.elapsed().as_secs_f64(),
     })
