@@ -201,7 +201,10 @@ fn render_cli_prints_the_plan_and_explicit_options_win() {
     assert!(out.is_file());
     assert!(err.contains("tolerance 0.05 px"), "{err}");
     assert!(err.contains("microlens model  thin"), "{err}");
-    assert!(err.contains("fixed by --spp (the planner alone would pick 1)"), "{err}");
+    assert!(
+        err.contains("fixed by --spp (the planner alone would pick 1)"),
+        "{err}"
+    );
     let sidecar: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.path().join("raw.exr.json")).unwrap()).unwrap();
     assert_eq!(sidecar["spp"], 2, "{sidecar}");

@@ -387,7 +387,10 @@ fn ray_checks(
         camera.sensor.width_px as usize,
         camera.sensor.height_px as usize,
     );
-    let stride = ((w * h) as f64 / MAX_CHECK_PIXELS as f64).sqrt().ceil().max(1.0) as usize;
+    let stride = ((w * h) as f64 / MAX_CHECK_PIXELS as f64)
+        .sqrt()
+        .ceil()
+        .max(1.0) as usize;
     let generator = RayGenerator::new(camera);
     let mut rays = Vec::new();
     for row in (0..h).step_by(stride) {
@@ -489,7 +492,12 @@ fn truth_terms(camera: &Camera, objects_mm: &[Option<f64>]) -> Result<Terms, Tol
     let thin = with_microlens_model(camera, MicrolensModel::Thin);
     let thick = with_microlens_model(camera, MicrolensModel::Thick);
     let line = IndexLine::named(&camera.lens.index_line);
-    let dispersed = line.and_then(|l| Some((at_wavelength(&thick, l.long_nm)?, at_wavelength(&thick, l.short_nm)?)));
+    let dispersed = line.and_then(|l| {
+        Some((
+            at_wavelength(&thick, l.long_nm)?,
+            at_wavelength(&thick, l.short_nm)?,
+        ))
+    });
     let (mut thin_px, mut disp_px, mut resolution_px) = (0.0f64, 0.0f64, 0.0f64);
     for &o in objects_mm {
         // Each term on both grids: the first gives the estimate, their difference the
