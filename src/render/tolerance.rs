@@ -146,6 +146,9 @@ pub struct ToleranceRequest {
     pub max_spp: u32,
     /// The user's explicit settings.
     pub fixed: Fixed,
+    /// The most exact model is undispersed (e.g. the `reproduce` harness, which measures the
+    /// index-line channel mean): dispersion is no approximation and stays off.
+    pub undispersed: bool,
 }
 
 impl ToleranceRequest {
@@ -155,6 +158,7 @@ impl ToleranceRequest {
             tolerance_px,
             max_spp: DEFAULT_MAX_SPP,
             fixed: Fixed::default(),
+            undispersed: false,
         }
     }
 }
@@ -570,7 +574,11 @@ pub fn plan(
         reason,
     };
     let m = microlens_count(camera)?;
-    let terms = truth_terms(camera, objects_mm)?;
+    let mut terms = truth_terms(camera, objects_mm)?;
+    let dispersion_data = terms.dispersion_px.is_some();
+    if req.undispersed {
+        terms.dispersion_px = None;
+    }
     if t <= terms.resolution_px {
         return Err(refuse(format!(
             "T is below the resolution of the exact-ray truth the plan is decided with (its thin/thick and dispersion terms move by {:.2e} px between a {}- and a {}-ray pupil grid): no approximation can be shown to stay within it",
@@ -604,7 +612,15 @@ pub fn plan(
     };
     let free = ctx.best(&Fixed::default());
     let Some(c) = ctx.best(&f) else {
+        // The least the fixed settings force, before any sampling noise.
+        let forced = ctx.forced_px(&f);
         let reason = match f.spp {
+            _ if forced >= t => format!(
+                "the settings fixed by {by} alone move S by {forced:.2e} px (thin microlenses {:.2e}, dispersion off {:.2e}, f32 {:.2e} px where fixed)",
+                terms.thin_px,
+                terms.dispersion_px.unwrap_or(0.0),
+                rays.f32_px
+            ),
             Some(s) => format!(
                 "at the spp fixed by {by} ({s}) the sampling noise alone is {:.2e} px (≈ {SPP_NOISE_K}/√(spp·{m:.0}))",
                 spp_noise_px(s, m)
@@ -659,6 +675,9 @@ pub fn plan(
                 "max |S_exact(λ) − S_exact(index line)| over the red and blue lines = {d:.2e} px; {}; dispersion traces the lens and queries the scene 3 ×",
                 verdict(!c.dispersion, d, f.dispersion.map(|_| "--dispersion"), on_off(free_c.dispersion))
             ),
+            None if dispersion_data => {
+                "the most exact model asked for is undispersed (index-line channel mean)".into()
+            }
             None => format!(
                 "lens {:?} has no dispersion data: the most exact model is undispersed",
                 camera.lens.name
@@ -750,6 +769,21 @@ struct Search {
 }
 
 impl Search {
+    /// The smallest sum of approximations the settings fixed in `f` force.
+    fn forced_px(&self, f: &Fixed) -> f64 {
+        let mut px = 0.0;
+        if f.microlens == Some(MicrolensModel::Thin) {
+            px += self.thin_px;
+        }
+        if f.dispersion == Some(false) {
+            px += self.dispersion_px.unwrap_or(0.0);
+        }
+        if f.precision == Some(Precision::F32) {
+            px += self.f32_px;
+        }
+        px
+    }
+
     /// The cheapest candidate honouring `f` (from the most exact down: a tie keeps the more
     /// exact one).
     fn best(&self, f: &Fixed) -> Option<Candidate> {

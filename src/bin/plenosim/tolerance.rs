@@ -102,8 +102,8 @@ pub fn plan_render(
 }
 
 /// `reproduce --tolerance-px T`: plans each selected setup at its nearest, middle and farthest
-/// target distance with what the harness can change (spp; it renders thick microlenses, an f64
-/// trace, no dispersion, no housing: those are fixed and the plan says what they cost), and sets
+/// target distance with what the harness can change (spp; it renders thick microlenses and an
+/// f64 trace, fixed, and measures the undispersed channel mean, its most exact model), and sets
 /// the harness's star spp to the largest any setup needs (white images at least twice that).
 pub fn plan_reproduce(
     args: &ToleranceArgs,
@@ -117,13 +117,15 @@ pub fn plan_reproduce(
     let fixed = Fixed {
         given_by: "the harness",
         spp: spp_given,
-        dispersion: Some(false),
+        dispersion: None,
         precision: Some(Precision::F64),
         microlens: Some(MicrolensModel::Thick),
     };
+    // The harness measures the index-line channel mean: its most exact model is undispersed.
     let req = ToleranceRequest {
         max_spp: args.max_spp,
         fixed,
+        undispersed: true,
         ..ToleranceRequest::new(t)
     };
     let mut spp = 1;
