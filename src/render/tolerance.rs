@@ -272,7 +272,7 @@ impl fmt::Display for Plan {
                 c.chosen,
                 c.effect_px.map_or("?".to_string(), |e| format!("{e:.2e}")),
                 100.0 * c.cost_saved,
-                if c.user_given { " (user)" } else { "" },
+                if c.user_given { " (fixed)" } else { "" },
                 c.why
             )?;
         }
