@@ -2,7 +2,10 @@
 //! stop, and a meridional spherical-aberration estimate with paraxial microlenses).
 mod common;
 
-use plenosim::camera::truth::{camera_truth, distance_exact_mm, exact_shift_px, TruthOptions};
+use plenosim::camera::truth::{
+    camera_truth, camera_truth_sampled, distance_exact_mm, exact_shift_px, Estimator, Sampling,
+    TruthOptions,
+};
 use plenosim::camera::Sensor;
 use plenosim::experiments::setups::{build_setup, find_setup, BuiltSetup};
 use plenosim::model::refocus;
@@ -183,6 +186,71 @@ fn meridional_estimate(b: &BuiltSetup, o_mm: f64, n: usize) -> f64 {
         }
     }
     -(nv * skc - sk * sc) / (nv * skk - sk * sk)
+}
+
+/// S_exact (the sample centroid: displacement + microlens-sampling term) and the displacement at
+/// two samplings, the second with twice the pupil rays per axis or four times the sub-points.
+fn two_samplings(b: &BuiltSetup, o: f64) -> ((f64, f64), (f64, f64)) {
+    let at = |ra: u32, sub_points: usize, term: (u32, usize)| {
+        let t = camera_truth_sampled(
+            &b.camera,
+            Some(o),
+            &[],
+            &TruthOptions {
+                rays_across: ra,
+                views: Some(5),
+            },
+            &Sampling {
+                sub_points,
+                estimator: Estimator::Sample,
+                sampling_term: Some(term),
+            },
+        )
+        .unwrap();
+        (t.s_exact_px, t.field[0].s_displacement_px)
+    };
+    (at(50, 128, (24, 4096)), at(100, 256, (34, 8192)))
+}
+
+#[test]
+fn truth_converges_when_sampling_doubles() {
+    // The truth's own sampling error must sit well below the 0.002 px the budget names terms at:
+    // doubling the pupil rays per axis, the sub-points and the sampling term's sub-points moves
+    // the displacement by < 2·10⁻⁴ px and S_exact by < 5·10⁻⁴ px (measured: ≤ 2·10⁻⁵ and
+    // ≈ 3·10⁻⁴). The Sironar at f/22 at 420 mm is the hardest case measured (microlens-sampling
+    // term −0.009 px); at f/5.6, 500 mm the term is small.
+    for (b, o) in [(sironar_at(22.0), 420.0), (sironar(), 500.0)] {
+        let ((s1, d1), (s2, d2)) = two_samplings(&b, o);
+        eprintln!("o = {o}: S_exact {s1:+.5} → {s2:+.5}, displacement {d1:+.5} → {d2:+.5}");
+        assert!((d1 - d2).abs() < 2e-4, "displacement {d1} vs {d2}");
+        assert!((s1 - s2).abs() < 5e-4, "S_exact {s1} vs {s2}");
+    }
+}
+
+#[test]
+fn ray_displacement_obeys_eq6_at_small_aperture() {
+    // Paraxial limit: at f/22 the Sironar's spherical aberration (∝ aperture²) leaves the ray
+    // bundles' displacement within 0.0015 px of Eq. 6 (measured −0.0001, −0.0006, −0.0010 px;
+    // f/5.6: −0.025 px), an independent closed form the truth must meet.
+    let slow = sironar_at(22.0);
+    let opts = TruthOptions {
+        rays_across: 100,
+        views: Some(5),
+    };
+    let sampling = Sampling {
+        estimator: Estimator::Displacement,
+        sampling_term: None,
+        ..Sampling::default()
+    };
+    for o in [420.0, 500.0, 650.0] {
+        let t = camera_truth_sampled(&slow.camera, Some(o), &[], &opts, &sampling).unwrap();
+        let e = t.s_exact_px - t.s_model_px;
+        eprintln!(
+            "f/22, o = {o}: displacement − Eq. 6 {e:+.5}, sampling term {:+.5}",
+            t.field[0].sampling_term_px
+        );
+        assert!(e.abs() < 0.0015, "o = {o}: displacement − Eq. 6 = {e}");
+    }
 }
 
 #[test]

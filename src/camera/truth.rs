@@ -6,14 +6,16 @@
 //!
 //! # Definition of S_exact
 //! 1. A point source at object distance o (mm from H_scene; or at infinity) at object height h
-//!    (along +x) emits rays isotropically. It is in fact [`SUB_POINTS`] points (x offsets a/32, y offsets 13a mod 32) whose paraxial
-//!    images spread uniformly (in x and in y) over one microlens cell around h: one point sits at
-//!    one position relative to the lattice, and because a view's rays are sorted into whole
+//!    (along +x) emits rays isotropically. It is in fact [`Sampling::sub_points`] points whose
+//!    paraxial images spread evenly over one microlens cell around h (offsets e from a 4-D
+//!    Kronecker sequence, in antithetic pairs ±e; see `sub_point_offsets`): one point sits at one
+//!    position relative to the lattice, and because a view's rays are sorted into whole
 //!    microlenses its centroids then carry a staircase bias of up to a few per cent of S (which
-//!    an extended scene averages out). They are aimed at a regular grid of `rays_across` ×
-//!    `rays_across` points over a disc of radius [`PUPIL_MARGIN`] × the paraxial entrance pupil
-//!    radius in the entrance-pupil plane; each carries the solid angle of its grid cell
-//!    (dA·cos θ / r², or dA for an object at infinity) as flux.
+//!    an extended scene averages out). Each sub-point's rays are aimed at a regular grid of
+//!    `rays_across` × `rays_across` points over a disc of radius [`PUPIL_MARGIN`] × the paraxial
+//!    entrance pupil radius in the entrance-pupil plane, the grid shifted by a sub-point's own
+//!    fraction of a cell (the same sequence), so the sub-points also average the grid's aliasing;
+//!    each ray carries the solid angle of its grid cell (dA·cos θ / r², or dA at infinity) as flux.
 //! 2. Each ray is traced exactly through the main lens ([`crate::optics::trace`]; vignetting, TIR
 //!    and missed surfaces drop it), then through the microlens it meets: the thick model refracts
 //!    at the spherical front and the flat back, the thin model deflects at the ideal lens in the
@@ -27,10 +29,20 @@
 //!    the ray goes to view k with the bilinear weight max(0, 1 − |t − k|) (an exact copy, weight 1,
 //!    when the MIC is within 0.01 px of a pixel centre, as the decoder does). Views
 //!    k, l ∈ {−(N−1)/2 … (N−1)/2}, N = `views` (default: the largest odd integer ≤ the MIC pitch).
-//! 5. Its position in the view is continuous: where the ray (after the main lens) crosses the
-//!    microlenses' front principal plane, in lattice units (microlens pitches) — the sub-aperture
-//!    image coordinate without the quantisation into whole microlenses that an extended scene
-//!    averages out.
+//! 5. Its position in the view, in lattice units (microlens pitches), by one of three
+//!    [`Estimator`]s: **sample** (the default) — the centre of the microlens it is recorded in,
+//!    minus its sub-point's chief-ray crossing: the view's point-spread function as the
+//!    sub-aperture image samples it, one sample per microlens, which is what refocusing sees;
+//!    **displacement** — where the ray crosses the microlenses' front principal plane minus its
+//!    sub-point's chief-ray crossing (the ray bundles' geometric displacement, the optics alone);
+//!    **crossing** — the crossing itself (the definition before the estimators were split).
+//!    sample = displacement − (position inside the microlens), so the two differ by the
+//!    **microlens-sampling term**: where the pupil rim cuts a view, the position inside the
+//!    microlens (which moves the ray's pixel by f_m·d_ML/(F·s_px) px per pitch) correlates with
+//!    the view. The sample centroid converges slowly (the quantisation to whole microlenses is
+//!    noise), the displacement fast; so S_sample is computed as the displacement at the main
+//!    sampling plus the term (sample − displacement) from a second run with few pupil rays and
+//!    many sub-points ([`SAMPLING_TERM`]).
 //! 6. Per view, the flux-weighted centroid (c_x, c_y). Each view weighs in the fit as the decoder's
 //!    white normalisation weighs it: ω = min(1, F/(white_floor · F_max)) (F: the view's flux,
 //!    white_floor 0.05 as in [`crate::lightfield::DecodeOptions`]).
@@ -67,8 +79,53 @@ pub const WHITE_FLOOR: f64 = 0.05;
 /// MIC-to-pixel-centre distance (px) below which the decoder copies samples exactly.
 pub const SNAP_TOLERANCE_PX: f64 = 0.01;
 
-/// Sub-points per object point, spread over one microlens cell (see the module docs).
-pub const SUB_POINTS: usize = 32;
+/// Default sub-points per object point, spread over one microlens cell (see the module docs).
+pub const SUB_POINTS: usize = 128;
+
+/// Default sampling of the microlens-sampling term (sample − displacement): grid points across
+/// the pupil and sub-points. The term comes from the quantisation of each ray to its microlens
+/// centre, so it needs many sub-points but few pupil rays (it converges to ±2·10⁻⁴ px here,
+/// see `tests/camera_truth.rs`).
+pub const SAMPLING_TERM: (u32, usize) = (24, 4096);
+
+/// What a view's centroid averages (see the module docs, step 5).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Estimator {
+    /// Where the ray crosses the microlenses' front principal plane (the definition up to
+    /// this version; its centroids carry the sub-points' spread over the cell as sampling noise).
+    Crossing,
+    /// The crossing minus the sub-point's own chief-ray crossing: the same light, the spread of
+    /// the sub-points over the cell removed (the default; the lowest sampling noise).
+    Displacement,
+    /// The centre of the microlens the ray is recorded in minus the sub-point's chief-ray
+    /// crossing: the centroid of the view's point-spread function as the sub-aperture image
+    /// samples it (one sample per microlens).
+    Sample,
+}
+
+/// How finely the object point is spread over the cell and which centroid is fitted.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Sampling {
+    /// Sub-points (rounded up to even: antithetic pairs ±e with mirrored pupil grids).
+    pub sub_points: usize,
+    /// The centroid fitted for `s_exact_px`.
+    pub estimator: Estimator,
+    /// With [`Estimator::Sample`]: compute it as the displacement (at `rays_across`,
+    /// `sub_points`) plus the microlens-sampling term (sample − displacement) from a second run
+    /// at (rays across, sub-points) = this; `None`: the sample centroid of the first run as is.
+    pub sampling_term: Option<(u32, usize)>,
+}
+
+impl Default for Sampling {
+    fn default() -> Self {
+        Self {
+            sub_points: SUB_POINTS,
+            estimator: Estimator::Sample,
+            sampling_term: Some(SAMPLING_TERM),
+        }
+    }
+}
 
 /// Default field fractions of the field map (paraxial image height / sensor half-width).
 pub const FIELD_FRACTIONS: [f64; 4] = [0.0, 0.25, 0.5, 0.75];
@@ -149,6 +206,16 @@ pub struct PointTruth {
     pub s_x_px: f64,
     /// Shift from the y views (sagittal), px, paper sign.
     pub s_y_px: f64,
+    /// (S_x + S_y)/2 of each estimator: crossing, displacement, sample (px, paper sign).
+    pub s_crossing_px: f64,
+    /// See `s_crossing_px`.
+    pub s_displacement_px: f64,
+    /// See `s_crossing_px` (with [`Sampling::sampling_term`]: displacement + that term).
+    pub s_sample_px: f64,
+    /// Microlens-sampling term s_sample − s_displacement (px): the views record each ray at
+    /// its microlens centre, and where a view is cut by the pupil rim the position inside the
+    /// microlens correlates with the view.
+    pub sampling_term_px: f64,
     /// Rays traced.
     pub rays_traced: u64,
     /// Rays that reached a view.
@@ -177,6 +244,8 @@ pub struct CameraTruth {
     pub views: usize,
     /// Grid points across the pupil.
     pub rays_across: u32,
+    /// Sub-points and the estimator of `s_exact_px`.
+    pub sampling: Sampling,
     /// S(o) by Eq. 6, px.
     pub s_model_px: f64,
     /// S̃(o) by Eq. 9 (X = 0), px.
@@ -245,13 +314,14 @@ fn view_count(camera: &Camera, opts: &TruthOptions) -> Result<usize, TruthError>
     Ok(n)
 }
 
+/// Moments accumulated per view: flux, then Σw·x and Σw·y of each [`Estimator`] in order.
+const MOMENTS: usize = 7;
+
 /// Accumulated flux and first moments per view.
 #[derive(Clone)]
 struct Acc {
     n: usize,
-    flux: Vec<f64>,
-    sx: Vec<f64>,
-    sy: Vec<f64>,
+    mom: Vec<[f64; MOMENTS]>,
     used: u64,
     traced: u64,
 }
@@ -260,18 +330,16 @@ impl Acc {
     fn new(n: usize) -> Self {
         Self {
             n,
-            flux: vec![0.0; n * n],
-            sx: vec![0.0; n * n],
-            sy: vec![0.0; n * n],
+            mom: vec![[0.0; MOMENTS]; n * n],
             used: 0,
             traced: 0,
         }
     }
     fn merge(mut self, o: Acc) -> Acc {
-        for q in 0..self.flux.len() {
-            self.flux[q] += o.flux[q];
-            self.sx[q] += o.sx[q];
-            self.sy[q] += o.sy[q];
+        for (a, b) in self.mom.iter_mut().zip(&o.mom) {
+            for (x, y) in a.iter_mut().zip(b) {
+                *x += y;
+            }
         }
         self.used += o.used;
         self.traced += o.traced;
@@ -279,23 +347,37 @@ impl Acc {
     }
 }
 
-/// Where a ray ends: its view offset (px, sensor frame, from the MIC) and MLA position (pitches).
+/// Where a ray ends: its view offset (px, sensor frame, from the MIC), MLA position and the
+/// centre of its microlens (both in pitches from the lattice centre, lattice frame).
 struct Landing {
     t: DVec2,
     pos_ml: DVec2,
+    centre_ml: DVec2,
 }
 
 /// The sub-points of an object point, with its object height (mm) or field angle (rad).
-type Sources = (Vec<Source>, Option<f64>, Option<f64>);
+type Sources = (Vec<SubPoint>, Option<f64>, Option<f64>);
 
-/// (S_x, S_y, rays traced, rays used, views) of one object point.
-type PointFit = (f64, f64, u64, u64, Vec<ViewCentroid>);
+/// The shifts of one object point: (S_x, S_y) of each estimator, rays traced, used, views.
+struct PointFit {
+    s: [(f64, f64); 3],
+    traced: u64,
+    used: u64,
+    views: Vec<ViewCentroid>,
+}
 
 /// The object point: a finite point (lens frame) or a direction at infinity.
 #[derive(Clone, Copy)]
 enum Source {
     Point(DVec3),
     Direction(DVec3),
+}
+
+/// One sub-point: its source and the shift of its pupil grid (fractions of a grid cell).
+#[derive(Clone, Copy)]
+struct SubPoint {
+    source: Source,
+    grid_shift: DVec2,
 }
 
 /// Everything a ray's journey needs.
@@ -307,6 +389,30 @@ struct Tracer<'a> {
 }
 
 impl Tracer<'_> {
+    /// A point on the MLA plane in lattice units (pitches from the lattice centre).
+    fn to_lattice(&self, x: f64, y: f64) -> DVec2 {
+        let mla = self.camera.mla.expect("checked by point_truth").mla;
+        let (s, c) = self.rot;
+        let (dx, dy) = (x - mla.offset_mm[0], y - mla.offset_mm[1]);
+        DVec2::new(c * dx + s * dy, -s * dx + c * dy) / mla.d_ml_mm
+    }
+
+    /// Where the chief ray of a source (through the entrance-pupil centre) crosses the
+    /// microlenses' front principal plane, pitches.
+    fn chief_crossing(&self, source: Source, z_ep: f64, first_z: f64) -> Option<DVec2> {
+        let q = DVec3::new(0.0, 0.0, z_ep);
+        let ray = match source {
+            Source::Point(p) => Ray::new(p, q - p),
+            Source::Direction(d) => Ray::new(q - d * ((z_ep - first_z) / d.z), d),
+        };
+        let out = match trace(&self.camera.state, ray, Direction::Forward) {
+            TraceOutcome::Passed(r) => r,
+            _ => return None,
+        };
+        let fp = out.at(out.t_at_z(self.z_front_principal)?);
+        Some(self.to_lattice(fp.x, fp.y))
+    }
+
     /// Traces one ray from the source through the main lens and its microlens to the sensor.
     fn land(&self, ray: Ray) -> Option<Landing> {
         let cam = self.camera;
@@ -318,9 +424,8 @@ impl Tracer<'_> {
         };
         // Continuous position: crossing of the microlenses' front principal plane.
         let fp = out.at(out.t_at_z(self.z_front_principal)?);
+        let pos_ml = self.to_lattice(fp.x, fp.y);
         let (s, c) = self.rot;
-        let (dx, dy) = (fp.x - mla.offset_mm[0], fp.y - mla.offset_mm[1]);
-        let pos_ml = DVec2::new(c * dx + s * dy, -s * dx + c * dy) / mla.d_ml_mm;
         // The microlens it meets: lattice cell at the front vertex plane.
         let v = out.at(out.t_at_z(placed.front_z_mm)?);
         let (i, j) = mla.nearest(v.x, v.y)?;
@@ -391,6 +496,7 @@ impl Tracer<'_> {
         Some(Landing {
             t: (centre - mic) / sp,
             pos_ml,
+            centre_ml: self.to_lattice(cx, cy),
         })
     }
 }
@@ -405,10 +511,24 @@ fn axis_weights(t: f64) -> [(i64, f64); 2] {
     [(f as i64, 1.0 - (t - f)), (f as i64 + 1, t - f)]
 }
 
+/// Weighted least-squares slope of (k, c) pairs with weights ω.
+fn ls_slope(pts: impl Iterator<Item = (f64, f64, f64)>) -> Option<f64> {
+    let (mut sw, mut sk, mut sc, mut skk, mut skc) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for (w, k, c) in pts {
+        sw += w;
+        sk += w * k;
+        sc += w * c;
+        skk += w * k * k;
+        skc += w * k * c;
+    }
+    let den = sw * skk - sk * sk;
+    (den > 1e-12 * sw * sw).then(|| (sw * skc - sk * sc) / den)
+}
+
 /// The exact shift of one source point.
 fn point_truth(
     camera: &Camera,
-    sources: &[Source],
+    sources: &[SubPoint],
     n_views: usize,
     rays_across: u32,
 ) -> Result<PointFit, TruthError> {
@@ -451,20 +571,29 @@ fn point_truth(
     let cell = 2.0 * r_disc / n as f64;
     let first_z = camera.state.surfaces.first().map_or(0.0, |s| s.z_mm) - 10.0;
     let half = (n_views / 2) as i64;
+    let chief: Vec<DVec2> = sources
+        .iter()
+        .map(|sp| {
+            tracer
+                .chief_crossing(sp.source, z_ep, first_z)
+                .ok_or_else(|| invalid("object", "the chief ray of the object point is lost"))
+        })
+        .collect::<Result<_, _>>()?;
     let acc = (0..n * sources.len())
         .into_par_iter()
         .fold(
             || Acc::new(n_views),
             |mut acc, job| {
-                let (source, a) = (sources[job / n], job % n);
-                let qx = -r_disc + (a as f64 + 0.5) * cell;
+                let (sub, a) = (job / n, job % n);
+                let (sp, e) = (sources[sub], chief[sub]);
+                let qx = -r_disc + (a as f64 + 0.5 + sp.grid_shift.x) * cell;
                 for b in 0..n {
-                    let qy = -r_disc + (b as f64 + 0.5) * cell;
+                    let qy = -r_disc + (b as f64 + 0.5 + sp.grid_shift.y) * cell;
                     if qx * qx + qy * qy > r_disc * r_disc {
                         continue;
                     }
                     let q = DVec3::new(qx, qy, z_ep);
-                    let (ray, weight) = match source {
+                    let (ray, weight) = match sp.source {
                         Source::Point(p) => {
                             let v = q - p;
                             let r2 = v.length_squared();
@@ -480,6 +609,8 @@ fn point_truth(
                     let Some(land) = tracer.land(ray) else {
                         continue;
                     };
+                    let disp = land.pos_ml - e;
+                    let samp = land.centre_ml - e;
                     let mut used = false;
                     for (kx, wx) in axis_weights(land.t.x) {
                         for (ky, wy) in axis_weights(land.t.y) {
@@ -488,9 +619,14 @@ fn point_truth(
                                 continue;
                             }
                             let idx = (ky + half) as usize * acc.n + (kx + half) as usize;
-                            acc.flux[idx] += w;
-                            acc.sx[idx] += w * land.pos_ml.x;
-                            acc.sy[idx] += w * land.pos_ml.y;
+                            let m = &mut acc.mom[idx];
+                            m[0] += w;
+                            m[1] += w * land.pos_ml.x;
+                            m[2] += w * land.pos_ml.y;
+                            m[3] += w * disp.x;
+                            m[4] += w * disp.y;
+                            m[5] += w * samp.x;
+                            m[6] += w * samp.y;
                             used = true;
                         }
                     }
@@ -502,7 +638,7 @@ fn point_truth(
             },
         )
         .reduce(|| Acc::new(n_views), Acc::merge);
-    let f_max = acc.flux.iter().copied().fold(0.0, f64::max);
+    let f_max = acc.mom.iter().map(|m| m[0]).fold(0.0, f64::max);
     if f_max <= 0.0 {
         return Err(invalid(
             "object",
@@ -510,44 +646,77 @@ fn point_truth(
         ));
     }
     let mut views = Vec::new();
-    for q in 0..n_views * n_views {
-        if acc.flux[q] <= 0.0 {
+    let mut lit = Vec::new();
+    for (q, m) in acc.mom.iter().enumerate() {
+        if m[0] <= 0.0 {
             continue;
         }
         let k = (q % n_views) as i32 - half as i32;
         let l = (q / n_views) as i32 - half as i32;
+        let weight = (m[0] / (WHITE_FLOOR * f_max)).min(1.0);
         views.push(ViewCentroid {
             k,
             l,
-            flux: acc.flux[q],
-            weight: (acc.flux[q] / (WHITE_FLOOR * f_max)).min(1.0),
-            x_ml: acc.sx[q] / acc.flux[q],
-            y_ml: acc.sy[q] / acc.flux[q],
+            flux: m[0],
+            weight,
+            x_ml: m[1] / m[0],
+            y_ml: m[2] / m[0],
         });
+        lit.push((k, l, weight, *m));
     }
-    let slope = |coord: &dyn Fn(&ViewCentroid) -> (f64, f64)| -> Option<f64> {
-        let (mut sw, mut sk, mut sc, mut skk, mut skc) = (0.0, 0.0, 0.0, 0.0, 0.0);
-        for v in &views {
-            let (k, c) = coord(v);
-            sw += v.weight;
-            sk += v.weight * k;
-            sc += v.weight * c;
-            skk += v.weight * k * k;
-            skc += v.weight * k * c;
-        }
-        let den = sw * skk - sk * sk;
-        (den > 1e-12 * sw * sw).then(|| (sw * skc - sk * sc) / den)
-    };
-    let sx = slope(&|v| (f64::from(v.k), v.x_ml));
-    let sy = slope(&|v| (f64::from(v.l), v.y_ml));
-    let (Some(sx), Some(sy)) = (sx, sy) else {
-        return Err(invalid(
-            "views",
-            "fewer than two views along an axis are lit: no shift can be fitted",
-        ));
-    };
-    // Paper sign (crate::experiments::measure::PAPER_FROM_LIGHTFIELD = −1).
-    Ok((-sx, -sy, acc.traced, acc.used, views))
+    let mut s = [(0.0, 0.0); 3];
+    for (est, out) in s.iter_mut().enumerate() {
+        let sx = ls_slope(
+            lit.iter()
+                .map(|(k, _, w, m)| (*w, f64::from(*k), m[1 + 2 * est] / m[0])),
+        );
+        let sy = ls_slope(
+            lit.iter()
+                .map(|(_, l, w, m)| (*w, f64::from(*l), m[2 + 2 * est] / m[0])),
+        );
+        let (Some(sx), Some(sy)) = (sx, sy) else {
+            return Err(invalid(
+                "views",
+                "fewer than two views along an axis are lit: no shift can be fitted",
+            ));
+        };
+        // Paper sign (crate::experiments::measure::PAPER_FROM_LIGHTFIELD = −1).
+        *out = (-sx, -sy);
+    }
+    Ok(PointFit {
+        s,
+        traced: acc.traced,
+        used: acc.used,
+        views,
+    })
+}
+
+/// The fractional part in [0, 1).
+fn frac(x: f64) -> f64 {
+    x - x.floor()
+}
+
+/// The sub-point offsets over one cell (pitches, centred) and pupil-grid shifts (cells, centred):
+/// a four-dimensional Kronecker sequence (Roberts' R₄: frequencies 1/φ₄^k, φ₄⁵ = φ₄ + 1), which
+/// fills the cell and the grid offsets evenly for every count (doubling the count refines it),
+/// in antithetic pairs (e, g) and (−e, −g), so that an on-axis point's pairs mirror each other.
+fn sub_point_offsets(sub_points: usize) -> Vec<(DVec2, DVec2)> {
+    const PHI4: f64 = 1.167_303_978_261_418_7;
+    let a = [
+        1.0 / PHI4,
+        1.0 / PHI4.powi(2),
+        1.0 / PHI4.powi(3),
+        1.0 / PHI4.powi(4),
+    ];
+    let pairs = sub_points.div_ceil(2).max(1);
+    let mut out = Vec::with_capacity(2 * pairs);
+    for m in 0..pairs {
+        let x = |d: usize| frac(0.5 + a[d] * m as f64) - 0.5;
+        let (e, g) = (DVec2::new(x(0), x(1)), DVec2::new(x(2), x(3)));
+        out.push((e, g));
+        out.push((-e, -g));
+    }
+    out
 }
 
 /// The source at `field_fraction` for an object at `object_mm` (`None`: infinity): the paraxial
@@ -557,21 +726,21 @@ fn source_at(
     params: &SpcParams,
     object_mm: Option<f64>,
     field_fraction: f64,
+    sampling: &Sampling,
 ) -> Result<Sources, TruthError> {
+    if sampling.sub_points == 0 || sampling.sub_points > 1 << 16 {
+        return Err(invalid(
+            "sub_points",
+            format!("must be in 1..=65536, got {}", sampling.sub_points),
+        ));
+    }
     let image_h = field_fraction * 0.5 * camera.sensor.width_mm();
     let f = params.f_main_mm;
     let d_ml = params.d_ml_mm;
-    // Sub-points spread over one microlens cell in image space, on a diagonal (uniform in x and
-    // in y): a single point sits at one position relative to the lattice, where the views'
-    // quantisation into whole microlenses biases its centroids; an extended scene averages it.
-    let offsets: Vec<(f64, f64)> = (0..SUB_POINTS)
-        .map(|a| {
-            let t = (a as f64 + 0.5) / SUB_POINTS as f64 - 0.5;
-            let b = (a * 13) % SUB_POINTS;
-            let u = (b as f64 + 0.5) / SUB_POINTS as f64 - 0.5;
-            (t * d_ml, u * d_ml)
-        })
-        .collect();
+    // Sub-points spread over one microlens cell in image space: a single point sits at one
+    // position relative to the lattice, where the views' quantisation into whole microlenses
+    // biases its centroids; an extended scene averages it.
+    let offsets = sub_point_offsets(sampling.sub_points);
     match object_mm {
         Some(o) => {
             if !(o.is_finite() && o > f) {
@@ -585,7 +754,14 @@ fn source_at(
             let z = camera.first_order.h_scene_z_mm - o;
             let sources = offsets
                 .iter()
-                .map(|(ex, ey)| Source::Point(DVec3::new(-(image_h + ex) * scale, -ey * scale, z)))
+                .map(|(e, g)| SubPoint {
+                    source: Source::Point(DVec3::new(
+                        -(image_h + e.x * d_ml) * scale,
+                        -e.y * d_ml * scale,
+                        z,
+                    )),
+                    grid_shift: *g,
+                })
                 .collect();
             Ok((sources, Some(-image_h * scale), None))
         }
@@ -593,8 +769,11 @@ fn source_at(
             let angle = (image_h / f).atan();
             let sources = offsets
                 .iter()
-                .map(|(ex, ey)| {
-                    Source::Direction(DVec3::new((image_h + ex) / f, ey / f, 1.0).normalize())
+                .map(|(e, g)| SubPoint {
+                    source: Source::Direction(
+                        DVec3::new((image_h + e.x * d_ml) / f, e.y * d_ml / f, 1.0).normalize(),
+                    ),
+                    grid_shift: *g,
                 })
                 .collect();
             Ok((sources, None, Some(angle)))
@@ -602,17 +781,69 @@ fn source_at(
     }
 }
 
-/// The exact on-axis shift at `object_mm` (`None`: infinity), px, paper sign.
+/// The exact on-axis shift at `object_mm` (`None`: infinity), px, paper sign (default
+/// [`Sampling`]).
 pub fn exact_shift_px(
     camera: &Camera,
     object_mm: Option<f64>,
     opts: &TruthOptions,
 ) -> Result<f64, TruthError> {
+    exact_shift_sampled(camera, object_mm, opts, &Sampling::default())
+}
+
+/// [`exact_shift_px`] with an explicit [`Sampling`].
+pub fn exact_shift_sampled(
+    camera: &Camera,
+    object_mm: Option<f64>,
+    opts: &TruthOptions,
+    sampling: &Sampling,
+) -> Result<f64, TruthError> {
     let params = spc_params(camera)?;
     let n_views = view_count(camera, opts)?;
-    let (sources, _, _) = source_at(camera, &params, object_mm, 0.0)?;
-    let (sx, sy, ..) = point_truth(camera, &sources, n_views, opts.rays_across)?;
-    Ok(0.5 * (sx + sy))
+    let (s, _) = shifts_at(camera, &params, object_mm, 0.0, n_views, opts, sampling)?;
+    Ok(s[estimator_index(sampling.estimator)])
+}
+
+/// (S_x, S_y) and the mean of every estimator at one field point (the sample estimator with its
+/// sampling term applied), with the main run's fit.
+type FieldShifts = ([f64; 3], ([(f64, f64); 3], PointFit));
+
+/// The shifts of one field point: means of crossing, displacement, sample; and the per-axis
+/// shifts with the sample's sampling term applied.
+fn shifts_at(
+    camera: &Camera,
+    params: &SpcParams,
+    object_mm: Option<f64>,
+    frac: f64,
+    n_views: usize,
+    opts: &TruthOptions,
+    sampling: &Sampling,
+) -> Result<FieldShifts, TruthError> {
+    let (sources, _, _) = source_at(camera, params, object_mm, frac, sampling)?;
+    let fit = point_truth(camera, &sources, n_views, opts.rays_across)?;
+    let mut axes = fit.s;
+    if let Some((ra, sp)) = sampling.sampling_term {
+        let aux = Sampling {
+            sub_points: sp,
+            ..*sampling
+        };
+        let (sources, _, _) = source_at(camera, params, object_mm, frac, &aux)?;
+        let term = point_truth(camera, &sources, n_views, ra)?;
+        axes[2] = (
+            fit.s[1].0 + term.s[2].0 - term.s[1].0,
+            fit.s[1].1 + term.s[2].1 - term.s[1].1,
+        );
+    }
+    let mean = |q: usize| 0.5 * (axes[q].0 + axes[q].1);
+    Ok(([mean(0), mean(1), mean(2)], (axes, fit)))
+}
+
+fn estimator_index(e: Estimator) -> usize {
+    match e {
+        Estimator::Crossing => 0,
+        Estimator::Displacement => 1,
+        Estimator::Sample => 2,
+    }
 }
 
 /// Model and exact shift at `object_mm` (`None`: infinity) with a field map at `fractions`.
@@ -622,7 +853,25 @@ pub fn camera_truth(
     fractions: &[f64],
     opts: &TruthOptions,
 ) -> Result<CameraTruth, TruthError> {
-    truth_impl(camera, object_mm, fractions, opts, false)
+    truth_impl(
+        camera,
+        object_mm,
+        fractions,
+        opts,
+        &Sampling::default(),
+        false,
+    )
+}
+
+/// [`camera_truth`] with an explicit [`Sampling`].
+pub fn camera_truth_sampled(
+    camera: &Camera,
+    object_mm: Option<f64>,
+    fractions: &[f64],
+    opts: &TruthOptions,
+    sampling: &Sampling,
+) -> Result<CameraTruth, TruthError> {
+    truth_impl(camera, object_mm, fractions, opts, sampling, false)
 }
 
 /// [`camera_truth`] with every view's centroid in the field points.
@@ -632,7 +881,14 @@ pub fn camera_truth_detailed(
     fractions: &[f64],
     opts: &TruthOptions,
 ) -> Result<CameraTruth, TruthError> {
-    truth_impl(camera, object_mm, fractions, opts, true)
+    truth_impl(
+        camera,
+        object_mm,
+        fractions,
+        opts,
+        &Sampling::default(),
+        true,
+    )
 }
 
 fn truth_impl(
@@ -640,6 +896,7 @@ fn truth_impl(
     object_mm: Option<f64>,
     fractions: &[f64],
     opts: &TruthOptions,
+    sampling: &Sampling,
     detailed: bool,
 ) -> Result<CameraTruth, TruthError> {
     let params = spc_params(camera)?;
@@ -650,6 +907,7 @@ fn truth_impl(
     let mut all = vec![0.0];
     all.extend(fractions.iter().copied().filter(|f| *f != 0.0));
     let mut field = Vec::new();
+    let chosen = estimator_index(sampling.estimator);
     for &frac in &all {
         if !(frac.is_finite() && (0.0..1.0).contains(&frac)) {
             return Err(invalid(
@@ -657,9 +915,10 @@ fn truth_impl(
                 format!("fractions must lie in [0, 1), got {frac}"),
             ));
         }
-        let (sources, h, angle) = source_at(camera, &params, object_mm, frac)?;
-        let (sx, sy, traced, used, views) =
-            point_truth(camera, &sources, n_views, opts.rays_across)?;
+        let (_, h, angle) = source_at(camera, &params, object_mm, frac, sampling)?;
+        let (means, (axes, fit)) =
+            shifts_at(camera, &params, object_mm, frac, n_views, opts, sampling)?;
+        let (sx, sy) = axes[chosen];
         field.push(PointTruth {
             field_fraction: frac,
             object_height_mm: h,
@@ -667,10 +926,14 @@ fn truth_impl(
             s_exact_px: 0.5 * (sx + sy),
             s_x_px: sx,
             s_y_px: sy,
-            rays_traced: traced,
-            rays_used: used,
-            views_lit: views.len(),
-            views: if detailed { views } else { Vec::new() },
+            s_crossing_px: means[0],
+            s_displacement_px: means[1],
+            s_sample_px: means[2],
+            sampling_term_px: means[2] - means[1],
+            rays_traced: fit.traced,
+            rays_used: fit.used,
+            views_lit: fit.views.len(),
+            views: if detailed { fit.views } else { Vec::new() },
         });
     }
     let s_exact_px = field[0].s_exact_px;
@@ -686,6 +949,7 @@ fn truth_impl(
         params,
         views: n_views,
         rays_across: opts.rays_across,
+        sampling: *sampling,
         s_model_px,
         s_model_x0_px,
         s_exact_px,

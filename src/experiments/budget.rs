@@ -26,7 +26,7 @@ use super::measure::SetupMeasurement;
 use super::paper;
 use super::report::{self, fmt_sig, Curve, Panel, Table};
 use super::setups::{invalid, BuiltSetup, HarnessError};
-use crate::camera::truth::{exact_shift_px, TruthOptions};
+use crate::camera::truth::{camera_truth_sampled, Sampling, TruthOptions};
 use crate::model::pertuz::{FitOptions, ShiftDistance};
 use crate::model::{errors, refocus, SpcParams};
 
@@ -38,11 +38,11 @@ pub struct BudgetConfig {
 }
 
 impl BudgetConfig {
-    /// Quick runs: 60 across (≈ 32 × 2 800 rays per distance).
+    /// Quick runs: 60 across (≈ 128 × 2 800 rays per distance, plus the sampling term).
     pub fn quick() -> Self {
         Self { rays_across: 60 }
     }
-    /// Paper scale: 100 across (≈ 32 × 7 900 rays per distance).
+    /// Paper scale: 100 across (≈ 128 × 7 900 rays per distance, plus the sampling term).
     pub fn full() -> Self {
         Self { rays_across: 100 }
     }
@@ -55,8 +55,12 @@ pub struct ShiftPoint {
     pub o_mm: f64,
     /// Measured S (px).
     pub s_measured_px: f64,
-    /// Exact S (px).
+    /// Exact S (px): what the light field holds (the truth's sample centroid).
     pub s_exact_px: f64,
+    /// The ray bundles' displacement alone (px): S_exact without the microlens-sampling term
+    /// (see [`crate::camera::truth::Estimator`]).
+    #[serde(default)]
+    pub s_displacement_px: f64,
     /// Eq. 6 (px).
     pub s_model_px: f64,
     /// ERR_õ with the measured S.
@@ -172,6 +176,17 @@ impl SetupBudget {
                 .collect::<Vec<_>>(),
         )
     }
+    /// The exact − model term split (px): `image_*` = microlens sampling (exact − displacement),
+    /// `optics_*` = optics (displacement − model).
+    pub fn optics_split(&self) -> Split {
+        Split::of(
+            &self
+                .shifts
+                .iter()
+                .map(|p| (p.s_exact_px, p.s_displacement_px, p.s_model_px))
+                .collect::<Vec<_>>(),
+        )
+    }
     /// Relative distance split (fractions): (o − o_model)/o_model terms.
     pub fn distance_split(&self) -> Split {
         Split::of(
@@ -272,12 +287,20 @@ pub fn setup_budget(
     };
     let mut shifts = Vec::new();
     for sd in &m.measured_shifts {
-        let s_exact = exact_shift_px(&setup.camera, Some(sd.o_mm), &opts).map_err(|e| {
+        let truth = camera_truth_sampled(
+            &setup.camera,
+            Some(sd.o_mm),
+            &[],
+            &opts,
+            &Sampling::default(),
+        )
+        .map_err(|e| {
             invalid(
                 format!("{}: exact shift at {} mm", m.name, sd.o_mm),
                 e.to_string(),
             )
         })?;
+        let (s_exact, s_disp) = (truth.s_exact_px, truth.field[0].s_displacement_px);
         let err_o = |s: f64| {
             refocus::distance_x0_mm(p, s)
                 .ok()
@@ -287,6 +310,7 @@ pub fn setup_budget(
             o_mm: sd.o_mm,
             s_measured_px: sd.s_px,
             s_exact_px: s_exact,
+            s_displacement_px: s_disp,
             s_model_px: refocus::shift_px(p, sd.o_mm)?,
             err_o_tilde_measured: err_o(sd.s_px),
             err_o_tilde_exact: err_o(s_exact),
@@ -357,6 +381,8 @@ pub fn setup_budget(
 pub struct BudgetSummary {
     /// S (px), all setups.
     pub shift: Split,
+    /// S_exact − S(o) split into microlens sampling (`image_*`) and optics (`optics_*`), px.
+    pub shift_optics: Split,
     /// o(S) relative, finite focus.
     pub distance_finite: Split,
     /// o(S) relative, infinite focus.
@@ -418,8 +444,15 @@ pub fn summarise(rows: &[SetupBudget]) -> BudgetSummary {
             .filter_map(|p| Some((p.measured, p.exact?, p.model?)))
             .collect()
     };
+    let optics = |b: &SetupBudget| {
+        b.shifts
+            .iter()
+            .map(|p| (p.s_exact_px, p.s_displacement_px, p.s_model_px))
+            .collect()
+    };
     BudgetSummary {
         shift: pool(rows, shift),
+        shift_optics: pool(rows, optics),
         distance_finite: pool(rows, dist(false)),
         distance_infinite: pool(rows, dist(true)),
         err_o_tilde: pool(rows, err_o),
@@ -468,6 +501,9 @@ pub fn write_outputs(rows: &[SetupBudget], dir: &Path) -> Result<BudgetFiles, Ex
             "s_model_px",
             "image_px",
             "optics_px",
+            "s_displacement_px",
+            "microlens_sampling_px",
+            "aberration_px",
         ],
     );
     for r in rows {
@@ -480,6 +516,9 @@ pub fn write_outputs(rows: &[SetupBudget], dir: &Path) -> Result<BudgetFiles, Ex
                 format!("{:.6}", p.s_model_px),
                 format!("{:+.6}", p.s_measured_px - p.s_exact_px),
                 format!("{:+.6}", p.s_exact_px - p.s_model_px),
+                format!("{:.6}", p.s_displacement_px),
+                format!("{:+.6}", p.s_exact_px - p.s_displacement_px),
+                format!("{:+.6}", p.s_displacement_px - p.s_model_px),
             ])?;
         }
     }
@@ -552,6 +591,7 @@ fn setup_table(rows: &[SetupBudget]) -> Result<Table, ExperimentError> {
             "mean |S_meas − S_exact| (px)",
             "mean |S_exact − S(o)| (px)",
             "signed image / optics (px)",
+            "optics = sampling + aberration, signed (px)",
             "o(S): |meas − exact| / |exact − Eq. 7| (%)",
             "ERR_õ: |meas − exact| / |exact − Eq. 13|",
             "ERR_S̃: |meas − exact| / |exact − Eq. 15|",
@@ -563,12 +603,14 @@ fn setup_table(rows: &[SetupBudget]) -> Result<Table, ExperimentError> {
         let d = r.distance_split();
         let eo = r.err_o_split();
         let es = r.err_s_split();
+        let so = r.optics_split();
         t.push(vec![
             r.name.clone(),
             opt(s.total_abs, 1.0, 3),
             opt(s.image_abs, 1.0, 3),
             opt(s.optics_abs, 1.0, 3),
             pair(s.image_signed, s.optics_signed, 1.0),
+            pair(so.image_signed, so.optics_signed, 1.0),
             pair(d.image_abs, d.optics_abs, 100.0),
             pair(eo.image_abs, eo.optics_abs, 1.0),
             pair(es.image_abs, es.optics_abs, 1.0),
@@ -613,6 +655,23 @@ pub fn section_md(
         &s.shift,
         1.0,
     )?;
+    let so = &s.shift_optics;
+    t.push(vec![
+        "II: S_exact − S(o), of which microlens sampling (exact − displacement)".into(),
+        "–".into(),
+        "–".into(),
+        "–".into(),
+        opt(so.image_abs, 1.0, 3),
+        format!("– / {}", opt(so.image_signed, 1.0, 3)),
+    ])?;
+    t.push(vec![
+        "II: S_exact − S(o), of which aberrations (displacement − Eq. 6)".into(),
+        "–".into(),
+        "–".into(),
+        "–".into(),
+        opt(so.optics_abs, 1.0, 3),
+        format!("– / {}", opt(so.optics_signed, 1.0, 3)),
+    ])?;
     line(
         &mut t,
         "II: o(S) finite, mean |Δo|/o (%)",
@@ -653,10 +712,15 @@ pub fn section_md(
         "Every difference between a measurement and the paper's model, split at the exact-ray ground \
          truth (`plenosim camera truth`: real rays from an on-axis point through the main lens and \
          the microlenses, per-view flux centroids, least-squares shift over the measurement's views): \
-         **image processing** = measured − exact (decode, refocus, focus measure, sampling, the \
-         extended target's field), **optics** = exact − model (spherical and pupil aberration, \
-         microlens thickness). o_exact(S) inverts the exact shift (optics term interpolated in 1/o). \
-         Means of absolute values; the signed means show which way each term pulls.\n\n{}\n\
+         **image processing** = measured − exact (decode, refocus on the star's \
+         sub-aperture images, focus measure; render noise at 16 spp is below 0.001 px), \
+         **optics** = exact − model, itself split into **microlens sampling** (exact − \
+         displacement: the views record each ray at its microlens centre, and where the pupil rim \
+         cuts a view the position inside the microlens correlates with the view) and \
+         **aberrations** (displacement − Eq. 6: spherical and pupil aberration, microlens \
+         thickness). o_exact(S) inverts the exact shift (optics term interpolated in 1/o). \
+         Means of absolute values; the signed means (image / optics) show which way each term \
+         pulls.\n\n{}\n\
          Per setup ([points]({}) · [setups]({})):\n\n{}\n![Error budget]({})\n",
         t.to_markdown(),
         report::rel_link(&files.points_csv, out),

@@ -4,7 +4,10 @@ use std::path::PathBuf;
 
 use clap::Args;
 use plenosim::camera::mla::MicrolensModel;
-use plenosim::camera::truth::{camera_truth, distance_exact_mm, TruthOptions, FIELD_FRACTIONS};
+use plenosim::camera::truth::{
+    camera_truth_sampled, distance_exact_mm, Estimator, Sampling, TruthOptions, FIELD_FRACTIONS,
+    SAMPLING_TERM, SUB_POINTS,
+};
 use plenosim::camera::Camera;
 use plenosim::model::refocus;
 
@@ -16,9 +19,19 @@ pub struct TruthArgs {
     /// Object distance from H_scene in mm, or `infinity`.
     #[arg(long, value_parser = parse_distance)]
     pub object_mm: f64,
-    /// Grid points across the sampled entrance pupil (≈ 0.79·n² rays per sub-point, 32 sub-points).
+    /// Grid points across the sampled entrance pupil (≈ 0.79·n² rays per sub-point).
     #[arg(long, default_value_t = 100)]
     pub rays_across: u32,
+    /// Sub-points spread over one microlens cell (even: antithetic pairs).
+    #[arg(long, default_value_t = SUB_POINTS)]
+    pub sub_points: usize,
+    /// Centroid fitted for S_exact: sample (default: displacement plus the microlens-sampling
+    /// term), displacement, crossing, or sample-raw (the sample centroid of one run).
+    #[arg(long, default_value = "sample")]
+    pub estimator: String,
+    /// Sampling of the microlens-sampling term: RAYS_ACROSS,SUB_POINTS.
+    #[arg(long, value_delimiter = ',', num_args = 2, default_values_t = [SAMPLING_TERM.0 as usize, SAMPLING_TERM.1])]
+    pub sampling_term: Vec<usize>,
     /// Views per axis (odd); default: the largest odd integer ≤ the MIC pitch in pixels.
     #[arg(long)]
     pub views: Option<usize>,
@@ -65,8 +78,26 @@ pub fn run(args: TruthArgs) -> anyhow::Result<()> {
         rays_across: args.rays_across,
         views: args.views,
     };
+    let (estimator, raw) = match args.estimator.as_str() {
+        "displacement" => (Estimator::Displacement, false),
+        "crossing" => (Estimator::Crossing, false),
+        "sample" => (Estimator::Sample, false),
+        "sample-raw" => (Estimator::Sample, true),
+        other => anyhow::bail!(
+            "--estimator: `{other}` is not one of sample, sample-raw, displacement, crossing"
+        ),
+    };
+    let term = match args.sampling_term.as_slice() {
+        [ra, sp] => (u32::try_from(*ra)?, *sp),
+        _ => anyhow::bail!("--sampling-term: give RAYS_ACROSS,SUB_POINTS"),
+    };
+    let sampling = Sampling {
+        sub_points: args.sub_points,
+        estimator,
+        sampling_term: (!raw).then_some(term),
+    };
     let object = (args.object_mm != f64::INFINITY).then_some(args.object_mm);
-    let truth = camera_truth(&camera, object, &args.field, &opts)
+    let truth = camera_truth_sampled(&camera, object, &args.field, &opts, &sampling)
         .map_err(|e| anyhow::anyhow!("{}: {e}", args.camera.display()))?;
     let inverse = match args.shift_px {
         Some(s) => {
@@ -104,17 +135,20 @@ pub fn run(args: TruthArgs) -> anyhow::Result<()> {
         println!("o(S_exact) by Eq. 7: {o:.3} mm");
     }
     println!(
-        "\n| field | S_exact (px) | S_x (px) | S_y (px) | − S_model (px) | views lit | rays used |"
+        "\n| field | S_exact (px) | S_x (px) | S_y (px) | − S_model (px) | crossing | displacement | sample | views lit | rays used |"
     );
-    println!("|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
     for p in &truth.field {
         println!(
-            "| {:.0} % | {:+.5} | {:+.5} | {:+.5} | {:+.5} | {} | {} |",
+            "| {:.0} % | {:+.5} | {:+.5} | {:+.5} | {:+.5} | {:+.5} | {:+.5} | {:+.5} | {} | {} |",
             p.field_fraction * 100.0,
             p.s_exact_px,
             p.s_x_px,
             p.s_y_px,
             p.s_exact_px - truth.s_model_px,
+            p.s_crossing_px,
+            p.s_displacement_px,
+            p.s_sample_px,
             p.views_lit,
             p.rays_used
         );
