@@ -30,7 +30,7 @@ pub struct TruthArgs {
     #[arg(long, default_value = "sample")]
     pub estimator: String,
     /// Sampling of the microlens-sampling term: RAYS_ACROSS,SUB_POINTS.
-    #[arg(long, value_delimiter = ',', num_args = 2, default_values_t = [SAMPLING_TERM.0 as usize, SAMPLING_TERM.1])]
+    #[arg(long, value_delimiter = ',', default_values_t = [SAMPLING_TERM.0 as usize, SAMPLING_TERM.1])]
     pub sampling_term: Vec<usize>,
     /// Views per axis (odd); default: the largest odd integer ≤ the MIC pitch in pixels.
     #[arg(long)]
