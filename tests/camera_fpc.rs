@@ -5,6 +5,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
+use common::commands::{camera_truth, FpcDesign};
 use common::{lens_path, plenosim, plenosim_json, plenosim_ok};
 use plenosim::camera::{Camera, CameraKind};
 
@@ -14,29 +15,13 @@ fn tmp(name: &str) -> PathBuf {
     dir.join(name)
 }
 
-/// Designs the Keplerian Batis camera (400–1000 mm) on the small sensor; returns the JSON.
+/// Designs the Batis camera (400–1000 mm) on the small sensor; returns the JSON.
 fn design(kind: &str, lens_types: &str, out: &Path) -> serde_json::Value {
-    plenosim_json(&[
-        &"camera",
-        &"design",
-        &"--kind",
-        &kind,
-        &"--lens",
-        &lens_path("zeiss-batis-85mm-f1.8"),
-        &"--f-number",
-        &"2.8",
-        &"--depth-range-mm",
-        &"400:1000",
-        &"--sensor",
-        &"paper-small",
-        &"--microlenses",
-        &"15",
-        &"--lens-types",
-        &lens_types,
-        &"-o",
-        &out,
-        &"--json",
-    ])
+    FpcDesign {
+        lens_types,
+        ..FpcDesign::batis(kind)
+    }
+    .run(out)
 }
 
 fn f(v: &serde_json::Value) -> f64 {
@@ -110,22 +95,17 @@ fn galilean_three_types_cover_the_range() {
 #[test]
 fn impossible_range_is_refused_with_the_reason() {
     let out = tmp("refused.toml");
-    let o = plenosim(&[
-        &"camera",
-        &"design",
-        &"--kind",
-        &"fpc-keplerian",
-        &"--lens",
-        &lens_path("zeiss-batis-85mm-f1.8"),
-        &"--f-number",
-        &"2.8",
-        &"--depth-range-mm",
-        &"400:1000",
-        &"--sensor",
-        &"paper",
-        &"-o",
-        &out,
-    ]);
+    let args = FpcDesign {
+        sensor: "paper",
+        microlenses: "129",
+        ..FpcDesign::batis("fpc-keplerian")
+    }
+    .args(&out);
+    let refs: Vec<&dyn AsRef<std::ffi::OsStr>> = args
+        .iter()
+        .map(|a| a as &dyn AsRef<std::ffi::OsStr>)
+        .collect();
+    let o = plenosim(&refs);
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("range 400–1000 mm needs"), "{err}");
@@ -175,7 +155,7 @@ fn spc_design_output_has_no_kind_and_loads_as_spc() {
 fn truth_model_is_thin_lens_and_exact_meets_it_at_small_aperture() {
     let out = tmp("truth.toml");
     let j = design("fpc-keplerian", "1", &out);
-    let t = plenosim_json(&[&"camera", &"truth", &out, &"--object-mm", &"600", &"--json"]);
+    let t = camera_truth(&out, 600.0);
     let v_model = f(&t["virtual_depth_model"]);
     // The camera's lens is focused at 571.4 mm as in the design: the same first-order data.
     assert!((v_model - thin_lens_v(&j, 600.0, 1.0)).abs() < 1e-6 * v_model);
@@ -191,14 +171,7 @@ fn truth_model_is_thin_lens_and_exact_meets_it_at_small_aperture() {
         .replace("f_number = 2.8", "f_number = 16.0");
     let small = tmp("truth-f16.toml");
     std::fs::write(&small, text).unwrap();
-    let t16 = plenosim_json(&[
-        &"camera",
-        &"truth",
-        &small,
-        &"--object-mm",
-        &"600",
-        &"--json",
-    ]);
+    let t16 = camera_truth(&small, 600.0);
     let (m16, e16) = (
         f(&t16["virtual_depth_model"]),
         f(&t16["virtual_depth_exact"]),

@@ -6,7 +6,8 @@ mod common;
 
 use std::path::PathBuf;
 
-use common::{lens_path, plenosim_json, plenosim_ok};
+use common::commands::{camera_truth, fpc_depth, render, scene_target, FpcDesign};
+use common::plenosim_ok;
 
 fn tmp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("plenosim-fpc-depth-{}", std::process::id()));
@@ -16,80 +17,19 @@ fn tmp(name: &str) -> PathBuf {
 
 fn check(kind: &str) {
     let cam = tmp(&format!("{kind}.toml"));
-    let design = plenosim_json(&[
-        &"camera",
-        &"design",
-        &"--kind",
-        &kind,
-        &"--lens",
-        &lens_path("zeiss-batis-85mm-f1.8"),
-        &"--f-number",
-        &"2.8",
-        &"--depth-range-mm",
-        &"400:1000",
-        &"--sensor",
-        &"paper-small",
-        &"--microlenses",
-        &"15",
-        &"-o",
-        &cam,
-        &"--json",
-    ]);
+    let design = FpcDesign::batis(kind).run(&cam);
     let scene = tmp(&format!("{kind}-scene.toml"));
-    plenosim_ok(&[
-        &"scene",
-        &"target",
-        &"--camera",
-        &cam,
-        &"--object-mm",
-        &"600",
-        &"--kind",
-        &"resolution-chart",
-        &"-o",
-        &scene,
-    ]);
+    scene_target(&cam, 600.0, "resolution-chart", &scene);
     let (raw, white) = (
         tmp(&format!("{kind}-raw.exr")),
         tmp(&format!("{kind}-white.exr")),
     );
-    plenosim_ok(&[
-        &"render",
-        &"--camera",
-        &cam,
-        &"--scene",
-        &scene,
-        &"--spp",
-        &"16",
-        &"-o",
-        &raw,
-        &"--quiet",
-    ]);
-    plenosim_ok(&[
-        &"render",
-        &"--camera",
-        &cam,
-        &"--white",
-        &"--spp",
-        &"16",
-        &"-o",
-        &white,
-        &"--quiet",
-    ]);
-    let truth = plenosim_json(&[&"camera", &"truth", &cam, &"--object-mm", &"600", &"--json"]);
+    render(&cam, Some(&scene), 16, &raw);
+    render(&cam, None, 16, &white);
+    let truth = camera_truth(&cam, 600.0);
     let exact = truth["virtual_depth_exact"].as_f64().unwrap();
     let depth_map = tmp(&format!("{kind}-depth.exr"));
-    let est = plenosim_json(&[
-        &"fpc",
-        &"depth",
-        &raw,
-        &"--white",
-        &white,
-        &"--camera",
-        &cam,
-        &"--json",
-        &"-o",
-        &depth_map,
-    ]);
+    let est = fpc_depth(&raw, &white, &cam, Some(&depth_map));
     let median = est["virtual_depth_median"].as_f64().unwrap();
     assert!(
         (median / exact - 1.0).abs() < 0.03,

@@ -7,6 +7,7 @@
 //! - [`measure`]: rendering + decoding + shift searches feeding Experiments II–V.
 //! - [`reproduce`]: `plenosim reproduce`, all of it with caching and `REPORT.md`.
 //! - [`figure6`]: the paper's Figure 6, X against f_M over the lens collection.
+//! - [`fpc`]: focused plenoptic cameras, virtual depth and the exit pupil (Sironar, Batis).
 //! - [`fig5`]: the error-model curves of the paper's Fig. 5 (Eqs. 12, 14, 16).
 //! - [`exp2`]: Experiment II, measured S vs Eq. 6 and measured o vs Eq. 7.
 //! - [`exp3`], [`exp4`]: Experiments III and IV, measured ERR_õ / ERR_S̃ vs Eqs. 13 / 15.
@@ -28,6 +29,7 @@ pub mod exp4;
 pub mod exp5;
 pub mod fig5;
 pub mod figure6;
+pub mod fpc;
 pub mod measure;
 pub mod paper;
 pub mod report;

@@ -30,6 +30,7 @@ use super::exp4::{self, Exp4Setup};
 use super::exp5::{self, Exp5Report, Exp5Setup};
 use super::fig5::{self, Fig5Report};
 use super::figure6::{self, Figure6Report};
+use super::fpc::{self, FpcConfig, FpcReport};
 use super::measure::{measure_setup, MeasureConfig, SetupMeasurement};
 use super::report::{self, fmt_opt, fmt_sig, Table};
 use super::setups::{build_setup, find_setup, invalid, setup_table_md, HarnessError, SETUPS};
@@ -75,6 +76,8 @@ pub struct ReproduceOptions {
     pub figure6_library: Option<PathBuf>,
     /// Speed-against-accuracy study; `None`: not run. Runs only when its setup is among `setups`.
     pub tradeoff: Option<TradeoffConfig>,
+    /// Focused plenoptic cameras ([`super::fpc`]); `None`: not run.
+    pub fpc: Option<FpcConfig>,
 }
 
 impl ReproduceOptions {
@@ -92,6 +95,7 @@ impl ReproduceOptions {
                 exp1_rays_per_lens: 4,
                 figure6_library: None,
                 tradeoff: Some(TradeoffConfig::quick()),
+                fpc: Some(FpcConfig::quick()),
             },
             Scale::Full => Self {
                 scale,
@@ -104,6 +108,7 @@ impl ReproduceOptions {
                 exp1_rays_per_lens: 4,
                 figure6_library: None,
                 tradeoff: Some(TradeoffConfig::full()),
+                fpc: Some(FpcConfig::full()),
             },
         }
     }
@@ -143,6 +148,9 @@ pub struct ReproduceResult {
     /// Speed against accuracy (when run).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub tradeoff: Option<TradeoffResult>,
+    /// Focused plenoptic cameras (when run).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fpc: Option<FpcReport>,
     /// Error budget per setup (measured − exact − model; see [`super::budget`]).
     pub budget: Vec<SetupBudget>,
     /// Setups skipped.
@@ -330,6 +338,19 @@ pub fn reproduce(
         }
     }
 
+    // Focused plenoptic cameras (own designs, cached per design).
+    let fpc_result = match &opts.fpc {
+        Some(c) => Some(fpc::run(
+            c,
+            &opts.lenses_dir,
+            &cache,
+            &out.join("fpc"),
+            progress,
+            &mut cached,
+        )?),
+        None => None,
+    };
+
     // 4. Evaluation.
     progress("[exp II–V, Fig. 5] evaluating and writing the report");
     let fig5 = Some(fig5::run(&out.join("fig5"))?);
@@ -471,6 +492,12 @@ pub fn reproduce(
             tradeoff::section_md(r, &files, out)?,
         ));
     }
+    if let (Some(r), Some(c)) = (&fpc_result, &opts.fpc) {
+        extra.push((
+            "Focused plenoptic cameras: virtual depth and the exit pupil".to_string(),
+            fpc::section_md(r, c, out)?,
+        ));
+    }
     extra.push((
         "Where the models stop being trustworthy".to_string(),
         format!(
@@ -539,6 +566,7 @@ pub fn reproduce(
         fig5,
         figure6,
         tradeoff: tradeoff_result,
+        fpc: fpc_result,
         budget: budget_rows,
         skipped,
         cached,

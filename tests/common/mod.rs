@@ -3,6 +3,7 @@
 //!
 //! - [`paths`]: the crate root, lens files, test data;
 //! - [`cli`]: running the `plenosim` binary;
+//! - [`commands`]: one helper per command the FPC tests run (design, target, render, truth, depth);
 //! - [`cameras`]: lenses, conventional cameras and SPCs built or written for a test;
 //! - [`scenes`]: in-memory worlds and scene files;
 //! - [`outputs`]: keeping a test's output files (`PLENOSIM_KEEP_OUT`);
@@ -15,6 +16,7 @@
 pub mod approx;
 pub mod cameras;
 pub mod cli;
+pub mod commands;
 pub mod mosaic;
 pub mod outputs;
 pub mod paths;

@@ -44,6 +44,9 @@ pub struct ReproduceArgs {
     /// selected).
     #[arg(long)]
     pub no_tradeoff: bool,
+    /// Skip the focused-plenoptic-camera section (four FPC designs, rendered and measured).
+    #[arg(long)]
+    pub no_fpc: bool,
     /// Print the result as JSON.
     #[arg(long)]
     pub json: bool,
@@ -88,6 +91,9 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
     }
     if args.no_tradeoff {
         opts.tradeoff = None;
+    }
+    if args.no_fpc {
+        opts.fpc = None;
     }
     // Figure 6 takes under a second: every run includes it when the collection is there; asked
     // for explicitly (--figure6 or --library), a missing collection is an error.
@@ -198,6 +204,9 @@ fn run_on_slurm(args: &ReproduceArgs, scale: Scale) -> anyhow::Result<()> {
     }
     if args.no_tradeoff {
         pass.push("--no-tradeoff".into());
+    }
+    if args.no_fpc {
+        pass.push("--no-fpc".into());
     }
     let flag = match scale {
         Scale::Quick => "--quick",

@@ -618,7 +618,7 @@ pub fn reproduce(
     );
     text.push_str(&retried(
         &format!(
-            "{} --setup \"${{SETUPS[$TASK]}}\" > /dev/null",
+            "{} --no-fpc --setup \"${{SETUPS[$TASK]}}\" > /dev/null",
             sh_join(&base)
         ),
         &failed_dir,

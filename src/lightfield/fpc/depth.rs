@@ -57,6 +57,10 @@ pub struct DepthEstimate {
     pub pairs_matched: usize,
     /// Measured MIC pitch, px.
     pub pitch_px: f64,
+    /// Lens types estimated from the white image (else the camera file's pattern).
+    pub lens_types_from_white: bool,
+    /// Fraction of micro-images whose estimated type is the camera file's.
+    pub lens_type_agreement: f64,
     /// Per micro-image (in [`MicroImages::images`] order) its virtual depth.
     #[serde(skip)]
     pub per_micro_image: Vec<Option<f64>>,
@@ -369,6 +373,8 @@ pub fn estimate_depth(
             pairs,
             pairs_matched: matched,
             pitch_px: mi.pitch_px,
+            lens_types_from_white: mi.lens_types_from_white,
+            lens_type_agreement: mi.lens_type_agreement,
             per_micro_image,
             depths,
         },
