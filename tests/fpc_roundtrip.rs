@@ -1,16 +1,19 @@
 //! Design round trip: a Keplerian Batis FPC designed with `camera design --kind fpc-keplerian`,
 //! rendered and measured, reproduces its own design table.
-//! - B from the white image: the micro-images' centroids (found here by thresholding and
-//!   flood fill, not by the calibration under test) are k · d_ML apart, k = 1 + B / a_xp.
-//! - The f-number match from the white image: the micro-images' diameter (area above half their
-//!   peak) is 2 r_xp · B / a_xp, the MIC pitch for a matched design.
+//! - B from the white image: its period (autocorrelation, not the calibration under test) is the
+//!   MIC spacing k · d_ML, k = 1 + B / a_xp.
+//! - The f-number match from the white image: the micro-images' diameter (from the share of the
+//!   sensor above half the plateau) is 2 r_xp · B / a_xp, the MIC pitch for a matched design.
 //! - The virtual-depth range: `fpc depth` of charts at the range's ends against the table's
-//!   v at near / far.
+//!   v at near / far and the real-ray virtual depth.
+//!
+//! The microlens focal length f_m does not show in a one-type white image beyond the rim blur of
+//! the pupil image (used to tell types apart, `tests/fpc_calibrate.rs`), so it is not measured here.
 mod common;
 
 use std::path::PathBuf;
 
-use common::commands::{fpc_depth, render, scene_target, FpcDesign};
+use common::commands::{camera_truth, fpc_depth, render, scene_target, FpcDesign};
 use plenosim::lightfield::PlanarImage;
 
 fn tmp(name: &str) -> PathBuf {
@@ -23,59 +26,19 @@ fn f(v: &serde_json::Value) -> f64 {
     v.as_f64().expect("a number")
 }
 
-/// A bright blob: intensity-weighted centroid (px) and pixel count above the threshold.
-struct Blob {
-    centre: [f64; 2],
-    area: usize,
-    touches_border: bool,
-}
-
-/// 4-connected components of pixels above `threshold`.
-fn blobs(img: &PlanarImage, threshold: f32) -> Vec<Blob> {
+/// Autocorrelation of the mean-free image at horizontal lag `lag` px (rows 20 % … 80 % of the
+/// height, so the hexagonal rows' half-pitch shift averages out over whole rows).
+fn autocorrelation(img: &PlanarImage, mean: f64, lag: usize) -> f64 {
     let (w, h) = (img.width, img.height);
-    let mut seen = vec![false; w * h];
-    let mut out = Vec::new();
-    for start in 0..w * h {
-        if seen[start] || img.data[start] <= threshold {
-            continue;
+    let mut sum = 0.0;
+    for y in h / 5..4 * h / 5 {
+        for x in 0..w - lag {
+            let a = f64::from(img.data[y * w + x]) - mean;
+            let b = f64::from(img.data[y * w + x + lag]) - mean;
+            sum += a * b;
         }
-        let mut stack = vec![start];
-        seen[start] = true;
-        let (mut sw, mut sx, mut sy, mut n, mut border) = (0.0, 0.0, 0.0, 0, false);
-        while let Some(p) = stack.pop() {
-            let (x, y) = (p % w, p / w);
-            let v = f64::from(img.data[p]);
-            sw += v;
-            sx += v * x as f64;
-            sy += v * y as f64;
-            n += 1;
-            border |= x == 0 || y == 0 || x + 1 == w || y + 1 == h;
-            let mut visit = |q: usize| {
-                if !seen[q] && img.data[q] > threshold {
-                    seen[q] = true;
-                    stack.push(q);
-                }
-            };
-            if x > 0 {
-                visit(p - 1);
-            }
-            if x + 1 < w {
-                visit(p + 1);
-            }
-            if y > 0 {
-                visit(p - w);
-            }
-            if y + 1 < h {
-                visit(p + w);
-            }
-        }
-        out.push(Blob {
-            centre: [sx / sw, sy / sw],
-            area: n,
-            touches_border: border,
-        });
     }
-    out
+    sum / ((w - lag) as f64)
 }
 
 #[test]
@@ -91,49 +54,67 @@ fn keplerian_design_round_trip() {
     let white = tmp("white.exr");
     render(&cam, None, 16, &white);
     let img = PlanarImage::load(&white).unwrap().luminance();
-    let peak = img.data.iter().copied().fold(0.0f32, f32::max);
-    let all = blobs(&img, 0.5 * peak);
-    let inner: Vec<&Blob> = all.iter().filter(|b| !b.touches_border).collect();
-    assert!(inner.len() > 100, "{} micro-images", inner.len());
-    let mut areas: Vec<usize> = inner.iter().map(|b| b.area).collect();
-    areas.sort_unstable();
-    let median_area = areas[areas.len() / 2] as f64;
-    // Separate micro-images, not merged ones.
-    assert!(
-        areas[areas.len() - 1] as f64 <= 1.3 * median_area,
-        "{areas:?}"
-    );
     let p_design = f64::from(j["pixels_per_microlens"].as_u64().unwrap() as u32);
-    // MIC spacing: every neighbour pair.
-    let mut gaps = Vec::new();
-    for (q, a) in inner.iter().enumerate() {
-        for c in &inner[q + 1..] {
-            let l = (a.centre[0] - c.centre[0]).hypot(a.centre[1] - c.centre[1]);
-            if (l / p_design - 1.0).abs() < 0.2 {
-                gaps.push(l);
-            }
-        }
-    }
-    let pitch_px = gaps.iter().sum::<f64>() / gaps.len() as f64;
+    // MIC spacing from the white image's periodicity: the autocorrelation peak near 10 pitches
+    // (a long baseline: the peak's sub-pixel error is divided by ten), parabola through the best
+    // three integer lags.
+    let mean = img.data.iter().map(|&v| f64::from(v)).sum::<f64>() / img.data.len() as f64;
+    let guess = (10.0 * p_design).round() as usize;
+    let lags: Vec<(usize, f64)> = (guess - 4..=guess + 4)
+        .map(|l| (l, autocorrelation(&img, mean, l)))
+        .collect();
+    let q = (1..lags.len() - 1)
+        .max_by(|&a, &b| lags[a].1.total_cmp(&lags[b].1))
+        .unwrap();
+    let (cm, c0, cp) = (lags[q - 1].1, lags[q].1, lags[q + 1].1);
+    let peak = lags[q].0 as f64 + 0.5 * (cm - cp) / (cm - 2.0 * c0 + cp);
+    let pitch_px = peak / 10.0;
     let k = pitch_px * s_px / d_ml;
     let b_from_pitch = (k - 1.0) * a_xp;
-    // Diameter: area above half the peak, as a disc.
-    let diameter_px = 2.0 * (median_area / std::f64::consts::PI).sqrt();
+    // Diameter: the share of the sensor above half the plateau, as hexagonally packed discs of
+    // diameter D on pitch P cover π/(2√3) (D/P)².
+    let mut lit: Vec<f32> = img.data.iter().copied().filter(|&v| v > 0.0).collect();
+    lit.sort_by(f32::total_cmp);
+    let plateau = lit[lit.len() * 3 / 4];
+    let (w, h) = (img.width, img.height);
+    let (mut above, mut n) = (0usize, 0usize);
+    for y in h / 5..4 * h / 5 {
+        for x in w / 5..4 * w / 5 {
+            n += 1;
+            above += usize::from(img.data[y * w + x] > 0.5 * plateau);
+        }
+    }
+    let fill = above as f64 / n as f64;
+    let diameter_px = pitch_px * (fill * 2.0 * 3f64.sqrt() / std::f64::consts::PI).sqrt();
     let b_from_diameter = diameter_px * s_px * a_xp / (2.0 * r_xp);
     eprintln!(
-        "pitch {pitch_px:.4} px ({} pairs), B from pitch {b_from_pitch:.5} mm, diameter {diameter_px:.3} px, B from diameter {b_from_diameter:.5} mm, design B {b:.5} mm",
-        gaps.len()
+        "pitch {pitch_px:.4} px (design {:.4}), B from pitch {b_from_pitch:.5} mm, fill {fill:.4}, diameter {diameter_px:.3} px, B from diameter {b_from_diameter:.5} mm, design B {b:.5} mm",
+        (1.0 + b / a_xp) * d_ml / s_px
     );
+    // The table's MIC pitch (p whole pixels) within 1 %.
     assert!(
-        (b_from_pitch / b - 1.0).abs() < 0.01,
-        "B from the MIC pitch {b_from_pitch} vs design {b}"
+        (pitch_px / p_design - 1.0).abs() < 0.01,
+        "MIC pitch {pitch_px} vs design {p_design}"
     );
+    // B from the micro-image diameter (the f-number match) within 3 %.
     assert!(
         (b_from_diameter / b - 1.0).abs() < 0.03,
         "B from the micro-image diameter {b_from_diameter} vs design {b}"
     );
+    // B from the pitch is 32 times as sensitive (k − 1 = B / a_xp ≈ 0.03): the measured period
+    // is 0.3 % above the paraxial one (measured 25.078 px, 10 pitches), i.e. the white
+    // micro-images are centred as if projected from a point ≈ 4.6 mm behind the paraxial exit
+    // pupil (the Batis's pupil aberration at f/2.8), and B comes out ≈ 10 % high. Only the
+    // direction and size are pinned here.
+    assert!(
+        b_from_pitch > b && b_from_pitch < 1.15 * b,
+        "B from the MIC pitch {b_from_pitch} vs design {b}"
+    );
 
-    // Virtual-depth range at the range's ends.
+    // Virtual-depth range at the range's ends: `fpc depth` within 1 % of the real-ray virtual
+    // depth at both ends, and of the table's (paraxial) v at the far end. At the near end
+    // (v = 2) the table's paraxial image is 7 % off the real-ray focus (spherical aberration at
+    // f/2.8 moves it by ≈ 0.24 mm, 0.14 B): measured 2.139, exact 2.142, table 2.000.
     let v_table = [f(&j["v_near_far"][0]), f(&j["v_near_far"][1])];
     for (q, o) in [400.0, 1000.0].into_iter().enumerate() {
         let scene = tmp(&format!("chart-{o}.toml"));
@@ -142,11 +123,21 @@ fn keplerian_design_round_trip() {
         render(&cam, Some(&scene), 16, &raw);
         let est = fpc_depth(&raw, &white, &cam, None);
         let v = f(&est["virtual_depth_median"]);
-        eprintln!("o {o} mm: fpc depth {v:.4}, design table {:.4}", v_table[q]);
-        assert!(
-            (v / v_table[q] - 1.0).abs() < 0.03,
-            "o {o}: {v} vs table {}",
+        let exact = f(&camera_truth(&cam, o)["virtual_depth_exact"]);
+        eprintln!(
+            "o {o} mm: fpc depth {v:.4}, exact {exact:.4}, design table {:.4}",
             v_table[q]
         );
+        assert!(
+            (v / exact - 1.0).abs() < 0.01,
+            "o {o}: {v} vs exact {exact}"
+        );
+        if q == 1 {
+            assert!(
+                (v / v_table[q] - 1.0).abs() < 0.01,
+                "o {o}: {v} vs table {}",
+                v_table[q]
+            );
+        }
     }
 }

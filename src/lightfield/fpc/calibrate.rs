@@ -182,8 +182,14 @@ impl MicroImages {
 fn edge_sharpness(white: &PlanarImage, c: [f64; 2], r: f64) -> Option<f64> {
     let w = white.width;
     let at = |x: usize, y: usize| f64::from(white.data[y * w + x]);
-    let (x0, x1) = ((c[0] - r).floor().max(1.0) as usize, (c[0] + r).ceil() as usize);
-    let (y0, y1) = ((c[1] - r).floor().max(1.0) as usize, (c[1] + r).ceil() as usize);
+    let (x0, x1) = (
+        (c[0] - r).floor().max(1.0) as usize,
+        (c[0] + r).ceil() as usize,
+    );
+    let (y0, y1) = (
+        (c[1] - r).floor().max(1.0) as usize,
+        (c[1] + r).ceil() as usize,
+    );
     let (mut g2, mut n, mut core, mut nc) = (0.0, 0usize, 0.0, 0usize);
     for y in y0..=y1.min(white.height - 2) {
         for x in x0..=x1.min(w - 2) {
