@@ -292,6 +292,12 @@ pub fn estimate_depth(
     let placed = camera.mla.expect("FPC has an MLA");
     let d_ml = placed.mla.d_ml_mm;
     let mut per_pair: Vec<Vec<f64>> = vec![Vec::new(); mi.images.len()];
+    // Multi-focus arrays: pairs of the same type too (the second ring, √3 pitches apart on the
+    // hexagonal lattice, where both micro-images carry the same blur); a micro-image's depth is
+    // the median of its same-type pairs when it has any.
+    let mut per_same: Vec<Vec<f64>> = vec![Vec::new(); mi.images.len()];
+    let multi = g.lens_types > 1 && placed.mla.lattice == crate::camera::Lattice::Hexagonal;
+    let far_ring = 3f64.sqrt() * d_ml;
     let (mut pairs, mut matched) = (0, 0);
     // Index of each image for neighbour lookup.
     let position: std::collections::HashMap<(u32, u32), usize> = mi
@@ -300,33 +306,53 @@ pub fn estimate_depth(
         .enumerate()
         .map(|(n, m)| (m.ij, n))
         .collect();
+    let near: &[(i64, i64)] = &[(1, 0), (-1, 1), (0, 1), (1, 1)];
+    let second: &[(i64, i64)] = &[(-2, 1), (-1, 1), (1, 1), (2, 1), (-1, 2), (0, 2), (1, 2)];
     for (na, a) in mi.images.iter().enumerate() {
         let (i, j) = (i64::from(a.ij.0), i64::from(a.ij.1));
-        for (di, dj) in [(1, 0), (-1, 1), (0, 1), (1, 1)] {
-            let Some(b) = mi.get(i + di, j + dj) else {
-                continue;
-            };
-            let dist = (b.lens_mm[0] - a.lens_mm[0]).hypot(b.lens_mm[1] - a.lens_mm[1]);
-            if (dist - d_ml).abs() > 1e-6 * d_ml.max(1.0) {
-                continue;
-            }
-            pairs += 1;
-            let e = [
-                b.centre_px[0] - a.centre_px[0],
-                b.centre_px[1] - a.centre_px[1],
-            ];
-            let l = e[0].hypot(e[1]);
-            let delta = |v: f64| l * (g.ratio_from_virtual_depth(v) - 1.0);
-            let (d_a, d_b) = (delta(opts.v_range[0]), delta(opts.v_range[1]));
-            let range = [d_a.min(d_b), d_a.max(d_b)];
-            if let Some(d) = match_pair(&img, &mi, a, b, range, opts) {
-                let v = g.virtual_depth_from_ratio(1.0 + d / l);
-                if v.is_finite() {
-                    matched += 1;
-                    per_pair[na].push(v);
-                    per_pair[position[&b.ij]].push(v);
+        let rings = [(near, d_ml, false), (second, far_ring, true)];
+        for &(offsets, want, same) in rings.iter().take(if multi { 2 } else { 1 }) {
+            for &(di, dj) in offsets {
+                let Some(b) = mi.get(i + di, j + dj) else {
+                    continue;
+                };
+                let dist = (b.lens_mm[0] - a.lens_mm[0]).hypot(b.lens_mm[1] - a.lens_mm[1]);
+                if (dist - want).abs() > 1e-6 * d_ml.max(1.0) {
+                    continue;
+                }
+                pairs += 1;
+                let e = [
+                    b.centre_px[0] - a.centre_px[0],
+                    b.centre_px[1] - a.centre_px[1],
+                ];
+                let l = e[0].hypot(e[1]);
+                let delta = |v: f64| l * (g.ratio_from_virtual_depth(v) - 1.0);
+                // A point is in both micro-images √3 pitches apart only from |v| ≈ 2√3 on.
+                let v_lo = if same {
+                    opts.v_range[0].max(3.6)
+                } else {
+                    opts.v_range[0]
+                };
+                if v_lo >= opts.v_range[1] {
+                    continue;
+                }
+                let (d_a, d_b) = (delta(v_lo), delta(opts.v_range[1]));
+                let range = [d_a.min(d_b), d_a.max(d_b)];
+                if let Some(d) = match_pair(&img, &mi, a, b, range, opts) {
+                    let v = g.virtual_depth_from_ratio(1.0 + d / l);
+                    if v.is_finite() {
+                        matched += 1;
+                        let target = if same { &mut per_same } else { &mut per_pair };
+                        target[na].push(v);
+                        target[position[&b.ij]].push(v);
+                    }
                 }
             }
+        }
+    }
+    for (all, same) in per_pair.iter_mut().zip(&per_same) {
+        if !same.is_empty() {
+            *all = same.clone();
         }
     }
     let counts: Vec<usize> = per_pair.iter().map(Vec::len).collect();
