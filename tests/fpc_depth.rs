@@ -100,3 +100,43 @@ fn keplerian_batis_chart_at_600_mm() {
 fn galilean_batis_chart_at_600_mm() {
     check("fpc-galilean");
 }
+
+/// Three lens types: the same-type pairs (second ring) keep the median within 1 % of the real-ray
+/// virtual depth (matching only first-ring pairs, whose two images differ in blur, read the
+/// Keplerian design 2.4 % low).
+fn check_three_types(kind: &str) {
+    let cam = tmp(&format!("{kind}-3.toml"));
+    FpcDesign {
+        lens_types: "3",
+        ..FpcDesign::batis(kind)
+    }
+    .run(&cam);
+    let scene = tmp(&format!("{kind}-3-scene.toml"));
+    scene_target(&cam, 600.0, "resolution-chart", &scene);
+    let (raw, white) = (
+        tmp(&format!("{kind}-3-raw.exr")),
+        tmp(&format!("{kind}-3-white.exr")),
+    );
+    render(&cam, Some(&scene), 16, &raw);
+    render(&cam, None, 16, &white);
+    let exact = camera_truth(&cam, 600.0)["virtual_depth_exact"]
+        .as_f64()
+        .unwrap();
+    let est = fpc_depth(&raw, &white, &cam, None);
+    let median = est["virtual_depth_median"].as_f64().unwrap();
+    assert!(
+        (median / exact - 1.0).abs() < 0.01,
+        "{kind}, 3 types: median {median} vs exact {exact}"
+    );
+    assert_eq!(est["lens_types_from_white"], true, "{est}");
+}
+
+#[test]
+fn keplerian_three_types_at_600_mm() {
+    check_three_types("fpc-keplerian");
+}
+
+#[test]
+fn galilean_three_types_at_600_mm() {
+    check_three_types("fpc-galilean");
+}
