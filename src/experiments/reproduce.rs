@@ -32,6 +32,7 @@ use super::exp4::{self, Exp4Setup};
 use super::exp5::{self, Exp5Report, Exp5Setup};
 use super::fig5::{self, Fig5Report};
 use super::figure6::{self, Figure6Report};
+use super::fpc::{self, FpcConfig, FpcReport};
 use super::measure::{measure_setup, MeasureConfig, SetupMeasurement};
 use super::report::{self, fmt_opt, fmt_sig, Table};
 use super::setups::{build_setup, find_setup, invalid, setup_table_md, HarnessError, SETUPS};
@@ -79,6 +80,8 @@ pub struct ReproduceOptions {
     pub tradeoff: Option<TradeoffConfig>,
     /// What diffraction changes; `None`: not run. Runs only when its setup is among `setups`.
     pub diffraction: Option<DiffractionConfig>,
+    /// Focused plenoptic cameras ([`super::fpc`]); `None`: not run.
+    pub fpc: Option<FpcConfig>,
 }
 
 impl ReproduceOptions {
@@ -97,6 +100,7 @@ impl ReproduceOptions {
                 figure6_library: None,
                 tradeoff: Some(TradeoffConfig::quick()),
                 diffraction: Some(DiffractionConfig::quick()),
+                fpc: Some(FpcConfig::quick()),
             },
             Scale::Full => Self {
                 scale,
@@ -110,6 +114,7 @@ impl ReproduceOptions {
                 figure6_library: None,
                 tradeoff: Some(TradeoffConfig::full()),
                 diffraction: Some(DiffractionConfig::full()),
+                fpc: Some(FpcConfig::full()),
             },
         }
     }
@@ -152,6 +157,9 @@ pub struct ReproduceResult {
     /// What diffraction changes (when run).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub diffraction: Option<DiffractionResult>,
+    /// Focused plenoptic cameras (when run).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fpc: Option<FpcReport>,
     /// Error budget per setup (measured − exact − model; see [`super::budget`]).
     pub budget: Vec<SetupBudget>,
     /// Setups skipped.
@@ -369,6 +377,18 @@ pub fn reproduce(
             }
         }
     }
+    // Focused plenoptic cameras (own designs, cached per design).
+    let fpc_result = match &opts.fpc {
+        Some(c) => Some(fpc::run(
+            c,
+            &opts.lenses_dir,
+            &cache,
+            &out.join("fpc"),
+            progress,
+            &mut cached,
+        )?),
+        None => None,
+    };
 
     // 4. Evaluation.
     progress("[exp II–V, Fig. 5] evaluating and writing the report");
@@ -523,6 +543,12 @@ pub fn reproduce(
             diffraction::section_md(r, &files, out)?,
         ));
     }
+    if let (Some(r), Some(c)) = (&fpc_result, &opts.fpc) {
+        extra.push((
+            "Focused plenoptic cameras: virtual depth and the exit pupil".to_string(),
+            fpc::section_md(r, c, out)?,
+        ));
+    }
     extra.push((
         "Where the models stop being trustworthy".to_string(),
         format!(
@@ -596,6 +622,7 @@ pub fn reproduce(
         figure6,
         tradeoff: tradeoff_result,
         diffraction: diffraction_result,
+        fpc: fpc_result,
         budget: budget_rows,
         skipped,
         cached,

@@ -51,6 +51,9 @@ pub struct ReproduceArgs {
     /// The planner: the star images' spp for a shift tolerance.
     #[command(flatten)]
     pub tolerance: crate::tolerance::ToleranceArgs,
+    /// Skip the focused-plenoptic-camera section (four FPC designs, rendered and measured).
+    #[arg(long)]
+    pub no_fpc: bool,
     /// Print the result as JSON.
     #[arg(long)]
     pub json: bool,
@@ -103,6 +106,9 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
         opts.diffraction = None;
     }
     crate::tolerance::plan_reproduce(&args.tolerance, &mut opts, args.spp)?;
+    if args.no_fpc {
+        opts.fpc = None;
+    }
     // Figure 6 takes under a second: every run includes it when the collection is there; asked
     // for explicitly (--figure6 or --library), a missing collection is an error.
     match find_library_dir(args.library.as_deref()) {
@@ -215,6 +221,9 @@ fn run_on_slurm(args: &ReproduceArgs, scale: Scale) -> anyhow::Result<()> {
     }
     if args.no_diffraction {
         pass.push("--no-diffraction".into());
+    }
+    if args.no_fpc {
+        pass.push("--no-fpc".into());
     }
     let flag = match scale {
         Scale::Quick => "--quick",
