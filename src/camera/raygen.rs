@@ -455,17 +455,8 @@ impl RayGenerator<'_> {
         let fill = fill.min(BLOCK);
         if let (Some(s), DiffractionMode::Airy) = (&self.rect, diffractor.mode) {
             // Airy's shift depends on the draw only: drawn first, then the vectorised step.
-            let aperture = Aperture::Square {
-                half_side_mm: 0.5 * s.diameter,
-                rot: s.aperture_rot,
-            };
             let mut kick = [[0.0; BLOCK]; 2];
-            for l in 0..BLOCK {
-                let k = diffractor
-                    .airy_kick(aperture, DVec2::new(u[0][l], u[1][l]))
-                    .unwrap_or_default();
-                (kick[0][l], kick[1][l]) = (k.x, k.y);
-            }
+            diffractor.airy_square_kicks(0.5 * s.diameter, s.aperture_rot, u, &mut kick);
             rect_block_kicked(s, samples, &kick, out, weight);
             out.status[fill..].fill(STATUS_MISSED_MLA);
             return;

@@ -15,7 +15,8 @@ use crate::camera::config::Camera;
 use crate::camera::mla::MicrolensModel;
 use crate::optics::batch::f64x::Block;
 use crate::optics::batch::{BlockTracer, ALIVE, BLOCK, MISSED};
-use crate::optics::diffraction::{Aperture, DiffractionSettings, Diffractor};
+use crate::optics::diffraction::{airy, azimuth, Aperture, DiffractionMode};
+use crate::optics::diffraction::{DiffractionSettings, Diffractor};
 use crate::optics::dispersion::IndexLine;
 use crate::optics::Direction;
 
@@ -162,6 +163,11 @@ impl RenderDiffraction {
     pub fn trace_with_stop(&self, k: usize, b: &mut Block, u: &[[f64; BLOCK]; 2]) {
         let pass = &self.stop.as_ref().expect("stop diffraction on")[k];
         pass.rear.trace(b, Direction::Reverse);
+        if pass.diffractor.mode == DiffractionMode::Airy {
+            airy_disc_block(&pass.diffractor, self.stop_radius_mm, b, u);
+            pass.front.trace(b, Direction::Reverse);
+            return;
+        }
         let aperture = Aperture::Disc {
             radius_mm: self.stop_radius_mm,
         };
@@ -180,5 +186,50 @@ impl RenderDiffraction {
             }
         }
         pass.front.trace(b, Direction::Reverse);
+    }
+}
+
+/// Airy diffraction at a disc of radius `radius_mm` for every live lane of `b` (on the disc's
+/// plane), lane l drawing `(u[0][l], u[1][l])`: [`Diffractor::deflect`]'s Airy arithmetic as two
+/// lane loops, the shifts from the tables for every lane (radius: [`airy::table`], azimuth:
+/// [`azimuth::cos_sin_turns_in`]; a dead lane's shift is garbage), then [`kick_block`].
+// Lanes index several structure-of-arrays fields at once.
+#[allow(clippy::needless_range_loop)]
+fn airy_disc_block(df: &Diffractor, radius_mm: f64, b: &mut Block, u: &[[f64; BLOCK]; 2]) {
+    let ka = df.k_per_mm * radius_mm;
+    let table = airy::table();
+    let turns = azimuth::table();
+    let mut x = [0.0f64; BLOCK];
+    table.sample_into(&u[0], &mut x);
+    let mut kick = [[0.0f64; BLOCK]; 2];
+    for l in 0..BLOCK {
+        let rho = x[l] / ka;
+        let (c, s) = azimuth::cos_sin_turns_in(turns, u[1][l]);
+        (kick[0][l], kick[1][l]) = (rho * c, rho * s);
+    }
+    kick_block(b, &kick);
+}
+
+/// Every lane's transverse direction cosines shifted by `kick` (the z sign kept, as
+/// [`crate::optics::diffraction::apply_kick`]), without branches: a live lane whose shift is past
+/// grazing gets [`STATUS_EVANESCENT`]; dead lanes' numbers are garbage and they stay dead.
+/// Compiled for the baseline CPU and AVX-512 / AVX2 clones.
+#[multiversion::multiversion(targets(
+    "x86_64+avx512f+avx512vl+avx512dq+avx2+fma",
+    "x86_64+avx2+fma"
+))]
+#[allow(clippy::needless_range_loop)]
+fn kick_block(b: &mut Block, kick: &[[f64; BLOCK]; 2]) {
+    for l in 0..BLOCK {
+        let (a, bb) = (b.dx[l] + kick[0][l], b.dy[l] + kick[1][l]);
+        let t = 1.0 - a * a - bb * bb;
+        let evanescent = t <= 0.0;
+        b.dz[l] = if evanescent { 0.0 } else { t }.sqrt().copysign(b.dz[l]);
+        (b.dx[l], b.dy[l]) = (a, bb);
+        b.status[l] = if evanescent && b.status[l] == ALIVE {
+            STATUS_EVANESCENT
+        } else {
+            b.status[l]
+        };
     }
 }

@@ -187,8 +187,9 @@ pub fn sample_block(req: &SampleRequests, out: &mut [[f64; BLOCK]; 4]) {
 /// Two more padded pairs per sample for diffraction, as (stop u, stop v, microlens u, microlens
 /// v): Owen-scrambled, index-shuffled 2-D Sobol' points like the pixel and aperture pairs, with
 /// seeds hashed from the lane's pixel seeds (so they depend on (seed, pixel, sample) only). Only
-/// the pairs asked for (`pairs` = [stop, microlens]) are written; a block's lanes share their
-/// pixel's seeds, so the hashed seeds are kept from lane to lane while the pixel stays.
+/// the pairs asked for (`pairs` = [stop, microlens]) are written. A block's lanes share their
+/// pixel's seeds, so the hashed seeds are kept from lane to lane while the pixel stays (one scalar
+/// pass); the points themselves are one lane loop per pair, vectorised like [`sample_block`].
 // lanes index several structure-of-arrays fields at once
 #[allow(clippy::needless_range_loop)]
 pub fn diffraction_block(req: &SampleRequests, pairs: [bool; 2], out: &mut [[f64; BLOCK]; 4]) {
@@ -197,8 +198,9 @@ pub fn diffraction_block(req: &SampleRequests, pairs: [bool; 2], out: &mut [[f64
     let derive = |x: u32, salt: u64| (mix64(u64::from(x) ^ salt) >> 32) as u32;
     let mut last: Option<(u32, u32, u32)> = None;
     let mut derived = [(0u32, 0u32, 0u32); 2];
+    // per pair: the derived (shuffle, scramble x, scramble y) seeds of every lane
+    let mut seeds = [[[0u32; BLOCK]; 3]; 2];
     for l in 0..BLOCK {
-        let n = req.index[l];
         let key = (s[0][l], s[1][l], s[2][l]);
         if last != Some(key) {
             for (d, salt) in derived.iter_mut().zip(SALTS) {
@@ -211,13 +213,35 @@ pub fn diffraction_block(req: &SampleRequests, pairs: [bool; 2], out: &mut [[f64
             last = Some(key);
         }
         for pair in 0..2 {
-            if !pairs[pair] {
-                continue;
-            }
-            let (x, y) = pair_bits(n, derived[pair]);
-            out[2 * pair][l] = to_unit(x);
-            out[2 * pair + 1][l] = to_unit(y);
+            (seeds[pair][0][l], seeds[pair][1][l], seeds[pair][2][l]) = derived[pair];
         }
+    }
+    for pair in 0..2 {
+        if pairs[pair] {
+            let (xs, ys) = out.split_at_mut(2 * pair + 1);
+            pair_block(&req.index, &seeds[pair], &mut xs[2 * pair], &mut ys[0]);
+        }
+    }
+}
+
+/// One padded pair for every lane: lane l's point `index[l]` of the stream with seeds
+/// `(seeds[0][l], seeds[1][l], seeds[2][l])`, as [`PixelSampler`]'s pairs (same targets as
+/// [`sample_block`]).
+#[multiversion::multiversion(targets(
+    "x86_64+avx512f+avx512vl+avx512dq+avx512bw+avx2+fma",
+    "x86_64+avx2+fma"
+))]
+#[allow(clippy::needless_range_loop)]
+fn pair_block(
+    index: &[u32; BLOCK],
+    seeds: &[[u32; BLOCK]; 3],
+    x: &mut [f64; BLOCK],
+    y: &mut [f64; BLOCK],
+) {
+    for l in 0..BLOCK {
+        let (px, py) = pair_bits(index[l], (seeds[0][l], seeds[1][l], seeds[2][l]));
+        x[l] = to_unit(px);
+        y[l] = to_unit(py);
     }
 }
 

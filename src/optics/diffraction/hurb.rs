@@ -47,6 +47,6 @@ pub fn bend(
 #[inline]
 pub fn box_muller(u: DVec2) -> DVec2 {
     let r = (-2.0 * (1.0 - u.x).max(f64::MIN_POSITIVE).ln()).sqrt();
-    let (s, c) = (std::f64::consts::TAU * u.y).sin_cos();
+    let (c, s) = super::azimuth::cos_sin_turns(u.y);
     DVec2::new(r * c, r * s)
 }

@@ -14,12 +14,16 @@
 //! - Backward tracing (sensor → scene) applies the same kernel: it is symmetric, so by reciprocity
 //!   the reversed ray sees what the forward light would.
 //!
-//! Modules: [`table`] (exact inverse-CDF sampling), [`airy`] (circular aperture: (2 J₁(x)/x)²),
+//! Modules: [`table`] (exact inverse-CDF sampling), [`azimuth`] (cos, sin of a uniform azimuth
+//! from a table), [`airy`] (circular aperture: (2 J₁(x)/x)²),
 //! [`sinc`] (square aperture, e.g. a rectangular array's microlens: sinc² per axis), [`hurb`].
 pub mod airy;
+pub mod azimuth;
 pub mod hurb;
 pub mod sinc;
 pub mod table;
+
+use crate::optics::batch::BLOCK;
 
 use glam::{DVec2, DVec3};
 use serde::{Deserialize, Serialize};
@@ -196,7 +200,7 @@ impl Diffractor {
         Some(match aperture {
             Aperture::Disc { radius_mm } => {
                 let rho = airy::sample_x(u.x) / (self.k_per_mm * radius_mm);
-                let (s, c) = (std::f64::consts::TAU * u.y).sin_cos();
+                let (c, s) = azimuth::cos_sin_turns(u.y);
                 DVec2::new(rho * c, rho * s)
             }
             Aperture::Square { half_side_mm, rot } => {
@@ -207,6 +211,27 @@ impl Diffractor {
                 )
             }
         })
+    }
+
+    /// [`airy_kick`](Self::airy_kick) of a square aperture of half side `half_side_mm` rotated by
+    /// `rot` for every lane, lane l drawing `(u[0][l], u[1][l])`, into `kick` (same values; the
+    /// table searched for all lanes in one pass). The mode must be Airy.
+    pub fn airy_square_kicks(
+        &self,
+        half_side_mm: f64,
+        rot: (f64, f64),
+        u: &[[f64; BLOCK]; 2],
+        kick: &mut [[f64; BLOCK]; 2],
+    ) {
+        debug_assert_eq!(self.mode, DiffractionMode::Airy);
+        let scale = 1.0 / (self.k_per_mm * half_side_mm);
+        let mut x = [[0.0f64; BLOCK]; 2];
+        sinc::sample_x_into(&u[0], &mut x[0]);
+        sinc::sample_x_into(&u[1], &mut x[1]);
+        for l in 0..BLOCK {
+            let k = rotate(DVec2::new(x[0][l], x[1][l]) * scale, rot);
+            (kick[0][l], kick[1][l]) = (k.x, k.y);
+        }
     }
 
     /// The diffracted unit direction of a ray with unit direction `d` crossing `aperture` at

@@ -59,3 +59,21 @@ pub fn sample_x(u: f64) -> f64 {
         x
     }
 }
+
+/// [`sample_x`] for every entry of `u`, into `x` (same values), the table searched for all
+/// entries in one pass ([`InverseCdf::sample_into`]).
+pub fn sample_x_into(u: &[f64], x: &mut [f64]) {
+    const CHUNK: usize = 64;
+    let mut w = [0.0f64; CHUNK];
+    for (u, x) in u.chunks(CHUNK).zip(x.chunks_mut(CHUNK)) {
+        for (w, &u) in w.iter_mut().zip(u) {
+            *w = (2.0 * u - 1.0).abs().min(1.0 - f64::EPSILON);
+        }
+        table().sample_into(&w[..u.len()], x);
+        for (x, &u) in x.iter_mut().zip(u) {
+            if u < 0.5 {
+                *x = -*x;
+            }
+        }
+    }
+}
