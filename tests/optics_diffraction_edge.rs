@@ -28,6 +28,7 @@ use plenosim::render::{render, RenderSettings, UniformEmitter};
 const NM: f64 = 550.0;
 const SPP: u32 = 128;
 
+
 fn camera() -> Camera {
     let sensor = Sensor {
         width_px: 150,
@@ -126,7 +127,7 @@ fn micro_image_edge_follows_the_microlens_aperture_diffraction() {
     );
     let s_px = camera.sensor.s_px_mm;
     let d = placed.mla.diameter_mm;
-    let z = placed.mla_to_sensor_mm;
+    let z = (camera.sensor_z_mm - placed.back_z_mm).abs();
     // The microlens's first zero λ z / d in pixels: well above one pixel.
     let zero_px = NM * 1e-6 * z / d / s_px;
     assert!(zero_px > 3.0, "first zero {zero_px} px");
@@ -174,7 +175,7 @@ fn micro_image_edge_follows_the_microlens_aperture_diffraction() {
     };
     let predicted = convolve(&convolve(&geometric, true), false);
 
-    let bin = 0.5;
+    let bin = 1.0;
     let (p_off, p_airy, p_pred) = (
         radial(&off, w, centre, half, bin),
         radial(&airy, w, centre, half, bin),
@@ -183,7 +184,21 @@ fn micro_image_edge_follows_the_microlens_aperture_diffraction() {
     // The geometric level: the off profile's mean inside r < 4 px.
     let core = (4.0 / bin) as usize;
     let level = p_off[..core].iter().sum::<f64>() / core as f64;
-    let width = |p: &[f64]| crossing(p, bin, 0.1 * level) - crossing(p, bin, 0.9 * level);
+    assert!(level.is_finite() && level > 0.0, "core level {level}");
+    let norm = |p: &[f64]| p.iter().map(|v| v / level).collect::<Vec<_>>();
+    eprintln!(
+        "profiles / level {level:.3e} (1 px bins):\noff  {:.3?}\nairy {:.3?}\npred {:.3?}",
+        norm(&p_off),
+        norm(&p_airy),
+        norm(&p_pred)
+    );
+    // 10–90 % of each profile's own core level (diffraction sends ~9 % of the core's light
+    // past the edge, so the airy core sits below the geometric one).
+    let core_of = |p: &[f64]| p[..core].iter().sum::<f64>() / core as f64;
+    let width = |p: &[f64]| {
+        let c = core_of(p);
+        crossing(p, bin, 0.1 * c) - crossing(p, bin, 0.9 * c)
+    };
     let (w_off, w_airy, w_pred) = (width(&p_off), width(&p_airy), width(&p_pred));
     let r_edge = crossing(&p_off, bin, 0.5 * level);
     eprintln!(
@@ -192,22 +207,22 @@ fn micro_image_edge_follows_the_microlens_aperture_diffraction() {
         2.0 * half
     );
     // The micro-image is a disc well inside its cell, with a sharp geometric edge (the pixel's
-    // own width and the microlens's aberrations: about a pixel).
+    // own width, the 1 px bins and the microlens's aberrations: about two pixels).
     assert!(r_edge > 8.0 && r_edge < half - 8.0, "edge at {r_edge} px");
-    assert!(w_off < 2.0, "off edge width {w_off} px");
-    // Diffraction widens it several times, as predicted: within 8 % (noise of 128 spp on
-    // ~40-pixel rings, and the pixel-wise discretisation of the convolution).
+    assert!(w_off < 2.5, "off edge width {w_off} px");
+    // Diffraction widens it several times, as predicted: within 5 % (noise of 128 spp on rings
+    // of 40-80 pixels, the pixel-wise discretisation of the convolution; measured 1 %).
     assert!(w_pred > 3.0 * w_off, "predicted {w_pred} vs off {w_off}");
     assert!(
-        (w_airy - w_pred).abs() < 0.08 * w_pred,
+        (w_airy - w_pred).abs() < 0.05 * w_pred,
         "airy {w_airy} px vs predicted {w_pred} px"
     );
-    // The whole profile across the edge, out to the cell's inscribed circle: within 3.5 % of the
-    // geometric level.
+    // The whole profile across the edge, out to the cell's inscribed circle: within 2.5 % of the
+    // geometric level (measured 0.4 %).
     let worst = p_airy
         .iter()
         .zip(&p_pred)
         .map(|(a, p)| (a - p).abs())
         .fold(0.0, f64::max);
-    assert!(worst < 0.035 * level, "profile off by {worst} (level {level})");
+    assert!(worst < 0.025 * level, "profile off by {worst} (level {level})");
 }

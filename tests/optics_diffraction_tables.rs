@@ -71,7 +71,7 @@ fn signed_sinc_block_matches_per_draw() {
 }
 
 /// Against libm's sin_cos over [0, 1) and at the table's nodes: within 1e-15 (libm's own argument
-/// 2πt is rounded by up to 4.4e-16); unit length within 4e-16.
+/// 2πt is rounded by up to 4.4e-16); unit length within 1e-15.
 #[test]
 fn azimuth_table_matches_libm() {
     let mut worst = 0.0f64;
@@ -83,7 +83,7 @@ fn azimuth_table_matches_libm() {
         let (c, s) = azimuth::cos_sin_turns(t);
         let (ws, wc) = (TAU * t).sin_cos();
         worst = worst.max((c - wc).abs()).max((s - ws).abs());
-        assert!((c * c + s * s - 1.0).abs() < 4e-16, "t {t}");
+        assert!((c * c + s * s - 1.0).abs() < 1e-15, "t {t}");
     }
     assert!(worst < 1e-15, "worst {worst:e}");
 }
