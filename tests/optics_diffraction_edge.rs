@@ -28,7 +28,6 @@ use plenosim::render::{render, RenderSettings, UniformEmitter};
 const NM: f64 = 550.0;
 const SPP: u32 = 128;
 
-
 fn camera() -> Camera {
     let sensor = Sensor {
         width_px: 150,
@@ -66,7 +65,14 @@ fn white(camera: &Camera, mode: DiffractionMode) -> Vec<f64> {
         ..RenderSettings::default()
     };
     let never = AtomicBool::new(false);
-    let image = render(camera, &UniformEmitter([1.0; 3]), &settings, &|_| {}, &never).unwrap();
+    let image = render(
+        camera,
+        &UniformEmitter([1.0; 3]),
+        &settings,
+        &|_| {},
+        &never,
+    )
+    .unwrap();
     image.pixels.iter().map(|p| f64::from(p[1])).collect()
 }
 
@@ -224,5 +230,8 @@ fn micro_image_edge_follows_the_microlens_aperture_diffraction() {
         .zip(&p_pred)
         .map(|(a, p)| (a - p).abs())
         .fold(0.0, f64::max);
-    assert!(worst < 0.025 * level, "profile off by {worst} (level {level})");
+    assert!(
+        worst < 0.025 * level,
+        "profile off by {worst} (level {level})"
+    );
 }

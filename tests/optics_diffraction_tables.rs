@@ -62,7 +62,9 @@ fn guided_search_is_the_exact_inverse() {
 
 #[test]
 fn signed_sinc_block_matches_per_draw() {
-    let us: Vec<f64> = (0..10_000).map(|i| (f64::from(i) + 0.25) / 10_000.0).collect();
+    let us: Vec<f64> = (0..10_000)
+        .map(|i| (f64::from(i) + 0.25) / 10_000.0)
+        .collect();
     let mut xs = vec![0.0; us.len()];
     sinc::sample_x_into(&us, &mut xs);
     for (&u, &x) in us.iter().zip(&xs) {

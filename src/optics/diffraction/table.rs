@@ -46,15 +46,17 @@ impl InverseCdf {
     /// The table of `cdf` (non-decreasing, `cdf[0] = 0`, last value < 1) on nodes `i · step`.
     pub fn new(step: f64, mut cdf: Vec<f64>) -> Self {
         let nodes = cdf.len();
-        assert!(nodes <= usize::from(u16::MAX), "table of {nodes} nodes: the guide holds u16");
+        assert!(
+            nodes <= usize::from(u16::MAX),
+            "table of {nodes} nodes: the guide holds u16"
+        );
         let c_max = cdf[nodes - 1];
         // About one tail cell per node: nodes beyond u_t over the v-range they span.
         let first_tail = cdf.partition_point(|&c| c < BODY);
         let v_max = 1.0 / (1.0 - c_max);
-        let tail_per_v = ((nodes - first_tail.min(nodes - 1)) as f64
-            / (v_max - V_BODY).max(1.0)
-            / TAIL_NODES)
-            .clamp(1.0, 1024.0);
+        let tail_per_v =
+            ((nodes - first_tail.min(nodes - 1)) as f64 / (v_max - V_BODY).max(1.0) / TAIL_NODES)
+                .clamp(1.0, 1024.0);
         let tail_cells = ((v_max - V_BODY).max(0.0) * tail_per_v).ceil() as usize + 1;
         let lower = |j: usize| -> f64 {
             if j < BODY_CELLS {
@@ -142,7 +144,11 @@ impl InverseCdf {
             i += 1;
         }
         let (c0, c1) = (self.cdf[i], self.cdf[i + 1]);
-        let f = if c1 > c0 { (u_in - c0) / (c1 - c0) } else { 0.0 };
+        let f = if c1 > c0 {
+            (u_in - c0) / (c1 - c0)
+        } else {
+            0.0
+        };
         let x = (i as f64 + f) * self.step;
         if beyond {
             x_beyond
