@@ -99,16 +99,17 @@ fn each_choice_is_taken_where_its_effect_fits_and_refused_below_the_noise() {
     assert_eq!(choice(&p, Knob::Microlens).chosen, "thin");
     assert!(choice(&p, Knob::Dispersion).cost_saved > 0.5);
 
-    // T = 0.01 px: the thin array and dispersion each exceed T alone and are refused; the f32
-    // trace (≤ 6e-4 px, README) still fits.
-    let p = plan(&cam, &objects, None, &ToleranceRequest::new(0.01)).unwrap();
+    // T just below the smaller of the two terms (computed above, independently of the planner):
+    // the thin array and dispersion each exceed T alone and are refused; the f32 trace
+    // (≤ 6e-4 px, README) still fits.
+    let t_mid = 0.9 * d_thin.min(d_disp);
+    let p = plan(&cam, &objects, None, &ToleranceRequest::new(t_mid)).unwrap();
     eprint!("{p}");
-    assert!(d_thin > 0.01 && d_disp > 0.01);
     assert_eq!(p.microlens, MicrolensModel::Thick);
     assert!(p.dispersion);
     assert_eq!(p.precision, Precision::F32);
     assert!(p.f32_effect_px < 6e-4 * 1.5, "{}", p.f32_effect_px);
-    assert_eq!(p.spp, spp_by_hand(0.01 - p.f32_effect_px, m));
+    assert_eq!(p.spp, spp_by_hand(t_mid - p.f32_effect_px, m));
 
     // An explicit --spp wins, and the plan says what the planner alone would pick.
     let req = ToleranceRequest {
