@@ -6,11 +6,12 @@
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use plenosim::camera::{design_spc, Camera, DesignRequest, FocusSetting, Sensor};
+use plenosim::camera::{Camera, Sensor};
 use plenosim::render::{render_with_aovs, Aov, AovSet, RenderError, RenderSettings, RenderStats};
 
 mod common;
-use common::{lens_path, plenosim_json, plenosim_ok};
+use common::commands::scene_target_sized;
+use common::{lens_path, plenosim_json, plenosim_ok, write_sironar_spc};
 
 const STEM: &str = "rodenstock-sironar-n-100mm-f5.6";
 const O_MM: f64 = 650.0;
@@ -18,33 +19,9 @@ const O_MM: f64 = 650.0;
 /// A 90 × 90 px SPC of 10 microlenses focused at 500 mm, and a 25 mm plane target O_MM before
 /// H_scene (smaller than the field, so some pixels see only the background).
 fn setup(dir: &Path) -> (PathBuf, PathBuf) {
-    let lens = lens_path(STEM);
-    let mut req = DesignRequest::new(
-        lens.clone(),
-        plenosim::optics::file::load_lens(&lens).unwrap(),
-        FocusSetting::Distance(500.0),
-        Sensor::new(90, 90, 0.02).unwrap(),
-    );
-    req.microlenses = 10;
-    req.f_number = Some(5.6);
-    let cam = dir.join("camera.toml");
-    Camera::write_file(&design_spc(&req).unwrap().file, &cam).unwrap();
+    let cam = write_sironar_spc(dir, Sensor::new(90, 90, 0.02).unwrap(), 10);
     let scene = dir.join("plane.toml");
-    let o = O_MM.to_string();
-    plenosim_ok(&[
-        &"scene",
-        &"target",
-        &"--camera",
-        &cam,
-        &"--object-mm",
-        &o,
-        &"--kind",
-        &"plane",
-        &"--size-mm",
-        &"25",
-        &"-o",
-        &scene,
-    ]);
+    scene_target_sized(&cam, O_MM, "plane", Some("25"), &scene);
     (cam, scene)
 }
 

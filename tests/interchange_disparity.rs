@@ -6,74 +6,27 @@
 use std::path::{Path, PathBuf};
 
 use plenosim::camera::truth::{camera_truth, TruthOptions};
-use plenosim::camera::{design_spc, Camera, DesignRequest, FocusSetting, Sensor};
+use plenosim::camera::{Camera, Sensor};
 use plenosim::lightfield::exact_disparity::ExactShiftTable;
 use plenosim::lightfield::LightField;
 
 mod common;
-use common::{lens_path, plenosim, plenosim_json, plenosim_ok};
+use common::commands::{render, render_with, scene_target_sized};
+use common::{lens_path, plenosim, plenosim_json, plenosim_ok, write_sironar_spc};
 
-const STEM: &str = "rodenstock-sironar-n-100mm-f5.6";
 const O_MM: f64 = 650.0;
 
 /// A 90 × 90 px SPC of 10 microlenses focused at 500 mm, a plane of `size_mm` O_MM before H_scene
 /// (25 mm fills the views; 5 mm leaves background beside it), rendered with the depth AOV, its white image, and the decoded
 /// light field with its depth.
 fn setup(dir: &Path, size_mm: &str) -> (PathBuf, PathBuf, PathBuf) {
-    let lens = lens_path(STEM);
-    let mut req = DesignRequest::new(
-        lens.clone(),
-        plenosim::optics::file::load_lens(&lens).unwrap(),
-        FocusSetting::Distance(500.0),
-        Sensor::new(90, 90, 0.02).unwrap(),
-    );
-    req.microlenses = 10;
-    req.f_number = Some(5.6);
-    let cam = dir.join("camera.toml");
-    Camera::write_file(&design_spc(&req).unwrap().file, &cam).unwrap();
+    let cam = write_sironar_spc(dir, Sensor::new(90, 90, 0.02).unwrap(), 10);
     let scene = dir.join("plane.toml");
-    let o = O_MM.to_string();
-    plenosim_ok(&[
-        &"scene",
-        &"target",
-        &"--camera",
-        &cam,
-        &"--object-mm",
-        &o,
-        &"--kind",
-        &"plane",
-        &"--size-mm",
-        &size_mm,
-        &"-o",
-        &scene,
-    ]);
+    scene_target_sized(&cam, O_MM, "plane", Some(size_mm), &scene);
     let raw = dir.join("raw.exr");
     let white = dir.join("white.exr");
-    plenosim_ok(&[
-        &"render",
-        &"--camera",
-        &cam,
-        &"--scene",
-        &scene,
-        &"--aov",
-        &"depth",
-        &"--spp",
-        &"1",
-        &"--quiet",
-        &"-o",
-        &raw,
-    ]);
-    plenosim_ok(&[
-        &"render",
-        &"--camera",
-        &cam,
-        &"--white",
-        &"--spp",
-        &"2",
-        &"--quiet",
-        &"-o",
-        &white,
-    ]);
+    render_with(&cam, Some(&scene), 1, &["--aov", "depth"], &raw);
+    render(&cam, None, 2, &white);
     (cam, raw, white)
 }
 

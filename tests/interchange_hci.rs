@@ -4,10 +4,11 @@
 //! ESLF and mosaic sizes.
 use std::path::{Path, PathBuf};
 
-use plenosim::camera::{design_spc, Camera, DesignRequest, FocusSetting, Sensor};
+use plenosim::camera::Sensor;
 
 mod common;
-use common::{lens_path, plenosim_ok};
+use common::commands::{render, render_with, scene_target_sized};
+use common::{plenosim_ok, write_sironar_spc};
 
 #[test]
 fn pfm_is_bottom_up_little_endian_with_negative_scale() {
@@ -33,59 +34,13 @@ fn pfm_is_bottom_up_little_endian_with_negative_scale() {
 /// A 90 × 90 px SPC of 10 microlenses focused at 500 mm, a Siemens star at 600 mm, its raw
 /// (with the depth AOV) and white images.
 fn rendered(dir: &Path) -> (PathBuf, PathBuf, PathBuf) {
-    let lens = lens_path("rodenstock-sironar-n-100mm-f5.6");
-    let mut req = DesignRequest::new(
-        lens.clone(),
-        plenosim::optics::file::load_lens(&lens).unwrap(),
-        FocusSetting::Distance(500.0),
-        Sensor::new(90, 90, 0.02).unwrap(),
-    );
-    req.microlenses = 10;
-    req.f_number = Some(5.6);
-    let cam = dir.join("camera.toml");
-    Camera::write_file(&design_spc(&req).unwrap().file, &cam).unwrap();
+    let cam = write_sironar_spc(dir, Sensor::new(90, 90, 0.02).unwrap(), 10);
     let scene = dir.join("star.toml");
-    plenosim_ok(&[
-        &"scene",
-        &"target",
-        &"--camera",
-        &cam,
-        &"--object-mm",
-        &"600",
-        &"--kind",
-        &"siemens-star",
-        &"--size-mm",
-        &"30",
-        &"-o",
-        &scene,
-    ]);
+    scene_target_sized(&cam, 600.0, "siemens-star", Some("30"), &scene);
     let raw = dir.join("raw.exr");
     let white = dir.join("white.exr");
-    plenosim_ok(&[
-        &"render",
-        &"--camera",
-        &cam,
-        &"--scene",
-        &scene,
-        &"--spp",
-        &"2",
-        &"--quiet",
-        &"--aov",
-        &"depth",
-        &"-o",
-        &raw,
-    ]);
-    plenosim_ok(&[
-        &"render",
-        &"--camera",
-        &cam,
-        &"--white",
-        &"--spp",
-        &"2",
-        &"--quiet",
-        &"-o",
-        &white,
-    ]);
+    render_with(&cam, Some(&scene), 2, &["--aov", "depth"], &raw);
+    render(&cam, None, 2, &white);
     (cam, raw, white)
 }
 

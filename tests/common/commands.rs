@@ -1,6 +1,7 @@
-//! One helper per `plenosim` command the FPC tests run, so each test names only what differs:
-//! `camera design --kind fpc-…`, `scene target`, `render` (scene or white), `camera truth` and
-//! `fpc depth`. Each fails the test with the command's stderr unless it succeeds.
+//! One helper per `plenosim` command the FPC and interchange tests run, so each test names only
+//! what differs: `camera design --kind fpc-…`, `scene target`, `render` (scene or white, with
+//! extra options), `camera truth` and `fpc depth`. Each fails the test with the command's stderr
+//! unless it succeeds.
 use std::ffi::OsStr;
 use std::path::Path;
 
@@ -73,22 +74,43 @@ impl<'a> FpcDesign<'a> {
 
 /// `scene target --camera CAM --object-mm O --kind KIND -o OUT`.
 pub fn scene_target(camera: &Path, object_mm: f64, kind: &str, out: &Path) {
-    plenosim_ok(&[
+    scene_target_sized(camera, object_mm, kind, None, out);
+}
+
+/// `scene target --camera CAM --object-mm O --kind KIND [--size-mm S] -o OUT`.
+pub fn scene_target_sized(
+    camera: &Path,
+    object_mm: f64,
+    kind: &str,
+    size_mm: Option<&str>,
+    out: &Path,
+) {
+    let o = object_mm.to_string();
+    let mut a: Vec<&dyn AsRef<OsStr>> = vec![
         &"scene",
         &"target",
         &"--camera",
         &camera,
         &"--object-mm",
-        &object_mm.to_string(),
+        &o,
         &"--kind",
         &kind,
-        &"-o",
-        &out,
-    ]);
+    ];
+    if let Some(size) = &size_mm {
+        a.push(&"--size-mm");
+        a.push(size);
+    }
+    a.extend([&"-o" as &dyn AsRef<OsStr>, &out]);
+    plenosim_ok(&a);
 }
 
 /// `render --camera CAM (--scene SCENE | --white) --spp N -o OUT --quiet`.
 pub fn render(camera: &Path, scene: Option<&Path>, spp: u32, out: &Path) {
+    render_with(camera, scene, spp, &[], out);
+}
+
+/// [`render`] with `extra` options (e.g. `["--aov", "depth"]`).
+pub fn render_with(camera: &Path, scene: Option<&Path>, spp: u32, extra: &[&str], out: &Path) {
     let spp = spp.to_string();
     let mut a: Vec<&dyn AsRef<OsStr>> = vec![&"render", &"--camera", &camera];
     match &scene {
@@ -99,6 +121,7 @@ pub fn render(camera: &Path, scene: Option<&Path>, spp: u32, out: &Path) {
         None => a.push(&"--white"),
     }
     a.extend([&"--spp" as &dyn AsRef<OsStr>, &spp, &"-o", &out, &"--quiet"]);
+    a.extend(extra.iter().map(|e| e as &dyn AsRef<OsStr>));
     plenosim_ok(&a);
 }
 
