@@ -14,12 +14,13 @@ import tempfile
 import numpy as np
 import tifffile
 
-from plenopticam.cfg import PlenopticamConfig
 from plenopticam.misc import PlenopticamStatus
 from plenopticam.lfp_calibrator import LfpCalibrator
 from plenopticam.lfp_aligner import LfpAligner
 from plenopticam.lfp_extractor.lfp_cropper import LfpCropper
 from plenopticam.lfp_extractor.lfp_rearranger import LfpRearranger
+
+from pcam_common import pcam_config
 
 
 def ncc(a, b):
@@ -92,19 +93,8 @@ def main():
     work = tempfile.mkdtemp(prefix="pcam-")
     sta = PlenopticamStatus()
 
-    def config():
-        cfg = PlenopticamConfig()
-        cfg.default_values()
-        cfg.params[cfg.opt_prnt] = False
-        cfg.params[cfg.opt_dbug] = False
-        cfg.params[cfg.lfp_path] = os.path.join(work, "raw.tiff")
-        cfg.params[cfg.cal_path] = os.path.join(work, "white.tiff")
-        cfg.params[cfg.cal_meta] = os.path.join(work, "white.json")
-        cfg.params[cfg.ptc_leng] = 7
-        return cfg
-
     # 1. PlenoptiCam's own calibration
-    cfg = config()
+    cfg = pcam_config(work)
     cal = LfpCalibrator(white.copy(), cfg, sta)
     cal.main()
     mics = np.asarray(cfg.calibs[cfg.mic_list])
@@ -116,7 +106,7 @@ def main():
     own_ncc, own_off = best_ncc(own_view, ours)
 
     # 2. our white.json
-    cfg = config()
+    cfg = pcam_config(work)
     cfg.calibs = {k: our_cal[k] for k in ("pat_type", "ptc_mean", "mic_list")}
     our_view = central_view(raw, white, cfg, sta)
     json_ncc, json_off = best_ncc(our_view, ours)

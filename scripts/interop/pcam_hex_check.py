@@ -12,10 +12,11 @@ import tempfile
 import numpy as np
 import tifffile
 
-from plenopticam.cfg import PlenopticamConfig
 from plenopticam.misc import PlenopticamStatus
 from plenopticam.lfp_calibrator import LfpCalibrator
 from plenopticam.lfp_aligner import LfpAligner
+
+from pcam_common import pcam_config
 
 
 def lattice(mics):
@@ -62,19 +63,8 @@ def main():
     work = tempfile.mkdtemp(prefix="pcam-hex-")
     sta = PlenopticamStatus()
 
-    def config():
-        cfg = PlenopticamConfig()
-        cfg.default_values()
-        cfg.params[cfg.opt_prnt] = False
-        cfg.params[cfg.opt_dbug] = False
-        cfg.params[cfg.lfp_path] = os.path.join(work, "raw.tiff")
-        cfg.params[cfg.cal_path] = os.path.join(work, "white.tiff")
-        cfg.params[cfg.cal_meta] = os.path.join(work, "white.json")
-        cfg.params[cfg.ptc_leng] = 7
-        return cfg
-
     # 1. its own calibration of our white image
-    cfg = config()
+    cfg = pcam_config(work)
     LfpCalibrator(white.copy(), cfg, sta).main()
     mics = np.asarray(cfg.calibs[cfg.mic_list], dtype=np.float64)
     own_pat = cfg.calibs.get(cfg.pat_type)
@@ -82,7 +72,7 @@ def main():
     our_px, our_row = lattice(our)
 
     # 2. its hex resampler with our white.json (no calibration of its own)
-    cfg = config()
+    cfg = pcam_config(work)
     cfg.calibs = {k: ours[k] for k in ("pat_type", "ptc_mean", "mic_list")}
     al = LfpAligner(white.copy(), cfg=cfg, sta=sta, wht_img=white.copy())
     al.main()

@@ -602,18 +602,7 @@ pub fn write_outputs(setups: &[FpcSetupResult], dir: &Path) -> Result<Vec<PathBu
 
 /// The REPORT.md section.
 pub fn section_md(r: &FpcReport, cfg: &FpcConfig, out: &Path) -> Result<String, HarnessError> {
-    let links: Vec<String> = r
-        .files
-        .iter()
-        .map(|f| {
-            format!(
-                "[{}]({})",
-                f.file_name()
-                    .map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
-                report::rel_link(f, out)
-            )
-        })
-        .collect();
+    let links = report::file_links(&r.files, out);
     let pngs: String = r
         .files
         .iter()

@@ -4,7 +4,7 @@
 
 use std::fmt::Write as _;
 use std::fs;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use super::error::ExperimentError;
 
@@ -148,6 +148,21 @@ pub fn rel_link(path: &Path, base: &Path) -> String {
         .unwrap_or(path)
         .to_string_lossy()
         .replace('\\', "/")
+}
+
+/// One Markdown link `[NAME](PATH)` per file, PATH relative to `base` (see [`rel_link`]).
+pub fn file_links(files: &[PathBuf], base: &Path) -> Vec<String> {
+    files
+        .iter()
+        .map(|f| {
+            format!(
+                "[{}]({})",
+                f.file_name()
+                    .map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
+                rel_link(f, base)
+            )
+        })
+        .collect()
 }
 
 /// Splits a sampled curve into drawable segments: a `None` value (a pole) ends a segment, and a

@@ -632,18 +632,7 @@ pub fn reproduce(
 
 fn figure6_section(r: &Figure6Report, out: &Path) -> String {
     use figure6::paper as p;
-    let links: Vec<String> = r
-        .files
-        .iter()
-        .map(|f| {
-            format!(
-                "[{}]({})",
-                f.file_name()
-                    .map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
-                report::rel_link(f, out)
-            )
-        })
-        .collect();
+    let links = report::file_links(&r.files, out);
     let png = r
         .files
         .iter()
