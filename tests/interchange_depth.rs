@@ -10,7 +10,7 @@ use plenosim::camera::{Camera, Sensor};
 use plenosim::render::{render_with_aovs, Aov, AovSet, RenderError, RenderSettings, RenderStats};
 
 mod common;
-use common::commands::scene_target_sized;
+use common::commands::{render, scene_target_sized};
 use common::{lens_path, plenosim_json, plenosim_ok, write_sironar_spc};
 
 const STEM: &str = "rodenstock-sironar-n-100mm-f5.6";
@@ -105,17 +105,7 @@ fn depth_aov_is_the_plane_distance_and_nan_off_it() {
     // decode --depth: every finite depth sample of every view is the plane's distance, and the
     // disparity is Eq. 6 at that distance (from the model, evaluated here)
     let white = dir.path().join("white.exr");
-    plenosim_ok(&[
-        &"render",
-        &"--camera",
-        &cam,
-        &"--white",
-        &"--spp",
-        &"2",
-        &"--quiet",
-        &"-o",
-        &white,
-    ]);
+    render(&cam, None, 2, &white);
     let lf = dir.path().join("lf.lf");
     plenosim_ok(&[
         &"decode",

@@ -11,7 +11,7 @@ use plenosim::lightfield::exact_disparity::ExactShiftTable;
 use plenosim::lightfield::LightField;
 
 mod common;
-use common::commands::{render, render_with, scene_target_sized};
+use common::commands::{decode_depth, render, render_with, scene_target_sized};
 use common::{lens_path, plenosim, plenosim_json, plenosim_ok, write_sironar_spc};
 
 const O_MM: f64 = 650.0;
@@ -125,16 +125,7 @@ fn hci_exact_ground_truth_background_and_depth_in_metres() {
     let dir = tempfile::tempdir().unwrap();
     let (cam, raw, white) = setup(dir.path(), "5");
     let lf = dir.path().join("lf.lf");
-    plenosim_ok(&[
-        &"decode",
-        &raw,
-        &"--white",
-        &white,
-        &"--depth",
-        &dir.path().join("raw.depth.exr"),
-        &"-o",
-        &lf,
-    ]);
+    decode_depth(&raw, &white, &dir.path().join("raw.depth.exr"), &[], &lf);
     let out = dir.path().join("hci");
     let r = plenosim_json(&[
         &"export",
@@ -279,17 +270,7 @@ fn hex_white_json_follows_the_white_image_and_square_formats_refuse_hex() {
         &"--json",
     ]);
     let white = dir.path().join("white.exr");
-    plenosim_ok(&[
-        &"render",
-        &"--camera",
-        &cam,
-        &"--white",
-        &"--spp",
-        &"4",
-        &"--quiet",
-        &"-o",
-        &white,
-    ]);
+    render(&cam, None, 4, &white);
     let out = dir.path().join("pcam");
     let r = plenosim_json(&[
         &"export",

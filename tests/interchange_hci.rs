@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use plenosim::camera::Sensor;
 
 mod common;
-use common::commands::{render, render_with, scene_target_sized};
+use common::commands::{decode_depth, render, render_with, scene_target_sized};
 use common::{plenosim_ok, write_sironar_spc};
 
 #[test]
@@ -70,16 +70,7 @@ fn hci_export_has_the_benchmark_keys_views_and_ground_truth() {
     let dir = tempfile::tempdir().unwrap();
     let (cam, raw, white) = rendered(dir.path());
     let lf = dir.path().join("lf.lf");
-    plenosim_ok(&[
-        &"decode",
-        &raw,
-        &"--white",
-        &white,
-        &"--depth",
-        &dir.path().join("raw.depth.exr"),
-        &"-o",
-        &lf,
-    ]);
+    decode_depth(&raw, &white, &dir.path().join("raw.depth.exr"), &[], &lf);
     let out = dir.path().join("hci");
     plenosim_ok(&[&"export", &"hci", &lf, &"--camera", &cam, &"-o", &out]);
     let field = plenosim::lightfield::LightField::load(&lf).unwrap();

@@ -125,6 +125,15 @@ pub fn render_with(camera: &Path, scene: Option<&Path>, spp: u32, extra: &[&str]
     plenosim_ok(&a);
 }
 
+/// `decode RAW --white WHITE --depth DEPTH [EXTRA…] -o OUT` (a depth light field).
+pub fn decode_depth(raw: &Path, white: &Path, depth: &Path, extra: &[&str], out: &Path) {
+    let mut a: Vec<&dyn AsRef<OsStr>> =
+        vec![&"decode", &raw, &"--white", &white, &"--depth", &depth];
+    a.extend(extra.iter().map(|e| e as &dyn AsRef<OsStr>));
+    a.extend([&"-o" as &dyn AsRef<OsStr>, &out]);
+    plenosim_ok(&a);
+}
+
 /// `camera truth CAM --object-mm O --json`.
 pub fn camera_truth(camera: &Path, object_mm: f64) -> serde_json::Value {
     plenosim_json(&[
