@@ -13,16 +13,14 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use glam::DVec2;
-use plenosim::camera::raygen::RayGenerator;
 use plenosim::camera::{design_spc, Camera, DesignRequest, FocusSetting, Sensor};
 use plenosim::optics::batch::f64x::{trace_block, Block, FlatLens};
 use plenosim::optics::batch::{Precision, ALIVE, BLOCK};
 use plenosim::optics::diffraction::{DiffractionMode, DiffractionSettings};
 use plenosim::optics::Direction;
-use plenosim::render::sampler::PixelSampler;
 use plenosim::render::{
-    render, render_with_stats, RenderSettings, RenderStats, SceneRadiance, UniformEmitter,
+    grid_camera_rays, render, render_with_stats, RenderSettings, RenderStats, SceneRadiance,
+    UniformEmitter,
 };
 use plenosim::scene::SceneFile;
 
@@ -71,33 +69,11 @@ fn bench(c: &mut Criterion) {
     let never = AtomicBool::new(false);
 
     // Baseline input: the MLA-side rays of the same samples, packed in blocks.
-    let generator = RayGenerator::new(&camera);
-    let mut blocks = Vec::new();
-    let mut b = Block::default();
-    let mut fill = 0;
-    for row in 0..camera.sensor.height_px as usize {
-        for col in 0..camera.sensor.width_px as usize {
-            let sampler =
-                PixelSampler::new(3, (row * camera.sensor.width_px as usize + col) as u64);
-            for (p, a) in (0..u64::from(SPP)).map(|n| sampler.sample(n)) {
-                let (x, y) = camera
-                    .sensor
-                    .position_mm(col as f64 + p.x, row as f64 + p.y);
-                let Ok(cr) = generator.to_main_lens(DVec2::new(x, y), a) else {
-                    continue;
-                };
-                (b.ox[fill], b.oy[fill], b.oz[fill]) =
-                    (cr.ray.origin.x, cr.ray.origin.y, cr.ray.origin.z);
-                (b.dx[fill], b.dy[fill], b.dz[fill]) =
-                    (cr.ray.direction.x, cr.ray.direction.y, cr.ray.direction.z);
-                fill += 1;
-                if fill == BLOCK {
-                    blocks.push(b.clone());
-                    fill = 0;
-                }
-            }
-        }
-    }
+    // (Full blocks only.)
+    let blocks: Vec<Block> = grid_camera_rays(&camera, 1, 3, u64::from(SPP))
+        .chunks_exact(BLOCK)
+        .map(Block::from_rays)
+        .collect();
     let flat = FlatLens::new(&camera.state);
 
     let mut g = c.benchmark_group("render_demo_spc");

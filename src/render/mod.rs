@@ -24,13 +24,14 @@
 //! [`tile`](Tile) (tiles and the work of one tile), the [`parallel`](render) loop with progress,
 //! [`stats`](RenderStats), [`job`](Job), [`checkpoint`], [`output`] and [`sampler`]; [`aov`]
 //! (ground-truth outputs beside the radiance), [`shard`] (a render split into N pieces) and
-//! [`merge`] (the pieces joined, byte-identical to one piece); [`tolerance`] (the cheapest settings
+//! [`merge`] (the pieces joined, byte-identical to one piece); [`grid_camera_rays`] (the renderer's own rays on a pixel grid, for main-lens-only studies); [`tolerance`] (the cheapest settings
 //! that keep the shift within `--tolerance-px` of the most exact model).
 pub mod aov;
 pub mod checkpoint;
 pub mod diffraction;
 mod error;
 mod exr_blocks;
+mod grid_rays;
 mod job;
 mod main_lens;
 pub mod merge;
@@ -47,6 +48,7 @@ pub mod tolerance;
 
 pub use aov::{Aov, AovImage, AovSet};
 pub use error::RenderError;
+pub use grid_rays::grid_camera_rays;
 pub use job::{checkpoint_path, Job, JobOutcome, JobSettings, SceneChoice};
 pub use main_lens::{MainLensTracing, Pass};
 pub use output::Image;

@@ -49,13 +49,12 @@
 //! 4.1 s (0.976). The housing's occlusion queries are not in the model.
 use std::fmt;
 
-use glam::{DVec2, DVec3};
+use glam::DVec3;
 use serde::Serialize;
 
-use super::sampler::PixelSampler;
+use super::grid_rays::grid_camera_rays;
 use super::scene::scene_from_lens;
 use crate::camera::mla::MicrolensModel;
-use crate::camera::raygen::RayGenerator;
 use crate::camera::truth::{exact_shift_px, spc_params, TruthError, TruthOptions};
 use crate::camera::Camera;
 use crate::optics::batch::{f64x, BlockTracer, Precision, ALIVE, BLOCK};
@@ -395,22 +394,7 @@ fn ray_checks(
         .sqrt()
         .ceil()
         .max(1.0) as usize;
-    let generator = RayGenerator::new(camera);
-    let mut rays = Vec::new();
-    for row in (0..h).step_by(stride) {
-        for col in (0..w).step_by(stride) {
-            let sampler = PixelSampler::new(0, (row * w + col) as u64);
-            for n in 0..4 {
-                let (q, ap) = sampler.sample(n);
-                let (x, y) = camera
-                    .sensor
-                    .position_mm(col as f64 + q.x, row as f64 + q.y);
-                if let Ok(cr) = generator.to_main_lens(DVec2::new(x, y), ap) {
-                    rays.push(cr.ray);
-                }
-            }
-        }
-    }
+    let rays = grid_camera_rays(camera, stride, 0, 4);
     if rays.is_empty() {
         return Err(invalid("camera", "no camera ray reaches the main lens"));
     }

@@ -2,15 +2,13 @@
 //! trace at the target planes, and what each costs, trace alone.
 use std::time::Instant;
 
-use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
-use crate::camera::raygen::RayGenerator;
 use crate::experiments::measure::scene_z_mm;
 use crate::experiments::setups::{invalid, BuiltSetup, HarnessError};
 use crate::optics::batch::{f64x, BlockTracer, Precision, ALIVE, BLOCK};
 use crate::optics::Direction;
-use crate::render::sampler::PixelSampler;
+use crate::render::grid_camera_rays;
 
 /// f32 against f64 on the camera's own rays (see [`compare_trace_precision`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -47,41 +45,10 @@ pub fn compare_trace_precision(
 ) -> Result<TraceComparison, HarnessError> {
     let camera = &setup.camera;
     let p = &setup.params;
-    let stride = stride.max(1);
-    let generator = RayGenerator::new(camera);
-    let (w, h) = (
-        camera.sensor.width_px as usize,
-        camera.sensor.height_px as usize,
-    );
-    let mut blocks: Vec<(f64x::Block, usize)> = Vec::new();
-    let mut cur = f64x::Block::default();
-    let mut fill = 0;
-    for row in (0..h).step_by(stride) {
-        for col in (0..w).step_by(stride) {
-            let sampler = PixelSampler::new(seed, (row * w + col) as u64);
-            for n in 0..4 {
-                let (q, ap) = sampler.sample(n);
-                let (x, y) = camera
-                    .sensor
-                    .position_mm(col as f64 + q.x, row as f64 + q.y);
-                if let Ok(cr) = generator.to_main_lens(DVec2::new(x, y), ap) {
-                    (cur.ox[fill], cur.oy[fill], cur.oz[fill]) =
-                        (cr.ray.origin.x, cr.ray.origin.y, cr.ray.origin.z);
-                    (cur.dx[fill], cur.dy[fill], cur.dz[fill]) =
-                        (cr.ray.direction.x, cr.ray.direction.y, cr.ray.direction.z);
-                    fill += 1;
-                    if fill == BLOCK {
-                        blocks.push((cur.clone(), fill));
-                        cur = f64x::Block::default();
-                        fill = 0;
-                    }
-                }
-            }
-        }
-    }
-    if fill > 0 {
-        blocks.push((cur, fill));
-    }
+    let blocks: Vec<(f64x::Block, usize)> = grid_camera_rays(camera, stride, seed, 4)
+        .chunks(BLOCK)
+        .map(|c| (f64x::Block::from_rays(c), c.len()))
+        .collect();
     let rays: usize = blocks.iter().map(|b| b.1).sum();
     if rays == 0 {
         return Err(invalid(
