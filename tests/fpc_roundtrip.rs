@@ -5,10 +5,12 @@
 //! - The f-number match from the white image: the micro-images' diameter (from the share of the
 //!   sensor above half the plateau) is 2 r_xp · B / a_xp, the MIC pitch for a matched design.
 //! - The virtual-depth range: `fpc depth` of charts at the range's ends against the table's
-//!   v at near / far and the real-ray virtual depth.
+//!   v at near / far (the design places the MLA from the real-ray foci) and `camera truth`'s
+//!   real-ray virtual depth.
 //!
 //! The microlens focal length f_m does not show in a one-type white image beyond the rim blur of
 //! the pupil image (used to tell types apart, `tests/fpc_calibrate.rs`), so it is not measured here.
+//! B is checked to 3 % (diameter), not 1 %: see the comments at the asserts.
 mod common;
 
 use std::path::PathBuf;
@@ -111,11 +113,24 @@ fn keplerian_design_round_trip() {
         "B from the MIC pitch {b_from_pitch} vs design {b}"
     );
 
-    // Virtual-depth range at the range's ends: `fpc depth` within 1 % of the real-ray virtual
-    // depth at both ends, and of the table's (paraxial) v at the far end. At the near end
-    // (v = 2) the table's paraxial image is 7 % off the real-ray focus (spherical aberration at
-    // f/2.8 moves it by ≈ 0.24 mm, 0.14 B): measured 2.139, exact 2.142, table 2.000.
+    // Virtual-depth range at the range's ends: the table's v (real-ray foci, the default
+    // `image_model`) against `fpc depth` of a chart at near and at far, within 1 %, and against
+    // `camera truth`'s real-ray virtual depth of the written camera file.
+    assert_eq!(j["image_model"], "real-ray");
     let v_table = [f(&j["v_near_far"][0]), f(&j["v_near_far"][1])];
+    let v_paraxial = [
+        f(&j["v_near_far_paraxial"][0]),
+        f(&j["v_near_far_paraxial"][1]),
+    ];
+    // The table's near end is the two-view limit v = 2 for real rays; the paraxial image of
+    // near lies 0.14 B farther from the MLA (spherical aberration of the Batis at f/2.8).
+    assert!((v_table[0] - 2.0).abs() < 1e-6, "v near {}", v_table[0]);
+    assert!(
+        v_paraxial[0] < 0.96 * v_table[0],
+        "paraxial v near {} vs real-ray {}",
+        v_paraxial[0],
+        v_table[0]
+    );
     for (q, o) in [400.0, 1000.0].into_iter().enumerate() {
         let scene = tmp(&format!("chart-{o}.toml"));
         scene_target(&cam, o, "resolution-chart", &scene);
@@ -125,19 +140,41 @@ fn keplerian_design_round_trip() {
         let v = f(&est["virtual_depth_median"]);
         let exact = f(&camera_truth(&cam, o)["virtual_depth_exact"]);
         eprintln!(
-            "o {o} mm: fpc depth {v:.4}, exact {exact:.4}, design table {:.4}",
+            "o {o} mm: fpc depth {v:.4}, exact {exact:.4}, design table {:.4} (paraxial {:.4})",
+            v_table[q], v_paraxial[q]
+        );
+        assert!(
+            (exact / v_table[q] - 1.0).abs() < 1e-3,
+            "o {o}: truth {exact} vs table {}",
             v_table[q]
         );
         assert!(
-            (v / exact - 1.0).abs() < 0.01,
-            "o {o}: {v} vs exact {exact}"
+            (v / v_table[q] - 1.0).abs() < 0.01,
+            "o {o}: fpc depth {v} vs table {}",
+            v_table[q]
         );
-        if q == 1 {
-            assert!(
-                (v / v_table[q] - 1.0).abs() < 0.01,
-                "o {o}: {v} vs table {}",
-                v_table[q]
-            );
-        }
     }
+}
+
+/// `--paraxial` keeps the old table: the MLA placed from the paraxial images (v near = 2 for the
+/// paraxial image), with the real-ray v beside it.
+#[test]
+fn paraxial_design_keeps_the_old_table() {
+    let cam = tmp("kepler-paraxial.toml");
+    let mut a = FpcDesign::batis("fpc-keplerian").args(&cam);
+    a.push("--paraxial".into());
+    a.push("--json".into());
+    let refs: Vec<&dyn AsRef<std::ffi::OsStr>> =
+        a.iter().map(|s| s as &dyn AsRef<std::ffi::OsStr>).collect();
+    let j = common::plenosim_json(&refs);
+    assert_eq!(j["image_model"], "paraxial");
+    assert!((f(&j["v_near_far"][0]) - 2.0).abs() < 1e-6);
+    assert_eq!(j["v_near_far"], j["v_near_far_paraxial"]);
+    let exact = f(&camera_truth(&cam, 400.0)["virtual_depth_exact"]);
+    let real = f(&j["v_near_far_real_ray"][0]);
+    assert!(
+        (exact / real - 1.0).abs() < 1e-3,
+        "truth {exact} vs table real-ray {real}"
+    );
+    assert!(real > 2.1, "real-ray v near {real}");
 }

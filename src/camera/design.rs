@@ -25,29 +25,100 @@ use super::config::{
 use super::mla::{Lattice, MicrolensModel, Mla};
 use super::sensor::Sensor;
 use super::CameraError;
-use crate::optics::{FirstOrder, Lens};
+use crate::optics::{FirstOrder, Lens, LensState};
 
-/// Inputs of the design assistant.
+/// The inputs every design assistant takes (SPC [`DesignRequest`] and FPC
+/// [`super::fpc::FpcDesignRequest`]): the lens, its stop and zoom, the sensor and the array's count
+/// and material.
 #[derive(Debug, Clone)]
-pub struct DesignRequest {
+pub struct DesignBase {
     /// Lens file path as it should appear in the camera file (relative to where the file is written).
     pub lens_file: std::path::PathBuf,
     /// The lens.
     pub lens: Lens,
-    /// Focus distance.
-    pub focus: FocusSetting,
     /// Zoom coordinate for zoom lenses.
     pub zoom_mm: Option<f64>,
     /// f-number at infinity (stop size); `None`: the lens's nominal f-number.
     pub f_number: Option<f64>,
     /// Sensor.
     pub sensor: Sensor,
-    /// Microlenses along the sensor width (and height, square grid); default 129.
+    /// Microlenses along the sensor width.
     pub microlenses: u32,
     /// MLA centre thickness, mm (default 0.1 as in the paper).
     pub mla_thickness_mm: f64,
     /// MLA index (default 1.5).
     pub mla_n: f64,
+}
+
+impl DesignBase {
+    /// The common inputs with the paper's array: 0.1 mm thick, n = 1.5.
+    pub fn new(
+        lens_file: std::path::PathBuf,
+        lens: Lens,
+        sensor: Sensor,
+        microlenses: u32,
+    ) -> Self {
+        Self {
+            lens_file,
+            lens,
+            zoom_mm: None,
+            f_number: None,
+            sensor,
+            microlenses,
+            mla_thickness_mm: 0.1,
+            mla_n: 1.5,
+        }
+    }
+
+    /// The f-number the design uses (the request's, else the lens's nominal one).
+    pub fn resolved_f_number(&self) -> f64 {
+        self.f_number.unwrap_or(self.lens.f_number)
+    }
+
+    /// Checks the sensor and the microlens count and returns the whole-pixel MIC pitch
+    /// p = ⌊sensor width / microlenses⌋, refusing p < `min_p` (`what` names the design).
+    pub fn mic_pitch_px(&self, min_p: u32, what: &str) -> Result<u32, CameraError> {
+        self.sensor.validate()?;
+        if self.microlenses == 0 {
+            return Err(CameraError::Invalid {
+                field: "microlenses".into(),
+                reason: "must be ≥ 1".into(),
+            });
+        }
+        let p = self.sensor.width_px / self.microlenses;
+        if p < min_p {
+            return Err(CameraError::Invalid {
+                field: "microlenses".into(),
+                reason: format!(
+                    "{} microlenses on {} px leave {p} px per microlens image; {what} needs at least {min_p}",
+                    self.microlenses, self.sensor.width_px
+                ),
+            });
+        }
+        Ok(p)
+    }
+
+    /// The lens focused with `focus` at the design's f-number: (state, first-order data).
+    pub fn prepare(&self, focus: FocusSetting) -> Result<(LensState, FirstOrder), CameraError> {
+        let (_, state, fo) = prepare_lens(
+            self.lens.clone(),
+            self.resolved_f_number(),
+            focus,
+            self.zoom_mm,
+            self.sensor.half_diagonal_mm(),
+        )?;
+        Ok((state, fo))
+    }
+}
+
+/// Inputs of the SPC design assistant: the common ones ([`DesignBase`], reached through `Deref`)
+/// and the focus.
+#[derive(Debug, Clone)]
+pub struct DesignRequest {
+    /// Lens, stop, sensor and array.
+    pub base: DesignBase,
+    /// Focus distance.
+    pub focus: FocusSetting,
 }
 
 impl DesignRequest {
@@ -59,16 +130,22 @@ impl DesignRequest {
         sensor: Sensor,
     ) -> Self {
         Self {
-            lens_file,
-            lens,
+            base: DesignBase::new(lens_file, lens, sensor, 129),
             focus,
-            zoom_mm: None,
-            f_number: None,
-            sensor,
-            microlenses: 129,
-            mla_thickness_mm: 0.1,
-            mla_n: 1.5,
         }
+    }
+}
+
+impl std::ops::Deref for DesignRequest {
+    type Target = DesignBase;
+    fn deref(&self) -> &DesignBase {
+        &self.base
+    }
+}
+
+impl std::ops::DerefMut for DesignRequest {
+    fn deref_mut(&mut self) -> &mut DesignBase {
+        &mut self.base
     }
 }
 
@@ -93,31 +170,9 @@ pub struct Design {
 
 /// Runs the design assistant.
 pub fn design_spc(req: &DesignRequest) -> Result<Design, CameraError> {
-    req.sensor.validate()?;
-    if req.microlenses == 0 {
-        return Err(CameraError::Invalid {
-            field: "microlenses".into(),
-            reason: "must be ≥ 1".into(),
-        });
-    }
-    let p = req.sensor.width_px / req.microlenses;
-    if p < 2 {
-        return Err(CameraError::Invalid {
-            field: "microlenses".into(),
-            reason: format!(
-                "{} microlenses on {} px leave {} px per microlens image; need at least 2",
-                req.microlenses, req.sensor.width_px, p
-            ),
-        });
-    }
-    let f_number = req.f_number.unwrap_or(req.lens.f_number);
-    let (_, state, fo) = prepare_lens(
-        req.lens.clone(),
-        f_number,
-        req.focus,
-        req.zoom_mm,
-        req.sensor.half_diagonal_mm(),
-    )?;
+    let p = req.mic_pitch_px(2, "an SPC")?;
+    let f_number = req.resolved_f_number();
+    let (state, fo) = req.prepare(req.focus)?;
     let mla_front_z = state.image_plane_z_mm();
     let d = mla_front_z - fo.h_cam_z_mm;
     let x = fo.x_mm;

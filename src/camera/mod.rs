@@ -14,7 +14,7 @@ pub mod truth;
 use std::path::PathBuf;
 
 pub use config::{Camera, CameraFile, FocusSetting};
-pub use design::{conventional_camera, design_spc, Design, DesignRequest};
+pub use design::{conventional_camera, design_spc, Design, DesignBase, DesignRequest};
 pub use kind::CameraKind;
 pub use mla::{Lattice, MicrolensModel, Mla};
 pub use placement::{PlacementError, TargetKind, TargetPlacement};

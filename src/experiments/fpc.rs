@@ -504,6 +504,25 @@ fn summary_table(setups: &[FpcSetupResult]) -> Result<Table, HarnessError> {
     Ok(t)
 }
 
+/// One plot panel per setup over o (mm): its `curves` and measured `points`.
+fn setup_panels(
+    setups: &[FpcSetupResult],
+    y_label: &str,
+    curves: &dyn Fn(&FpcSetupResult) -> Vec<Curve>,
+    points: &dyn Fn(&FpcSetupResult) -> Vec<(f64, f64)>,
+) -> Vec<Panel> {
+    setups
+        .iter()
+        .map(|s| Panel {
+            title: format!("{} (X = {:.1} mm)", s.name, s.geometry.x_mm),
+            x_label: "o (mm)".into(),
+            y_label: y_label.into(),
+            curves: curves(s),
+            points: points(s),
+        })
+        .collect()
+}
+
 /// Writes `fpc.csv`, `fpc_virtual_depth.png` and `fpc_distance_error.png` into `dir`.
 pub fn write_outputs(setups: &[FpcSetupResult], dir: &Path) -> Result<Vec<PathBuf>, HarnessError> {
     report::ensure_dir(dir)?;
@@ -525,13 +544,11 @@ pub fn write_outputs(setups: &[FpcSetupResult], dir: &Path) -> Result<Vec<PathBu
             })
             .collect()
     };
-    let v_panels: Vec<Panel> = setups
-        .iter()
-        .map(|s| Panel {
-            title: format!("{} (X = {:.1} mm)", s.name, s.geometry.x_mm),
-            x_label: "o (mm)".into(),
-            y_label: "virtual depth v".into(),
-            curves: vec![
+    let v_panels = setup_panels(
+        setups,
+        "virtual depth v",
+        &|s| {
+            vec![
                 Curve {
                     label: "paraxial (v model)".into(),
                     rgb: (31, 119, 180),
@@ -542,14 +559,15 @@ pub fn write_outputs(setups: &[FpcSetupResult], dir: &Path) -> Result<Vec<PathBu
                     rgb: (214, 39, 40),
                     samples: s.points.iter().map(|p| (p.o_mm, Some(p.v_exact))).collect(),
                 },
-            ],
-            points: s
-                .points
+            ]
+        },
+        &|s| {
+            s.points
                 .iter()
                 .filter_map(|p| Some((p.o_mm, p.v_measured?)))
-                .collect(),
-        })
-        .collect();
+                .collect()
+        },
+    );
     let v_png = dir.join("fpc_virtual_depth.png");
     report::plot_panels(
         &v_png,
@@ -557,13 +575,11 @@ pub fn write_outputs(setups: &[FpcSetupResult], dir: &Path) -> Result<Vec<PathBu
         &v_panels,
     )?;
     files.push(v_png);
-    let e_panels: Vec<Panel> = setups
-        .iter()
-        .map(|s| Panel {
-            title: format!("{} (X = {:.1} mm)", s.name, s.geometry.x_mm),
-            x_label: "o (mm)".into(),
-            y_label: "Δo/o (%)".into(),
-            curves: vec![
+    let e_panels = setup_panels(
+        setups,
+        "Δo/o (%)",
+        &|s| {
+            vec![
                 Curve {
                     label: "pupil ignored, closed form".into(),
                     rgb: (214, 39, 40),
@@ -582,14 +598,15 @@ pub fn write_outputs(setups: &[FpcSetupResult], dir: &Path) -> Result<Vec<PathBu
                         .map(|p| (p.o_mm, p.exit_pupil_error().map(|e| 100.0 * e)))
                         .collect(),
                 },
-            ],
-            points: s
-                .points
+            ]
+        },
+        &|s| {
+            s.points
                 .iter()
                 .filter_map(|p| Some((p.o_mm, 100.0 * p.principal_plane_error()?)))
-                .collect(),
-        })
-        .collect();
+                .collect()
+        },
+    );
     let e_png = dir.join("fpc_distance_error.png");
     report::plot_panels(
         &e_png,

@@ -47,6 +47,10 @@ pub enum CameraCommand {
         /// MLA thickness, mm.
         #[arg(long, default_value_t = 0.1)]
         mla_thickness_mm: f64,
+        /// FPC: place the MLA from the paraxial images of the range's ends (the old table)
+        /// instead of their real-ray foci.
+        #[arg(long)]
+        paraxial: bool,
         /// A conventional camera instead: no MLA, the sensor at the image plane.
         #[arg(long)]
         conventional: bool,
@@ -82,6 +86,7 @@ pub fn run(cmd: CameraCommand) -> anyhow::Result<()> {
             sensor,
             microlenses,
             mla_thickness_mm,
+            paraxial,
             conventional,
             output,
             json,
@@ -105,10 +110,14 @@ pub fn run(cmd: CameraCommand) -> anyhow::Result<()> {
                     f_number,
                     microlenses,
                     mla_thickness_mm,
+                    paraxial,
                     output,
                     json,
                 };
                 return crate::camera_fpc::design(args, lens_file, lens_data, sensor);
+            }
+            if paraxial {
+                anyhow::bail!("--paraxial is for --kind fpc-keplerian or fpc-galilean");
             }
             if depth_range_mm.is_some() {
                 anyhow::bail!("--depth-range-mm is for --kind fpc-keplerian or fpc-galilean");

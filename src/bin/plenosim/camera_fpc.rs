@@ -17,6 +17,7 @@ pub struct DesignArgs {
     pub f_number: Option<f64>,
     pub microlenses: u32,
     pub mla_thickness_mm: f64,
+    pub paraxial: bool,
     pub output: PathBuf,
     pub json: bool,
 }
@@ -71,6 +72,7 @@ pub fn design(
     req.lens_types = args.lens_types;
     req.lattice = lattice;
     req.mla_thickness_mm = args.mla_thickness_mm;
+    req.paraxial = args.paraxial;
     let design = design_fpc(&req)?;
     Camera::write_file(&design.file, &args.output)?;
     Camera::load(&args.output).with_context(|| format!("re-reading {}", args.output.display()))?;

@@ -9,7 +9,13 @@
 //!    by a lens of each type), from the lattice ([`super::covering_virtual_depths`]; 2 for a
 //!    hexagonal lattice with 1 or 3 types).
 //! 3. The MLA goes where the end of the range closest to it has v = v_lo: behind the image of
-//!    `near` (Keplerian) or in front of the image of `far` (Galilean), by v_lo · B.
+//!    `near` (Keplerian) or in front of the image of `far` (Galilean), by v_lo · B. "Image" is
+//!    the **real-ray focus** of the object point (least mean squared ray height of the bundle over
+//!    the whole pupil, as `camera truth`'s `virtual_depth_exact`) unless the request asks for the
+//!    paraxial one (`--paraxial`): at f/2.8 the Batis's spherical aberration moves the focus of
+//!    400 mm 0.24 mm toward the lens, 0.14 B, so a paraxial table's v = 2 is 2.14 for real rays.
+//!    Every virtual depth and object distance of the table then refers to those images; the
+//!    table also gives both kinds of v at near and far.
 //! 4. B from the f-number match against the **exit pupil**: the chief-ray cone from the exit pupil
 //!    (radius r_xp, a_xp in front of the MLA) through a microlens centre fills exactly one MIC cell,
 //!    2 r_xp · B / a_xp = p · s_px, so B = p · s_px · a_xp / (2 r_xp); the pitch follows from
@@ -26,9 +32,9 @@ use std::fmt;
 use serde::Serialize;
 
 use super::covering_virtual_depths;
-use crate::camera::config::{
-    prepare_lens, CameraFile, FocusSetting, LensSetting, MlaSetting, SensorSetting,
-};
+use super::truth::real_ray_focus_of;
+use crate::camera::config::{CameraFile, FocusSetting, LensSetting, MlaSetting, SensorSetting};
+use crate::camera::design::DesignBase;
 use crate::camera::kind::CameraKind;
 use crate::camera::mla::{Lattice, MicrolensModel, Mla};
 use crate::camera::sensor::Sensor;
@@ -39,13 +45,12 @@ use crate::optics::{FirstOrder, Lens};
 /// Wavelength of the Airy radius in the design table, mm (550 nm).
 pub const AIRY_WAVELENGTH_MM: f64 = 550e-6;
 
-/// Inputs of the FPC design assistant.
+/// Inputs of the FPC design assistant: the common ones ([`DesignBase`], reached through `Deref`)
+/// and the FPC's own.
 #[derive(Debug, Clone)]
 pub struct FpcDesignRequest {
-    /// Lens file path as it should appear in the camera file.
-    pub lens_file: std::path::PathBuf,
-    /// The lens.
-    pub lens: Lens,
+    /// Lens, stop, sensor and array.
+    pub base: DesignBase,
     /// Keplerian or Galilean.
     pub kind: CameraKind,
     /// Main-lens focus distance from H_scene (mm); `None`: 2·near·far / (near + far).
@@ -58,25 +63,16 @@ pub struct FpcDesignRequest {
     pub lens_types: u32,
     /// Lattice (hexagonal by default).
     pub lattice: Lattice,
-    /// Zoom coordinate for zoom lenses.
-    pub zoom_mm: Option<f64>,
-    /// f-number at infinity; `None`: the lens's nominal one.
-    pub f_number: Option<f64>,
-    /// Sensor.
-    pub sensor: Sensor,
-    /// Microlenses along the sensor width.
-    pub microlenses: u32,
-    /// MLA centre thickness, mm.
-    pub mla_thickness_mm: f64,
-    /// MLA index.
-    pub mla_n: f64,
     /// Smallest neighbour disparity (px) the depth estimation must resolve (sets v_max).
     pub min_disparity_px: f64,
+    /// Place the MLA from the paraxial images of the range's ends instead of their real-ray
+    /// foci (module docs, step 3).
+    pub paraxial: bool,
 }
 
 impl FpcDesignRequest {
     /// A request with defaults: hexagonal lattice, 1 lens type, 0.1 mm thick array of n = 1.5,
-    /// δ_min = 1 px.
+    /// δ_min = 1 px, real-ray placement.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         lens_file: std::path::PathBuf,
@@ -88,21 +84,49 @@ impl FpcDesignRequest {
         microlenses: u32,
     ) -> Self {
         Self {
-            lens_file,
-            lens,
+            base: DesignBase::new(lens_file, lens, sensor, microlenses),
             kind,
             focus_mm: None,
             near_mm,
             far_mm,
             lens_types: 1,
             lattice: Lattice::Hexagonal,
-            zoom_mm: None,
-            f_number: None,
-            sensor,
-            microlenses,
-            mla_thickness_mm: 0.1,
-            mla_n: 1.5,
             min_disparity_px: 1.0,
+            paraxial: false,
+        }
+    }
+}
+
+impl std::ops::Deref for FpcDesignRequest {
+    type Target = DesignBase;
+    fn deref(&self) -> &DesignBase {
+        &self.base
+    }
+}
+
+impl std::ops::DerefMut for FpcDesignRequest {
+    fn deref_mut(&mut self) -> &mut DesignBase {
+        &mut self.base
+    }
+}
+
+/// Where the design puts the main-lens images of object points (module docs, step 3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ImageModel {
+    /// The paraxial image (the lens state's ABCD matrix).
+    Paraxial,
+    /// The real-ray focus: the plane of least mean squared ray height of the bundle over the
+    /// whole pupil ([`super::truth::real_ray_focus`], `camera truth`'s `virtual_depth_exact`).
+    RealRay,
+}
+
+impl ImageModel {
+    /// Its name in the table.
+    pub fn name(self) -> &'static str {
+        match self {
+            ImageModel::Paraxial => "paraxial",
+            ImageModel::RealRay => "real-ray",
         }
     }
 }
@@ -147,8 +171,16 @@ pub struct FpcDesign {
     pub pixels_per_microlens: u32,
     /// Microlens pitch, mm.
     pub d_ml_mm: f64,
-    /// Virtual depth at `near` and at `far`.
+    /// Virtual depth at `near` and at `far` (of the images of `image_model`).
     pub v_near_far: [f64; 2],
+    /// Which images the table's virtual depths and object distances use (`real-ray` unless the
+    /// request asked for `paraxial`).
+    pub image_model: ImageModel,
+    /// Virtual depth of the paraxial images of `near` and `far` with this MLA placement.
+    pub v_near_far_paraxial: [f64; 2],
+    /// Virtual depth of the real-ray foci of `near` and `far` with this MLA placement (what
+    /// `camera truth` reports as `virtual_depth_exact`).
+    pub v_near_far_real_ray: [f64; 2],
     /// Largest virtual depth the sensor allows (p / δ_min).
     pub v_max_sensor: f64,
     /// Smallest v at which every point is seen by two micro-images.
@@ -185,7 +217,6 @@ fn invalid(field: &str, reason: impl Into<String>) -> CameraError {
 
 /// Runs the FPC design assistant (module docs).
 pub fn design_fpc(req: &FpcDesignRequest) -> Result<FpcDesign, CameraError> {
-    req.sensor.validate()?;
     if !req.kind.is_fpc() {
         return Err(invalid(
             "kind",
@@ -205,28 +236,10 @@ pub fn design_fpc(req: &FpcDesignRequest) -> Result<FpcDesign, CameraError> {
             format!("must be 1 or 3, got {}", req.lens_types),
         ));
     }
-    if req.microlenses == 0 {
-        return Err(invalid("microlenses", "must be ≥ 1"));
-    }
-    let p = req.sensor.width_px / req.microlenses;
-    if p < 5 {
-        return Err(invalid(
-            "microlenses",
-            format!(
-                "{} microlenses on {} px leave {p} px per micro-image; an FPC needs at least 5",
-                req.microlenses, req.sensor.width_px
-            ),
-        ));
-    }
+    let p = req.mic_pitch_px(5, "an FPC")?;
     let focus_mm = req.focus_mm.unwrap_or(2.0 * near * far / (near + far));
-    let f_number = req.f_number.unwrap_or(req.lens.f_number);
-    let (_, state, fo) = prepare_lens(
-        req.lens.clone(),
-        f_number,
-        FocusSetting::Distance(focus_mm),
-        req.zoom_mm,
-        req.sensor.half_diagonal_mm(),
-    )?;
+    let f_number = req.resolved_f_number();
+    let (state, fo) = req.prepare(FocusSetting::Distance(focus_mm))?;
     let f = fo.efl_mm;
     if near <= f {
         return Err(invalid(
@@ -234,15 +247,47 @@ pub fn design_fpc(req: &FpcDesignRequest) -> Result<FpcDesign, CameraError> {
             format!("NEAR = {near} mm is within the focal length f_M = {f:.3} mm: no real image"),
         ));
     }
-    let image_z = |o: f64| -> Result<f64, CameraError> {
+    let image_model = if req.paraxial {
+        ImageModel::Paraxial
+    } else {
+        ImageModel::RealRay
+    };
+    let paraxial_z = |o: f64| -> Result<f64, CameraError> {
         paraxial_image_z(&state, fo.h_scene_z_mm - o)
             .map(|(z, _, _)| z)
             .ok_or_else(|| invalid("depth_range_mm", format!("{o} mm has no paraxial image")))
     };
+    let real_z = |o: f64| -> Result<f64, CameraError> {
+        real_ray_focus_of(&state, &fo, o)
+            .map(|(z, _, _)| z)
+            .map_err(|e| invalid("depth_range_mm", format!("real-ray focus: {e}")))
+    };
+    let image_z = |o: f64| match image_model {
+        ImageModel::Paraxial => paraxial_z(o),
+        ImageModel::RealRay => real_z(o),
+    };
     let (z_near, z_far) = (image_z(near)?, image_z(far)?);
-    let object_of_image_z = |z: f64| -> Option<f64> {
+    let paraxial_object = |z: f64| -> Option<f64> {
         let i = z - fo.h_cam_z_mm;
         (i > f).then(|| f * i / (i - f))
+    };
+    // The object whose image (of `image_model`) lies at z: the paraxial Gaussian inverse, then
+    // (real rays) fixed-point steps on the real-minus-paraxial focus shift, which varies slowly
+    // with o (spherical aberration), so a few steps reach 1e-9 mm.
+    let object_of_image_z = |z: f64| -> Option<f64> {
+        let mut o = paraxial_object(z)?;
+        if image_model == ImageModel::Paraxial {
+            return Some(o);
+        }
+        for _ in 0..30 {
+            let shift = real_z(o).ok()? - paraxial_z(o).ok()?;
+            let next = paraxial_object(z - shift)?;
+            if (next - o).abs() < 1e-9 * o {
+                return Some(next);
+            }
+            o = next;
+        }
+        Some(o)
     };
     let s = req.kind.image_side();
     // Lattice coverage (independent of scale).
@@ -293,6 +338,9 @@ pub fn design_fpc(req: &FpcDesignRequest) -> Result<FpcDesign, CameraError> {
     let d_ml = d_mli / k;
     let v_near = s * (z_front - z_near) / b;
     let v_far = s * (z_front - z_far) / b;
+    let v_of_z = |z: f64| s * (z_front - z) / b;
+    let v_near_far_paraxial = [v_of_z(paraxial_z(near)?), v_of_z(paraxial_z(far)?)];
+    let v_near_far_real_ray = [v_of_z(real_z(near)?), v_of_z(real_z(far)?)];
     let v_hi = v_near.max(v_far);
     let v_max = f64::from(p) / req.min_disparity_px;
     if v_hi > v_max {
@@ -435,6 +483,9 @@ pub fn design_fpc(req: &FpcDesignRequest) -> Result<FpcDesign, CameraError> {
         pixels_per_microlens: p,
         d_ml_mm: d_ml,
         v_near_far: [v_near, v_far],
+        image_model,
+        v_near_far_paraxial,
+        v_near_far_real_ray,
         v_max_sensor: v_max,
         v_two_views: v_two,
         v_total_covering: v_total,
@@ -512,9 +563,20 @@ impl fmt::Display for FpcDesign {
                 "a_xp: exit pupil → MLA (mm)".into(),
                 format!("{:.3}", self.a_xp_mm),
             ),
+            ("Image model".into(), self.image_model.name().into()),
             (
                 "Virtual depth at near / far".into(),
                 format!("{:.3} / {:.3}", self.v_near_far[0], self.v_near_far[1]),
+            ),
+            (
+                "Virtual depth near / far: paraxial, real rays".into(),
+                format!(
+                    "{:.3} / {:.3}, {:.3} / {:.3}",
+                    self.v_near_far_paraxial[0],
+                    self.v_near_far_paraxial[1],
+                    self.v_near_far_real_ray[0],
+                    self.v_near_far_real_ray[1]
+                ),
             ),
             (
                 "Max virtual depth (sensor)".into(),

@@ -16,6 +16,7 @@ use super::FpcGeometry;
 use crate::camera::config::Camera;
 use crate::camera::CameraError;
 use crate::optics::paraxial::paraxial_image_z;
+use crate::optics::{FirstOrder, LensState};
 use crate::optics::trace::{trace, Direction, Ray, TraceOutcome};
 
 /// The FPC fields of `plenosim camera truth CAM --object-mm O`.
@@ -55,11 +56,11 @@ fn bad_object(o: f64, why: &str) -> CameraError {
 }
 
 /// Lens-frame z of an axial object point `o_mm` in front of H_scene.
-fn object_z(camera: &Camera, o_mm: f64) -> Result<f64, CameraError> {
+fn object_z(fo: &FirstOrder, o_mm: f64) -> Result<f64, CameraError> {
     if !(o_mm.is_finite() && o_mm > 0.0) {
         return Err(bad_object(o_mm, "must be a positive, finite distance"));
     }
-    let z = camera.first_order.h_scene_z_mm - o_mm;
+    let z = fo.h_scene_z_mm - o_mm;
     if z >= 0.0 {
         return Err(bad_object(
             o_mm,
@@ -72,7 +73,7 @@ fn object_z(camera: &Camera, o_mm: f64) -> Result<f64, CameraError> {
 /// Paraxial virtual depth of the axial object `o_mm` in front of H_scene, with the paraxial image z.
 pub fn virtual_depth_model(camera: &Camera, o_mm: f64) -> Result<(f64, f64), CameraError> {
     let g = FpcGeometry::of(camera)?;
-    let z = object_z(camera, o_mm)?;
+    let z = object_z(&camera.first_order, o_mm)?;
     let (img, _, _) = paraxial_image_z(&camera.state, z)
         .ok_or_else(|| bad_object(o_mm, "no paraxial image (afocal)"))?;
     Ok((g.virtual_depth_of_image_z(img), img))
@@ -80,8 +81,17 @@ pub fn virtual_depth_model(camera: &Camera, o_mm: f64) -> Result<(f64, f64), Cam
 
 /// The real-ray focus of the axial object `o_mm`: (lens-frame z, RMS radius there, rays used).
 pub fn real_ray_focus(camera: &Camera, o_mm: f64) -> Result<(f64, f64, usize), CameraError> {
-    let z_obj = object_z(camera, o_mm)?;
-    let fo = &camera.first_order;
+    real_ray_focus_of(&camera.state, &camera.first_order, o_mm)
+}
+
+/// [`real_ray_focus`] of a lens state and its first-order data (the design assistant's step
+/// before a camera exists).
+pub fn real_ray_focus_of(
+    state: &LensState,
+    fo: &FirstOrder,
+    o_mm: f64,
+) -> Result<(f64, f64, usize), CameraError> {
+    let z_obj = object_z(fo, o_mm)?;
     let p = DVec3::new(0.0, 0.0, z_obj);
     // Aim over a disc slightly larger than the entrance pupil: the stop trims the bundle.
     let r_ep = 1.05 * fo.entrance_pupil_radius_mm;
@@ -97,7 +107,7 @@ pub fn real_ray_focus(camera: &Camera, o_mm: f64) -> Result<(f64, f64, usize), C
                 / f64::from(spokes);
             let target = DVec3::new(rho * phi.cos(), rho * phi.sin(), z_ep);
             let ray = Ray::new(p, (target - p).normalize());
-            if let TraceOutcome::Passed(out) = trace(&camera.state, ray, Direction::Forward) {
+            if let TraceOutcome::Passed(out) = trace(state, ray, Direction::Forward) {
                 if out.direction.z <= 0.0 {
                     continue;
                 }
