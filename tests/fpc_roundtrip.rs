@@ -89,6 +89,14 @@ fn keplerian_design_round_trip() {
     let fill = above as f64 / n as f64;
     let diameter_px = pitch_px * (fill * 2.0 * 3f64.sqrt() / std::f64::consts::PI).sqrt();
     let b_from_diameter = diameter_px * s_px * a_xp / (2.0 * r_xp);
+    // The same with the real cone at the MLA centre (the table's reverse-traced tan u).
+    let tan_u = f(&j["tan_u_real_ray"]);
+    let b_from_diameter_real = diameter_px * s_px / (2.0 * tan_u);
+    eprintln!(
+        "tan u real {tan_u:.6} vs paraxial {:.6}; B from diameter with the real cone {b_from_diameter_real:.5} mm ({:+.2} %)",
+        r_xp / a_xp,
+        100.0 * (b_from_diameter_real / b - 1.0)
+    );
     eprintln!(
         "pitch {pitch_px:.4} px (design {:.4}), B from pitch {b_from_pitch:.5} mm, fill {fill:.4}, diameter {diameter_px:.3} px, B from diameter {b_from_diameter:.5} mm, design B {b:.5} mm",
         (1.0 + b / a_xp) * d_ml / s_px

@@ -40,7 +40,9 @@ use crate::camera::mla::{Lattice, MicrolensModel, Mla};
 use crate::camera::sensor::Sensor;
 use crate::camera::CameraError;
 use crate::optics::paraxial::paraxial_image_z;
-use crate::optics::{FirstOrder, Lens};
+use crate::optics::trace::trace;
+use crate::optics::{Direction, FirstOrder, Lens, LensState, Ray, TraceOutcome};
+use glam::DVec3;
 
 /// Wavelength of the Airy radius in the design table, mm (550 nm).
 pub const AIRY_WAVELENGTH_MM: f64 = 550e-6;
@@ -202,6 +204,12 @@ pub struct FpcDesign {
     /// The same error of a design matched against the principal plane H_cam (a = d, r = f_M / 2N)
     /// instead, evaluated with the real exit pupil.
     pub pupil_match_error_principal_plane: f64,
+    /// Real rays: tan of the half-angle of the cone the main lens sends to the axial point of the
+    /// MLA (front principal plane), from a reverse trace (the paraxial value is r_xp / a_xp).
+    pub tan_u_real_ray: f64,
+    /// The f-number match error with that real cone: 2 B · tan u / (MIC pitch) − 1 (the white
+    /// micro-image's diameter over its pitch, minus one).
+    pub pupil_match_error_real_ray: f64,
     /// Airy radius 1.22 λ · B / D at 550 nm, µm.
     pub airy_radius_um: f64,
     /// Pixel size, µm.
@@ -213,6 +221,44 @@ fn invalid(field: &str, reason: impl Into<String>) -> CameraError {
         field: field.into(),
         reason: reason.into(),
     }
+}
+
+/// tan of the half-angle of the real cone reaching the axial point at lens-frame `z_mm` through the
+/// main lens: the largest slope whose reverse-traced ray passes every aperture (bisection from
+/// the paraxial slope `tan_u_paraxial`, averaged over four azimuths).
+fn real_cone_tan_u(state: &LensState, z_mm: f64, tan_u_paraxial: f64) -> Result<f64, CameraError> {
+    let passes = |t: f64, phi: f64| {
+        let dir = DVec3::new(t * phi.cos(), t * phi.sin(), -1.0).normalize();
+        matches!(
+            trace(
+                state,
+                Ray::new(DVec3::new(0.0, 0.0, z_mm), dir),
+                Direction::Reverse
+            ),
+            TraceOutcome::Passed(_)
+        )
+    };
+    let mut sum = 0.0;
+    for q in 0..4 {
+        let phi = std::f64::consts::FRAC_PI_2 * f64::from(q);
+        let (mut lo, mut hi) = (0.0, 2.0 * tan_u_paraxial);
+        if !passes(lo, phi) || passes(hi, phi) {
+            return Err(invalid(
+                "depth_range_mm",
+                "the real cone at the MLA centre could not be bracketed (axis blocked or no aperture)",
+            ));
+        }
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if passes(mid, phi) {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        sum += 0.5 * (lo + hi);
+    }
+    Ok(sum / 4.0)
 }
 
 /// Runs the FPC design assistant (module docs).
@@ -471,7 +517,10 @@ pub fn design_fpc(req: &FpcDesignRequest) -> Result<FpcDesign, CameraError> {
     let d = z_front - fo.h_cam_z_mm;
     let b_pp = d_mli * d / (2.0 * f / (2.0 * f_number));
     let d_ml_pp = d_mli / (1.0 + b_pp / d);
+    let tan_u = real_cone_tan_u(&state, z_front, r_xp / a_xp)?;
     Ok(FpcDesign {
+        tan_u_real_ray: tan_u,
+        pupil_match_error_real_ray: 2.0 * b * tan_u / d_mli - 1.0,
         file,
         kind: req.kind,
         first_order: fo,
@@ -628,6 +677,13 @@ impl fmt::Display for FpcDesign {
             (
                 "Pupil-match error (exit pupil)".to_string(),
                 format!("{:+.4}", self.pupil_match_error),
+            ),
+            (
+                "Pupil-match error (real cone, tan u)".to_string(),
+                format!(
+                    "{:+.4} ({:.5})",
+                    self.pupil_match_error_real_ray, self.tan_u_real_ray
+                ),
             ),
             (
                 "Pupil-match error if matched at H_cam".to_string(),

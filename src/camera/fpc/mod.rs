@@ -23,7 +23,9 @@ pub mod design;
 pub mod truth;
 
 pub use design::{design_fpc, FpcDesign, FpcDesignRequest, ImageModel, LensTypeRow};
-pub use truth::{real_ray_focus, real_ray_focus_of, virtual_depth_exact, virtual_depth_model, FpcTruth};
+pub use truth::{
+    real_ray_focus, real_ray_focus_of, virtual_depth_exact, virtual_depth_model, FpcTruth,
+};
 
 use super::config::Camera;
 use super::kind::CameraKind;

@@ -16,8 +16,8 @@ use super::FpcGeometry;
 use crate::camera::config::Camera;
 use crate::camera::CameraError;
 use crate::optics::paraxial::paraxial_image_z;
-use crate::optics::{FirstOrder, LensState};
 use crate::optics::trace::{trace, Direction, Ray, TraceOutcome};
+use crate::optics::{FirstOrder, LensState};
 
 /// The FPC fields of `plenosim camera truth CAM --object-mm O`.
 #[derive(Debug, Clone, Serialize)]
