@@ -47,9 +47,11 @@ fn keplerian_design_matches_closed_forms() {
     assert!((2.0 * r_xp * b / a_xp - p * 0.02).abs() < 1e-9);
     // a_xp = d − X (exit pupil X behind H_cam).
     assert!((a_xp - (f(&j["d_mm"]) - f(&j["first_order"]["x_mm"]))).abs() < 1e-9);
-    // Near end at v = 2 (two micro-images on a hexagonal lattice), far end by the thin-lens law.
+    // Near end at v = 2 (two micro-images on a hexagonal lattice, real-ray focus); the paraxial
+    // v at both ends by the thin-lens law.
     let v = &j["v_near_far"];
     assert!((f(&v[0]) - 2.0).abs() < 1e-3, "{v}");
+    let v = &j["v_near_far_paraxial"];
     assert!((thin_lens_v(&j, 400.0, 1.0) - f(&v[0])).abs() < 1e-6 * f(&v[0]));
     assert!((thin_lens_v(&j, 1000.0, 1.0) - f(&v[1])).abs() < 1e-6 * f(&v[1]));
     // The microlens is sharp at v_t: 1/f = 1/B + 1/(v_t B) (real image of a real object).
@@ -85,6 +87,7 @@ fn galilean_three_types_cover_the_range() {
     let v = &j["v_near_far"];
     // Galilean: far images closest to the MLA.
     assert!((f(&v[1]) - 2.0).abs() < 1e-3, "{v}");
+    let v = &j["v_near_far_paraxial"];
     assert!((thin_lens_v(&j, 400.0, -1.0) - f(&v[0])).abs() < 1e-6 * f(&v[0]));
     let cam = Camera::load(&out).unwrap();
     let mla = cam.mla.unwrap().mla;
