@@ -4,13 +4,15 @@
 //!   MIC spacing k · d_ML, k = 1 + B / a_xp.
 //! - The f-number match from the white image: the micro-images' diameter (from the share of the
 //!   sensor above half the plateau) is 2 r_xp · B / a_xp, the MIC pitch for a matched design.
+//! - B and f_0 from the white micro-images' radial profile, fitted with the paraxial model of a
+//!   focused microlens (pupil-image disc of radius R = B · tan u blurred by a disc of diameter
+//!   w = D · |B / b − 1|): B to 1 %; f_0 (from b) is 9 % short (see the asserts).
 //! - The virtual-depth range: `fpc depth` of charts at the range's ends against the table's
 //!   v at near / far (the design places the MLA from the real-ray foci) and `camera truth`'s
 //!   real-ray virtual depth.
 //!
-//! The microlens focal length f_m does not show in a one-type white image beyond the rim blur of
-//! the pupil image (used to tell types apart, `tests/fpc_calibrate.rs`), so it is not measured here.
-//! B is checked to 3 % (diameter), not 1 %: see the comments at the asserts.
+//! The microlens focal length shows in a one-type white image only through the rim blur of the
+//! pupil image (also used to tell types apart, `tests/fpc_calibrate.rs`).
 mod common;
 
 use std::path::PathBuf;
@@ -41,6 +43,103 @@ fn autocorrelation(img: &PlanarImage, mean: f64, lag: usize) -> f64 {
         }
     }
     sum / ((w - lag) as f64)
+}
+
+/// Area of the intersection of two discs of radii `r1`, `r2` whose centres are `d` apart.
+fn disc_overlap(r1: f64, r2: f64, d: f64) -> f64 {
+    use std::f64::consts::PI;
+    if d >= r1 + r2 {
+        return 0.0;
+    }
+    if d <= (r1 - r2).abs() {
+        return PI * r1.min(r2).powi(2);
+    }
+    let a1 = ((d * d + r1 * r1 - r2 * r2) / (2.0 * d * r1))
+        .clamp(-1.0, 1.0)
+        .acos();
+    let a2 = ((d * d + r2 * r2 - r1 * r1) / (2.0 * d * r2))
+        .clamp(-1.0, 1.0)
+        .acos();
+    let k = (-d + r1 + r2) * (d + r1 - r2) * (d - r1 + r2) * (d + r1 + r2);
+    r1 * r1 * a1 + r2 * r2 * a2 - 0.5 * k.max(0.0).sqrt()
+}
+
+/// The white micro-image's radial profile fitted with the paraxial model of a focused
+/// microlens (the exit pupil's pinhole image, a disc of radius R = r_xp · B / a_xp, blurred by a
+/// uniform disc of diameter w = D · |B / b − 1|, b the microlens's image of the pupil): every
+/// pixel of the central micro-images (inside its own cell, as the renderer gives each pixel one
+/// microlens) binned by its distance from the calibrated MIC, then (A, R, w) by least squares
+/// (grid, then a finer grid). Returns (R, w) in px.
+fn white_profile_fit(camera_path: &std::path::Path, white: &std::path::Path) -> (f64, f64) {
+    use plenosim::camera::Camera;
+    use plenosim::lightfield::fpc::MicroImages;
+    let camera = Camera::load(camera_path).unwrap();
+    let img = PlanarImage::load(white).unwrap().luminance();
+    let mi = MicroImages::calibrate(&camera, &img).unwrap();
+    let (w, h) = (img.width as f64, img.height as f64);
+    let centres: Vec<[f64; 2]> = mi.images.iter().map(|m| m.centre_px).collect();
+    let bin = 0.1;
+    let nbins = 160;
+    let (mut sum, mut cnt) = (vec![0.0; nbins], vec![0usize; nbins]);
+    for c in &centres {
+        if (c[0] - 0.5 * w).abs() > 0.3 * w || (c[1] - 0.5 * h).abs() > 0.3 * h {
+            continue;
+        }
+        let (x0, y0) = (c[0].round() as i64, c[1].round() as i64);
+        for y in y0 - 16..=y0 + 16 {
+            for x in x0 - 16..=x0 + 16 {
+                let (dx, dy) = (x as f64 - c[0], y as f64 - c[1]);
+                let r2 = dx * dx + dy * dy;
+                let own = centres
+                    .iter()
+                    .all(|o| (x as f64 - o[0]).powi(2) + (y as f64 - o[1]).powi(2) >= r2 - 1e-9);
+                let q = (r2.sqrt() / bin) as usize;
+                if own && q < nbins {
+                    sum[q] += f64::from(img.data[y as usize * img.width + x as usize]);
+                    cnt[q] += 1;
+                }
+            }
+        }
+    }
+    let prof: Vec<(f64, f64)> = (0..nbins)
+        .filter(|&q| cnt[q] > 0)
+        .map(|q| ((q as f64 + 0.5) * bin, sum[q] / cnt[q] as f64))
+        .collect();
+    // Least squares in A for given (R, w): the model is linear in A.
+    let cost = |rr: f64, ww: f64| {
+        let rho = 0.5 * ww;
+        let m: Vec<f64> = prof
+            .iter()
+            .map(|&(r, _)| disc_overlap(rr, rho, r) / (std::f64::consts::PI * rho * rho))
+            .collect();
+        let a = prof.iter().zip(&m).map(|(p, m)| p.1 * m).sum::<f64>()
+            / m.iter().map(|m| m * m).sum::<f64>();
+        prof.iter()
+            .zip(&m)
+            .map(|(p, m)| (p.1 - a * m).powi(2))
+            .sum::<f64>()
+    };
+    let mut best = (f64::INFINITY, 12.0, 6.0);
+    for i in 0..=80 {
+        for j in 0..=100 {
+            let (rr, ww) = (9.0 + 0.05 * f64::from(i), 2.0 + 0.1 * f64::from(j));
+            let c = cost(rr, ww);
+            if c < best.0 {
+                best = (c, rr, ww);
+            }
+        }
+    }
+    let (_, r0, w0) = best;
+    for i in -50..=50 {
+        for j in -50..=50 {
+            let (rr, ww) = (r0 + 0.002 * f64::from(i), w0 + 0.004 * f64::from(j));
+            let c = cost(rr, ww);
+            if c < best.0 {
+                best = (c, rr, ww);
+            }
+        }
+    }
+    (best.1, best.2)
 }
 
 #[test]
@@ -100,6 +199,33 @@ fn keplerian_design_round_trip() {
     eprintln!(
         "pitch {pitch_px:.4} px (design {:.4}), B from pitch {b_from_pitch:.5} mm, fill {fill:.4}, diameter {diameter_px:.3} px, B from diameter {b_from_diameter:.5} mm, design B {b:.5} mm",
         (1.0 + b / a_xp) * d_ml / s_px
+    );
+    // The micro-image profile fit: R = r_xp · B / a_xp gives B; w = D · (B / b − 1) (Keplerian:
+    // the microlens images the pupil in front of the sensor) gives b, and 1 / f = 1 / b + 1 / a_xp.
+    let (r_px, w_px) = white_profile_fit(&cam, &white);
+    let b_from_r = r_px * s_px / tan_u;
+    let b_img = b_from_r / (1.0 + w_px * s_px / d_ml);
+    let f_from_white = 1.0 / (1.0 / b_img + 1.0 / a_xp);
+    let f_table = f(&j["lens_type_rows"][0]["f_m_mm"]);
+    eprintln!(
+        "white profile fit: R {r_px:.3} px, w {w_px:.3} px; B from R {b_from_r:.5} mm ({:+.2} %), f_0 from the rim blur {f_from_white:.5} mm vs table {f_table:.5} ({:+.2} %)",
+        100.0 * (b_from_r / b - 1.0),
+        100.0 * (f_from_white / f_table - 1.0)
+    );
+    // B from the fitted pupil-image radius with the table's real cone (tan u) within 1 %
+    // (measured −0.29 %; the half-maximum fill below comes out −2.1 %).
+    assert!(
+        (b_from_r / b - 1.0).abs() < 0.01,
+        "B from the micro-image radius {b_from_r} vs design {b}"
+    );
+    // f_0 from the rim blur is NOT within 1 %: the fitted blur is 9.77 px where the table's
+    // paraxial f_0 predicts D · (B / b − 1) = 6.7 px, so f_0 comes out 9 % short. The renderer
+    // traces the real thick plano-convex microlens (f/2.7: its marginal rays focus ≈ 0.05 mm
+    // short), while the table's f_i is paraxial; a real-ray step for the microlenses is not
+    // done yet. Only the direction and size are pinned.
+    assert!(
+        f_from_white < f_table && f_from_white > 0.85 * f_table,
+        "f_0 from the rim blur {f_from_white} vs table {f_table}"
     );
     // The table's MIC pitch (p whole pixels) within 1 %.
     assert!(
