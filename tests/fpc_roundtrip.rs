@@ -312,3 +312,29 @@ fn paraxial_design_keeps_the_old_table() {
     );
     assert!(real > 2.1, "real-ray v near {real}");
 }
+
+/// The Galilean design's real-ray table: `fpc depth` at near and far within 1 % of its v.
+#[test]
+fn galilean_virtual_depth_range_round_trip() {
+    let cam = tmp("galilean.toml");
+    let j = FpcDesign::batis("fpc-galilean").run(&cam);
+    assert_eq!(j["image_model"], "real-ray");
+    let white = tmp("galilean-white.exr");
+    render(&cam, None, 16, &white);
+    for (q, o) in [400.0, 1000.0].into_iter().enumerate() {
+        let v_table = f(&j["v_near_far"][q]);
+        let scene = tmp(&format!("galilean-chart-{o}.toml"));
+        scene_target(&cam, o, "resolution-chart", &scene);
+        let raw = tmp(&format!("galilean-raw-{o}.exr"));
+        render(&cam, Some(&scene), 16, &raw);
+        let v = f(&fpc_depth(&raw, &white, &cam, None)["virtual_depth_median"]);
+        eprintln!(
+            "galilean o {o} mm: fpc depth {v:.4}, table {v_table:.4} (paraxial {:.4})",
+            f(&j["v_near_far_paraxial"][q])
+        );
+        assert!(
+            (v / v_table - 1.0).abs() < 0.01,
+            "galilean o {o}: fpc depth {v} vs table {v_table}"
+        );
+    }
+}
