@@ -34,10 +34,12 @@ pub enum Lattice {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum MicrolensModel {
-    /// Exact refraction at a spherical front surface and a flat back (thick plano-convex).
+    /// Exact refraction at a spherical front surface and a flat back (thick plano-convex); its
+    /// aperture is the cell on the curved front, where neighbouring lenslets meet.
     #[default]
     Thick,
-    /// Ideal thin lens of focal length f_m in the vertex plane.
+    /// Ideal thin lens of focal length f_m in the thick lens's rear principal plane, t·(1 − 1/n)
+    /// behind the front vertex (so the sensor stays in focus); its aperture is the cell there.
     Thin,
 }
 

@@ -49,6 +49,73 @@ pub struct RayGenerator<'a> {
     tilt: Option<TiltFrame>,
     /// Constants of the vectorised microlens step (untilted single-focus rectangular arrays only).
     rect: Option<RectStep>,
+    /// Where a thick microlens's back face is sampled ([`BackWindow`]).
+    window: BackWindow,
+}
+
+/// The thick microlens's aperture is its curved front, where neighbouring lenslets meet (the flat
+/// back is one continuous substrate). Backwards from a pixel at p the renderer samples the back
+/// face, so it samples the front cell's *preimage* there: paraxially a ray from p through the
+/// back-face point b crosses the front vertex plane at b·(1 + κ) − κ·p, κ = t / (n·(p_z − z_back)),
+/// so the cell [c ± D/2] at the front is the back-face window centred at (c + κ·p)/(1 + κ) of side
+/// D/(1 + κ). The window is that, widened on each side by `margin_mm` (a bound on Snell's and the
+/// front sag's departure from the paraxial preimage); a sample whose front exit lies outside the
+/// cell is rejected. (Sampling the cell itself on the back face, as before, shifted each view's
+/// sampling window by −κ·k·s_px at the front and moved S by −κ·s_px/d_ML: −0.0063 px on the
+/// paper's Sironar SPC, which made S_thin − S_thick come out with the wrong sign.)
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct BackWindow {
+    /// t / n, mm.
+    t_over_n: f64,
+    /// Widening of the paraxial preimage on each side, mm.
+    margin_mm: f64,
+}
+
+impl BackWindow {
+    fn new(camera: &Camera) -> Self {
+        let Some(placed) = camera.mla else {
+            return Self {
+                t_over_n: 0.0,
+                margin_mm: 0.0,
+            };
+        };
+        let m = placed.mla;
+        let t = m.thickness_mm;
+        let d = m.diameter_mm;
+        let k = mic_magnification(camera).unwrap_or(1.0);
+        // Largest lateral run of a ray from a pixel to the back face of its microlens: the MIC's
+        // offset from its lens centre at the lattice rim, plus the cell on the sensor and on the
+        // back face (corners).
+        let rim = m.bounding_radius_mm() + m.offset_mm[0].hypot(m.offset_mm[1]);
+        let lateral = rim * (k - 1.0).abs() + (k + 1.0) * d * std::f64::consts::FRAC_1_SQRT_2;
+        // A tilted array may come closer to the sensor by a tenth of the gap (see config.rs).
+        let gap = 0.9 * (camera.sensor_z_mm - placed.back_z_mm);
+        let tan_air = lateral / gap;
+        let sin_air = tan_air / (1.0 + tan_air * tan_air).sqrt();
+        let tan_glass = sin_air / (m.n * m.n - sin_air * sin_air).sqrt();
+        // Snell against its paraxial form over the thickness, and the shortening of the glass path
+        // by the front sag at the cell corner (the most curved lens type).
+        let r = m.shortest_f_m_mm() * (m.n - 1.0);
+        let corner = match m.lattice {
+            Lattice::Rectangular => d * std::f64::consts::FRAC_1_SQRT_2,
+            Lattice::Hexagonal => 0.5 * d,
+        };
+        let sag = r - (r * r - corner * corner).max(0.0).sqrt();
+        let margin_mm = t * (tan_air / m.n - tan_glass).abs() + sag * tan_glass + 1e-4 * d;
+        Self {
+            t_over_n: t / m.n,
+            margin_mm,
+        }
+    }
+
+    /// (κ, 1/(1 + κ), side scale) for a pixel at `p_z` behind a back face at `back_z`: the
+    /// sampled window's side is `scale` × D.
+    #[inline(always)]
+    fn kappa_scale(&self, p_z: f64, back_z: f64, diameter: f64) -> (f64, f64, f64) {
+        let kappa = self.t_over_n / (p_z - back_z);
+        let inv = 1.0 / (1.0 + kappa);
+        (kappa, inv, inv + 2.0 * self.margin_mm / diameter)
+    }
 }
 
 /// A tilted MLA's local frame: the lens frame rotated about `pivot` so that the array is
@@ -102,6 +169,7 @@ impl<'a> RayGenerator<'a> {
             rot,
             tilt,
             rect: None,
+            window: BackWindow::new(camera),
         };
         generator.rect = generator.rect_step();
         generator
@@ -310,11 +378,19 @@ impl RayGenerator<'_> {
         };
         match mla.model {
             MicrolensModel::Thick => {
-                let b = DVec3::new(centre.x + local.x, centre.y + local.y, placed.back_z_mm);
+                // The front cell's preimage on the back face, widened ([`BackWindow`]).
+                let (kappa, inv, scale) =
+                    self.window
+                        .kappa_scale(p.z, placed.back_z_mm, mla.diameter_mm);
+                let b = DVec3::new(
+                    (centre.x + kappa * p.x) * inv + local.x * scale,
+                    (centre.y + kappa * p.y) * inv + local.y * scale,
+                    placed.back_z_mm,
+                );
                 let v = b - p;
                 let r2 = v.length_squared();
                 let w = v * (1.0 / r2.sqrt());
-                let weight = area * cos_sensor(w) * w.z / r2;
+                let weight = area * (scale * scale) * cos_sensor(w) * w.z / r2;
                 // Flat back face: air → glass.
                 let w_in = refract(w, DVec3::Z, 1.0 / mla.n).ok_or(SampleLoss::MlaTir)?;
                 // Diffraction at the back face's aperture, in the glass.
@@ -331,6 +407,19 @@ impl RayGenerator<'_> {
                 // The ray runs toward −z from inside the sphere: the exit point is the far root.
                 let t = -bq + disc.sqrt();
                 let hit = b + t * w_in;
+                // The aperture: the front cell of this microlens.
+                let (lx, ly) = (hit.x - centre.x, hit.y - centre.y);
+                let h = 0.5 * mla.diameter_mm;
+                let inside = match mla.lattice {
+                    Lattice::Rectangular => {
+                        let (s, c) = self.rot;
+                        (c * lx + s * ly).abs() <= h && (-s * lx + c * ly).abs() <= h
+                    }
+                    Lattice::Hexagonal => lx * lx + ly * ly <= h * h,
+                };
+                if !inside {
+                    return Err(SampleLoss::MissedMla);
+                }
                 let normal = (hit - c3) * (1.0 / radius);
                 let w_out = refract(w_in, normal, mla.n).ok_or(SampleLoss::MlaTir)?;
                 Ok((
@@ -479,7 +568,15 @@ impl RayGenerator<'_> {
                         half_side_mm: 0.5 * s.diameter,
                         rot: s.aperture_rot,
                     };
-                    let local = DVec2::new(o.0 - c.0, o.1 - c.1);
+                    let local = if s.thick {
+                        // the sample's place in the front cell (the back face samples its
+                        // preimage, BackWindow), as the scalar path computes it
+                        let (rs, rc) = s.aperture_rot;
+                        let a = (uv - DVec2::splat(0.5)) * s.diameter;
+                        DVec2::new(rc * a.x - rs * a.y, rs * a.x + rc * a.y)
+                    } else {
+                        DVec2::new(o.0 - c.0, o.1 - c.1)
+                    };
                     match diffractor.deflect(aperture, local, d.into(), ul) {
                         Some(nd) => d = nd.into(),
                         None => st = STATUS_MISSED_MLA,
@@ -549,6 +646,7 @@ impl RayGenerator<'_> {
             thin_z: placed.front_z_mm + m.thickness_mm * (1.0 - 1.0 / m.n),
             f_m: m.f_m_mm,
             thick: m.model == MicrolensModel::Thick,
+            window: self.window,
         })
     }
 }
@@ -586,6 +684,8 @@ struct RectStep {
     thin_z: f64,
     f_m: f64,
     thick: bool,
+    /// The thick microlens's back-face window.
+    window: BackWindow,
 }
 
 /// A point or direction as lane scalars (x, y, z).
@@ -645,8 +745,18 @@ fn rect_lane<const THICK: bool>(
     let (rs, rc) = s.aperture_rot;
     let (ax, ay) = ((u - 0.5) * s.diameter, (v - 0.5) * s.diameter);
     let (loc_x, loc_y) = (rc * ax - rs * ay, rs * ax + rc * ay);
-    let target_z = if THICK { s.back_z } else { s.thin_z };
-    let (bx, by, bz) = (cx + loc_x, cy + loc_y, target_z);
+    let (bx, by, bz, area) = if THICK {
+        // the front cell's preimage on the back face, widened (BackWindow)
+        let (kappa, inv, scale) = s.window.kappa_scale(pz, s.back_z, s.diameter);
+        (
+            (cx + kappa * px) * inv + loc_x * scale,
+            (cy + kappa * py) * inv + loc_y * scale,
+            s.back_z,
+            s.area * (scale * scale),
+        )
+    } else {
+        (cx + loc_x, cy + loc_y, s.thin_z, s.area)
+    };
     let (vx, vy, vz) = (bx - px, by - py, bz - pz);
     let r2 = vx * vx + vy * vy + vz * vz;
     let len = r2.sqrt();
@@ -656,7 +766,7 @@ fn rect_lane<const THICK: bool>(
     } else {
         (vx / len, vy / len, vz / len)
     };
-    let weight = s.area * wz * wz / r2;
+    let weight = area * wz * wz / r2;
     if THICK {
         let (w1, tir1) = refract_lane((wx, wy, wz), (0.0, 0.0, 1.0), s.eta_in);
         let status = if !found {
@@ -701,6 +811,11 @@ fn thick_front_lane(
     let missed = disc < 0.0;
     let t = -bq + sel(missed, 0.0, disc).sqrt();
     let (hx, hy, hz) = (bx + t * w1.0, by + t * w1.1, bz + t * w1.2);
+    // the aperture: the front cell of this microlens
+    let (lx, ly) = (hx - cx, hy - cy);
+    let (rs, rc) = s.aperture_rot;
+    let h = 0.5 * s.diameter;
+    let outside = (rc * lx + rs * ly).abs() > h || (-rs * lx + rc * ly).abs() > h;
     let normal = (
         (hx - cx) * s.inv_radius,
         (hy - cy) * s.inv_radius,
@@ -709,7 +824,7 @@ fn thick_front_lane(
     let (w2, tir2) = refract_lane(w1, normal, s.n);
     let status = if status != ALIVE {
         status
-    } else if missed {
+    } else if missed || outside {
         STATUS_MISSED_MLA
     } else if tir2 {
         STATUS_MLA_TIR

@@ -105,11 +105,13 @@ pub fn section_md(
         ),
         format!(
             "- **MLA model**: the thin array renders in {}× the thick array's time and moves S by \
-             {} px on average ({:+.4} px signed; the sampling noise at {} spp is {} px), {}. A plain \
-             shift of the array's principal plane by t(1 − 1/n) (the thin lens sits at the thick \
-             lens's rear principal plane) predicts {:+.4} px through Eq. 6: the size matches, the \
-             sign need not (the thin model also drops the microlens's own aberrations). The \
-             exact-ray truth, free of image processing, moves S by {} px.",
+             {} px on average ({:+.4} px signed; the sampling noise at {} spp is {} px), {}. The \
+             thin lens sits at the thick lens's rear principal plane, t(1 − 1/n) behind the thick \
+             one's front principal plane (its curved vertex), so Eq. 6 with d + t(1 − 1/n) \
+             predicts {:+.4} px; the exact-ray truth, free of image processing, gives {} px (its \
+             difference from Eq. 6 is the thick microlens's own aberration and the truth's \
+             sampling); the measured change minus the truth's, {} px, is the difference of the \
+             image-processing terms (decode, refocus, search) between the two renders.",
             fmt_opt(ratio(thick, thin), 2),
             err(thin),
             r.thin_measured_shift_change_px,
@@ -119,6 +121,11 @@ pub fn section_md(
             r.thin_predicted_shift_change_px,
             r.thin_exact_shift_change_px
                 .map_or("(not computed)".to_string(), |v| format!("{v:+.4}")),
+            r.thin_exact_shift_change_px
+                .map_or("(not computed)".to_string(), |v| format!(
+                    "{:+.4}",
+                    r.thin_measured_shift_change_px - v
+                )),
         ),
         format!(
             "- **trace precision**: the f32 main-lens trace renders the stars in {}× the f64 time \
