@@ -241,3 +241,93 @@ fn thin_minus_thick_agrees_between_renderer_and_truth() {
         );
     }
 }
+
+/// The tradeoff study's MLA knob by its own machinery (white image and star renders of the
+/// Sironar SPC at the study's five distances, 16 spp, decoded, phase-shift + Laplacian search),
+/// printed beside the exact-ray truth: the measured S_thin − S_thick and the image-processing
+/// term S_measured − S_exact of each model. Minutes on two cores, so not run by default:
+/// `cargo test --test camera_truth_thick -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn measured_thin_minus_thick() {
+    use plenosim::experiments::measure::{
+        render_mono, render_mono_with, shift_search_options, star_world, PAPER_FROM_LIGHTFIELD,
+    };
+    use plenosim::lightfield::{search_shift, DecodeOptions, Decoder, FocusMeasure, RefocusMethod};
+    use plenosim::optics::batch::Precision;
+    use plenosim::render::UniformEmitter;
+    let b = sironar();
+    let thin_b = BuiltSetup {
+        camera: with_microlens_model(&b.camera, MicrolensModel::Thin),
+        ..b.clone()
+    };
+    let mcfg = MeasureConfig {
+        n_distances: 5,
+        max_abs_shift_px: 0.8,
+        ..MeasureConfig::quick()
+    };
+    let ds = target_distances_mm(&b.params, &mcfg).unwrap();
+    let search = shift_search_options(
+        &b.params,
+        &ds,
+        RefocusMethod::PhaseShift,
+        FocusMeasure::Laplacian,
+    )
+    .unwrap();
+    let opts = TruthOptions {
+        rays_across: 60,
+        views: Some(5),
+    };
+    let measure = |setup: &BuiltSetup| -> Vec<f64> {
+        let white = render_mono(setup, &UniformEmitter([1.0; 3]), 32, 1).unwrap();
+        let dec = Decoder::from_white(
+            &white,
+            &DecodeOptions {
+                pitch_hint_px: Some(f64::from(setup.design.pixels_per_microlens)),
+                views: Some(5),
+                ..DecodeOptions::default()
+            },
+        )
+        .unwrap();
+        ds.iter()
+            .enumerate()
+            .map(|(q, &o)| {
+                let world = star_world(setup, o).unwrap();
+                let raw = render_mono_with(&setup.camera, &world, 16, 2 + q as u64, Precision::F64)
+                    .unwrap();
+                let lf = dec.decode(&raw).unwrap().luminance();
+                PAPER_FROM_LIGHTFIELD * search_shift(&lf, &search).unwrap().shift_px
+            })
+            .collect()
+    };
+    let (m_thick, m_thin) = (measure(&b), measure(&thin_b));
+    let (mut sum_m, mut sum_e) = (0.0, 0.0);
+    for (q, &o) in ds.iter().enumerate() {
+        let e_thick = exact_shift_px(&b.camera, Some(o), &opts).unwrap();
+        let e_thin = exact_shift_px(&thin_b.camera, Some(o), &opts).unwrap();
+        let (dm, de) = (m_thin[q] - m_thick[q], e_thin - e_thick);
+        sum_m += dm;
+        sum_e += de;
+        eprintln!(
+            "o {o:.2} mm: measured thick {:+.5} thin {:+.5} (thin − thick {dm:+.5}); exact thick \
+             {e_thick:+.5} thin {e_thin:+.5} (thin − thick {de:+.5}); image terms thick {:+.5} \
+             thin {:+.5} px",
+            m_thick[q],
+            m_thin[q],
+            m_thick[q] - e_thick,
+            m_thin[q] - e_thin
+        );
+    }
+    let n = ds.len() as f64;
+    eprintln!(
+        "mean thin − thick: measured {:+.5}, exact {:+.5}, image-term difference {:+.5} px",
+        sum_m / n,
+        sum_e / n,
+        (sum_m - sum_e) / n
+    );
+    assert!(
+        sum_m / n < 0.0,
+        "measured thin − thick {:+.5} px",
+        sum_m / n
+    );
+}
