@@ -331,3 +331,42 @@ fn measured_thin_minus_thick() {
         sum_m / n
     );
 }
+
+/// What sampling the thick microlens's cell on its back face (the renderer before the fix) did
+/// to every setup of `reproduce`: each view's window moved by −κ·k·s_px at the front, so S moved
+/// by −κ·s_px/d_ML, κ = t/(n·b), b the back-face–sensor gap. Printed for the report.
+#[test]
+#[ignore]
+fn old_back_face_bias_per_setup() {
+    for name in [
+        "sironar",
+        "sironar-inf",
+        "batis",
+        "batis-inf",
+        "pentax",
+        "pentax-inf",
+        "olympus",
+        "olympus-inf",
+        "canon-rf",
+        "canon-rf-inf",
+        "sony",
+        "sony-inf",
+    ] {
+        let b = build_setup(
+            find_setup(name).unwrap(),
+            &common::root().join("lenses"),
+            Sensor::preset("paper").unwrap(),
+            129,
+        )
+        .unwrap();
+        let placed = b.camera.mla.unwrap();
+        let m = placed.mla;
+        let gap = b.camera.sensor_z_mm - placed.back_z_mm;
+        let kappa = m.thickness_mm / (m.n * gap);
+        eprintln!(
+            "{name}: f_m {:.4} mm, b {gap:.4} mm, kappa {kappa:.5}, S moved by {:+.5} px",
+            m.f_m_mm,
+            -kappa * b.camera.sensor.s_px_mm / m.d_ml_mm
+        );
+    }
+}
