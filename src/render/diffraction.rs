@@ -191,13 +191,13 @@ impl RenderDiffraction {
 
 /// Airy diffraction at a disc of radius `radius_mm` for every live lane of `b` (on the disc's
 /// plane), lane l drawing `(u[0][l], u[1][l])`: [`Diffractor::deflect`]'s Airy arithmetic as two
-/// lane loops, the shifts from the tables for every lane (radius: [`airy::table`], azimuth:
+/// lane loops, the shifts from the tables for every lane (radius: [`airy::quantiles`], azimuth:
 /// [`azimuth::cos_sin_turns_in`]; a dead lane's shift is garbage), then [`kick_block`].
 // Lanes index several structure-of-arrays fields at once.
 #[allow(clippy::needless_range_loop)]
 fn airy_disc_block(df: &Diffractor, radius_mm: f64, b: &mut Block, u: &[[f64; BLOCK]; 2]) {
     let ka = df.k_per_mm * radius_mm;
-    let table = airy::table();
+    let table = airy::quantiles();
     let turns = azimuth::table();
     let mut x = [0.0f64; BLOCK];
     table.sample_into(&u[0], &mut x);

@@ -11,9 +11,11 @@
 //! Behind an ideal lens of working f-number N this is the Airy disc: first zero at x = 3.8317
 //! (r = 1.2197 λ N), 83.8 % of the energy inside it, L → 1 − 2/(π x) for large x. The sampler
 //! tabulates L on x ∈ [0, 200] in steps of 0.01 (J₀, J₁ from `puruspe`) and inverts it exactly
-//! ([`super::table::InverseCdf`]); beyond 200 (0.32 % of the energy) the asymptotic 1/x tail.
+//! ([`super::table::InverseCdf`], drawn through its direct quantile table
+//! [`super::quantile::QuantileTable`]); beyond 200 (0.32 % of the energy) the asymptotic 1/x tail.
 use std::sync::OnceLock;
 
+use super::quantile::QuantileTable;
 use super::table::InverseCdf;
 
 /// First zero of J₁: the Airy pattern's first dark ring is at x = this (r = 1.2197 λ N).
@@ -82,8 +84,14 @@ pub fn table() -> &'static InverseCdf {
     })
 }
 
-/// A draw of x = k a ρ from the Airy pattern for `u` ∈ [0, 1).
+/// The quantile table of [`table`]'s exact inverse, which the draws use (built once).
+pub fn quantiles() -> &'static QuantileTable {
+    static QUANTILES: OnceLock<QuantileTable> = OnceLock::new();
+    QUANTILES.get_or_init(|| QuantileTable::new(table()))
+}
+
+/// A draw of x = k a ρ from the Airy pattern for `u` ∈ [0, 1) ([`quantiles`]).
 #[inline]
 pub fn sample_x(u: f64) -> f64 {
-    table().sample(u)
+    quantiles().sample(u)
 }

@@ -33,7 +33,10 @@ pub fn cos_sin_turns(t: f64) -> (f64, f64) {
 #[inline(always)]
 pub fn cos_sin_turns_in(table: &[(f64, f64); STEPS], t: f64) -> (f64, f64) {
     let scaled = t * STEPS as f64;
-    let k = scaled.floor();
+    // ⌊scaled⌋ without libm's `floor` (a call on the baseline x86-64 target): truncate, then step
+    // down where truncation rounded up (negative non-integers)
+    let trunc = scaled as i64;
+    let k = (trunc - i64::from((trunc as f64) > scaled)) as f64;
     let phi = (scaled - k) * (TAU / STEPS as f64);
     let (c0, s0) = table[(k as i64).rem_euclid(STEPS as i64) as usize];
     let p2 = phi * phi;

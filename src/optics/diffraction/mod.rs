@@ -14,12 +14,14 @@
 //! - Backward tracing (sensor → scene) applies the same kernel: it is symmetric, so by reciprocity
 //!   the reversed ray sees what the forward light would.
 //!
-//! Modules: [`table`] (exact inverse-CDF sampling), [`azimuth`] (cos, sin of a uniform azimuth
+//! Modules: [`table`] (exact inverse-CDF sampling), [`quantile`] (its inverse tabulated directly:
+//! the samplers' draws), [`azimuth`] (cos, sin of a uniform azimuth
 //! from a table), [`airy`] (circular aperture: (2 J₁(x)/x)²),
 //! [`sinc`] (square aperture, e.g. a rectangular array's microlens: sinc² per axis), [`hurb`].
 pub mod airy;
 pub mod azimuth;
 pub mod hurb;
+pub mod quantile;
 pub mod sinc;
 pub mod table;
 

@@ -6,9 +6,11 @@
 //! is F(X) = (2/π) (Si(2X) − sin² X / X): 90.28 % inside the first zero X = π, and
 //! 1 − F → 1 / (π X) for large X. The table integrates the density numerically (Simpson, 20
 //! sub-steps per node) on |x| ∈ [0, 200] in steps of 0.01 and inverts it exactly
-//! ([`super::table::InverseCdf`]); beyond 200 (0.16 % of the energy) the asymptotic 1/x tail.
+//! ([`super::table::InverseCdf`], drawn through its direct quantile table
+//! [`super::quantile::QuantileTable`]); beyond 200 (0.16 % of the energy) the asymptotic 1/x tail.
 use std::sync::OnceLock;
 
+use super::quantile::QuantileTable;
 use super::table::InverseCdf;
 
 const STEP: f64 = 0.01;
@@ -43,6 +45,12 @@ pub fn table() -> &'static InverseCdf {
     })
 }
 
+/// The quantile table of [`table`]'s exact inverse, which the draws use (built once).
+pub fn quantiles() -> &'static QuantileTable {
+    static QUANTILES: OnceLock<QuantileTable> = OnceLock::new();
+    QUANTILES.get_or_init(|| QuantileTable::new(table()))
+}
+
 /// Encircled (here: enclosed, one axis) energy F(X) of the tabulated pattern within |x| < X.
 pub fn enclosed_energy(x: f64) -> f64 {
     table().cdf_at(x.abs())
@@ -52,7 +60,7 @@ pub fn enclosed_energy(x: f64) -> f64 {
 #[inline]
 pub fn sample_x(u: f64) -> f64 {
     let w = (2.0 * u - 1.0).abs();
-    let x = table().sample(w.min(1.0 - f64::EPSILON));
+    let x = quantiles().sample(w.min(1.0 - f64::EPSILON));
     if u < 0.5 {
         -x
     } else {
@@ -61,7 +69,7 @@ pub fn sample_x(u: f64) -> f64 {
 }
 
 /// [`sample_x`] for every entry of `u`, into `x` (same values), the table searched for all
-/// entries in one pass ([`InverseCdf::sample_into`]).
+/// entries in one pass ([`QuantileTable::sample_into`]).
 pub fn sample_x_into(u: &[f64], x: &mut [f64]) {
     const CHUNK: usize = 64;
     let mut w = [0.0f64; CHUNK];
@@ -69,7 +77,7 @@ pub fn sample_x_into(u: &[f64], x: &mut [f64]) {
         for (w, &u) in w.iter_mut().zip(u) {
             *w = (2.0 * u - 1.0).abs().min(1.0 - f64::EPSILON);
         }
-        table().sample_into(&w[..u.len()], x);
+        quantiles().sample_into(&w[..u.len()], x);
         for (x, &u) in x.iter_mut().zip(u) {
             if u < 0.5 {
                 *x = -*x;
