@@ -144,7 +144,7 @@ fn sinc_draws_follow_the_square_apertures_enclosed_energy() {
 }
 
 /// Draw by draw against the exact inverse of the tabulated CDF: within [`TOL_STEPS`] node
-/// spacings (plus f32 rounding of the knots) and its CDF within 2⁻²² of u, except in cells halved
+/// spacings (plus f32 rounding of the knots) and its CDF within 2⁻²⁰ of u, except in cells halved
 /// [`MAX_SPLIT`] times (the dark rings' centres), where only the CDF bound holds. Also
 /// bounds the table's size (it must stay in the L2 cache).
 #[test]

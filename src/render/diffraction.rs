@@ -199,11 +199,9 @@ fn airy_disc_block(df: &Diffractor, radius_mm: f64, b: &mut Block, u: &[[f64; BL
     let ka = df.k_per_mm * radius_mm;
     let table = airy::quantiles();
     let turns = azimuth::table();
-    let mut x = [0.0f64; BLOCK];
-    table.sample_into(&u[0], &mut x);
     let mut kick = [[0.0f64; BLOCK]; 2];
     for l in 0..BLOCK {
-        let rho = x[l] / ka;
+        let rho = table.sample(u[0][l]) / ka;
         let (c, s) = azimuth::cos_sin_turns_in(turns, u[1][l]);
         (kick[0][l], kick[1][l]) = (rho * c, rho * s);
     }

@@ -216,8 +216,8 @@ impl Diffractor {
     }
 
     /// [`airy_kick`](Self::airy_kick) of a square aperture of half side `half_side_mm` rotated by
-    /// `rot` for every lane, lane l drawing `(u[0][l], u[1][l])`, into `kick` (same values; the
-    /// table searched for all lanes in one pass). The mode must be Airy.
+    /// `rot` for every lane, lane l drawing `(u[0][l], u[1][l])`, into `kick` (same values, in one
+    /// lane loop). The mode must be Airy.
     pub fn airy_square_kicks(
         &self,
         half_side_mm: f64,
@@ -227,11 +227,10 @@ impl Diffractor {
     ) {
         debug_assert_eq!(self.mode, DiffractionMode::Airy);
         let scale = 1.0 / (self.k_per_mm * half_side_mm);
-        let mut x = [[0.0f64; BLOCK]; 2];
-        sinc::sample_x_into(&u[0], &mut x[0]);
-        sinc::sample_x_into(&u[1], &mut x[1]);
+        let q = sinc::quantiles();
         for l in 0..BLOCK {
-            let k = rotate(DVec2::new(x[0][l], x[1][l]) * scale, rot);
+            let x = DVec2::new(sinc::sample_x_in(q, u[0][l]), sinc::sample_x_in(q, u[1][l]));
+            let k = rotate(x * scale, rot);
             (kick[0][l], kick[1][l]) = (k.x, k.y);
         }
     }

@@ -7,13 +7,13 @@
 //! them. Where the pattern is bright Q is smooth and one sub-cell suffices; near a dark ring the
 //! tabulated CDF flattens, Q steepens and bends, and the cell is halved until, at every node of
 //! the CDF inside it, the interpolation is within [`TOL_STEPS`] node spacings in x *and* within
-//! 2⁻²² in probability of the exact inverse (both are piecewise linear in u, so their largest
-//! difference is at one of those nodes), or until its sub-cells carry 2⁻²² of the probability
+//! 2⁻²⁰ in probability of the exact inverse (both are piecewise linear in u, so their largest
+//! difference is at one of those nodes), or until its sub-cells carry 2⁻²⁰ of the probability
 //! ([`MAX_SPLIT`]). Only at the centres of the dark rings does that floor bind: there the
-//! interpolation spreads each 2⁻²² of the light evenly across the flat part of the CDF (about
-//! ±0.016 in x = k a ρ at the Airy pattern's first zero, 0.4 % of its radius) instead of by its
+//! interpolation spreads each 2⁻²⁰ of the light evenly across the flat part of the CDF (about
+//! ±0.026 in x = k a ρ at the Airy pattern's first zero, 0.7 % of its radius) instead of by its
 //! near-zero slope. Every knot is a value of the exact inverse, so the table's CDF meets the
-//! exact one at all knots and differs from it by at most 2⁻²² anywhere (the Kolmogorov–Smirnov
+//! exact one at all knots and differs from it by at most 2⁻²⁰ anywhere (the Kolmogorov–Smirnov
 //! distance between the two). Beyond the tabulated CDF's last node the exact inverse's 1/x tail
 //! is computed, as in [`InverseCdf`].
 //!
@@ -23,10 +23,10 @@ use super::table::InverseCdf;
 
 /// Top-level cells per unit u (a power of two, so u · TOP and its floor are exact).
 pub const TOP: usize = 4096;
-/// The most halvings of a top cell: sub-cells of 2⁻²² probability at the finest.
-pub const MAX_SPLIT: u32 = 10;
+/// The most halvings of a top cell: sub-cells of 2⁻²⁰ probability at the finest.
+pub const MAX_SPLIT: u32 = 8;
 /// The interpolation's largest allowed error in x, in node spacings of the tabulated CDF (its
-/// largest error in probability is one finest sub-cell, 2⁻²²).
+/// largest error in probability is one finest sub-cell, 2⁻²⁰).
 pub const TOL_STEPS: f64 = 0.5;
 
 /// A direct quantile table of an [`InverseCdf`]'s exact inverse.

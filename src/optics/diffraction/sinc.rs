@@ -59,8 +59,14 @@ pub fn enclosed_energy(x: f64) -> f64 {
 /// A signed draw of x = k h Δ for `u` ∈ [0, 1): the sign from u < ½, |x| from 2 |u − ½|.
 #[inline]
 pub fn sample_x(u: f64) -> f64 {
+    sample_x_in(quantiles(), u)
+}
+
+/// [`sample_x`] with the [`quantiles`] at hand (for lane loops).
+#[inline(always)]
+pub fn sample_x_in(q: &QuantileTable, u: f64) -> f64 {
     let w = (2.0 * u - 1.0).abs();
-    let x = quantiles().sample(w.min(1.0 - f64::EPSILON));
+    let x = q.sample(w.min(1.0 - f64::EPSILON));
     if u < 0.5 {
         -x
     } else {
@@ -68,20 +74,10 @@ pub fn sample_x(u: f64) -> f64 {
     }
 }
 
-/// [`sample_x`] for every entry of `u`, into `x` (same values), the table searched for all
-/// entries in one pass ([`QuantileTable::sample_into`]).
+/// [`sample_x`] for every entry of `u`, into `x` (same values) in one lane loop.
 pub fn sample_x_into(u: &[f64], x: &mut [f64]) {
-    const CHUNK: usize = 64;
-    let mut w = [0.0f64; CHUNK];
-    for (u, x) in u.chunks(CHUNK).zip(x.chunks_mut(CHUNK)) {
-        for (w, &u) in w.iter_mut().zip(u) {
-            *w = (2.0 * u - 1.0).abs().min(1.0 - f64::EPSILON);
-        }
-        quantiles().sample_into(&w[..u.len()], x);
-        for (x, &u) in x.iter_mut().zip(u) {
-            if u < 0.5 {
-                *x = -*x;
-            }
-        }
+    let q = quantiles();
+    for (x, &u) in x.iter_mut().zip(u) {
+        *x = sample_x_in(q, u);
     }
 }
