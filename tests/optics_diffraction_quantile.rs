@@ -107,7 +107,10 @@ fn the_sine_integral_meets_its_known_values() {
 #[test]
 fn airy_draws_follow_rayleighs_encircled_energy() {
     let n = 400_000;
-    let random: Vec<f64> = uniforms(n, 0x5eed).iter().map(|&u| airy::sample_x(u)).collect();
+    let random: Vec<f64> = uniforms(n, 0x5eed)
+        .iter()
+        .map(|&u| airy::sample_x(u))
+        .collect();
     let d = ks_distance(random, airy_cdf);
     assert!(d < 1.63 / (n as f64).sqrt(), "random KS {d}");
     let n = 1 << 20;
@@ -181,6 +184,9 @@ fn quantile_draws_stay_within_table_resolution_of_the_exact_inverse() {
         );
         assert!(kb < 320, "{name}: {kb} KB of knots");
         // the dark rings' finest cells take a small share of the draws
-        assert!(floor_hits < 500_000 / 20, "{name}: {floor_hits} draws at the finest cells");
+        assert!(
+            floor_hits < 500_000 / 20,
+            "{name}: {floor_hits} draws at the finest cells"
+        );
     }
 }

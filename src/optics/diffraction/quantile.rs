@@ -60,9 +60,8 @@ impl QuantileTable {
             // the CDF's nodes inside the cell (where the exact inverse bends)
             let first = nodes.partition_point(|&c| c <= u0);
             let last = nodes.partition_point(|&c| c < u1);
-            let inner: Vec<(f64, f64)> = (first..last)
-                .map(|i| (nodes[i], i as f64 * step))
-                .collect();
+            let inner: Vec<(f64, f64)> =
+                (first..last).map(|i| (nodes[i], i as f64 * step)).collect();
             let mut s = 0;
             let sub = loop {
                 let n = 1usize << s;
@@ -90,7 +89,11 @@ impl QuantileTable {
             head.push(((knots.len() as u32) << 5) | s);
             knots.extend(sub.iter().map(|&x| x as f32));
         }
-        assert!(knots.len() < 1 << 27, "quantile table of {} knots", knots.len());
+        assert!(
+            knots.len() < 1 << 27,
+            "quantile table of {} knots",
+            knots.len()
+        );
         Self {
             head,
             knots,
