@@ -59,10 +59,10 @@ fn sinc_cdf(x: f64) -> f64 {
 }
 
 /// Beyond the tables' last node x = 200 the samplers draw the 1/x envelope of the tail, its
-/// oscillation averaged: for the Airy pattern 1 − L = J₀² + J₁² = (2/(π x)) (1 + sin(2x − π/2)/(2x)
-/// + O(x⁻²)) (Hankel's expansions), so the envelope is off by up to 1/(π x²) at x and at the
-/// matching point 200: 2/(π · 200²) = 1.6e-5 in probability. (sinc²'s first-order oscillations
-/// cancel; the same bound holds.)
+/// oscillation averaged: for the Airy pattern, Hankel's expansions give 1 − L = J₀² + J₁² =
+/// (2/(π x)) (1 + sin(2x − π/2)/(2x) + O(x⁻²)), so the envelope is off by up to 1/(π x²) at x and
+/// at the matching point 200: 2/(π · 200²) = 1.6e-5 in probability. (sinc²'s first-order
+/// oscillations cancel; the same bound holds.)
 const TAIL_OSCILLATION: f64 = 2.0 / (std::f64::consts::PI * 200.0 * 200.0);
 
 /// The Kolmogorov–Smirnov distance between the empirical CDF of `xs` and `cdf`.
