@@ -190,6 +190,9 @@ fn meridional_estimate(b: &BuiltSetup, o_mm: f64, n: usize) -> f64 {
 
 /// S_exact (the sample centroid: displacement + microlens-sampling term) and the displacement at
 /// two samplings, the second with twice the pupil rays per axis or four times the sub-points.
+/// (The sampling term's second grid is 48 rays across, not 34: at f/22 a 34-ray grid puts about
+/// 1/3 px between rays on the sensor and locks onto the pixel grid, off by up to 1.6·10⁻³ px where
+/// 17, 24, 31, 36, 48 and 96 rays across agree to 2·10⁻⁴.)
 fn two_samplings(b: &BuiltSetup, o: f64) -> ((f64, f64), (f64, f64)) {
     let at = |ra: u32, sub_points: usize, term: (u32, usize)| {
         let t = camera_truth_sampled(
@@ -209,7 +212,7 @@ fn two_samplings(b: &BuiltSetup, o: f64) -> ((f64, f64), (f64, f64)) {
         .unwrap();
         (t.s_exact_px, t.field[0].s_displacement_px)
     };
-    (at(50, 128, (24, 4096)), at(100, 256, (34, 8192)))
+    (at(50, 128, (24, 4096)), at(100, 256, (48, 8192)))
 }
 
 #[test]
@@ -217,11 +220,11 @@ fn truth_converges_when_sampling_doubles() {
     // The truth's own sampling error must sit well below the 0.002 px the budget names terms at:
     // doubling the pupil rays per axis, the sub-points and the sampling term's sub-points moves
     // the Sironar's (f/5.6, 500 mm) displacement by < 2·10⁻⁴ px and S_exact by < 5·10⁻⁴ px.
-    // At f/22 (420 mm, microlens-sampling term −0.009 px) it converges more slowly: measured
-    // 3·10⁻⁴ (displacement) and 1.4·10⁻³ px (S_exact), so the bounds there are looser.
+    // At f/22 (420 mm, microlens-sampling term −0.009 px) the displacement converges more
+    // slowly with sub-points (measured 3.2·10⁻⁴ px; S_exact 5·10⁻⁵ px), so its bound is looser.
     for (b, o, tol_d, tol_s) in [
         (sironar(), 500.0, 2e-4, 5e-4),
-        (sironar_at(22.0), 420.0, 5e-4, 2e-3),
+        (sironar_at(22.0), 420.0, 5e-4, 5e-4),
     ] {
         let ((s1, d1), (s2, d2)) = two_samplings(&b, o);
         eprintln!("o = {o}: S_exact {s1:+.5} → {s2:+.5}, displacement {d1:+.5} → {d2:+.5}");
