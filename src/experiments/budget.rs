@@ -106,6 +106,10 @@ pub struct SetupBudget {
     pub infinite_focus: bool,
     /// Views per axis of the measurement (and the truth).
     pub views: Option<usize>,
+    /// The measurement's focus-measure pre-filter σ (px; `None`: the paper's unfiltered measure,
+    /// see [`crate::lightfield::SearchOptions::prefilter_sigma_px`]).
+    #[serde(default)]
+    pub prefilter_sigma_px: Option<f64>,
     /// Shift points.
     pub shifts: Vec<ShiftPoint>,
     /// Distance points.
@@ -366,6 +370,7 @@ pub fn setup_budget(
         .collect();
     Ok(SetupBudget {
         name: m.name.clone(),
+        prefilter_sigma_px: m.config.prefilter_sigma_px,
         infinite_focus: p.is_focused_at_infinity(),
         views: m.config.views,
         exp5_gap_measured_mm: gap(m.measured_shifts.clone()),
@@ -627,6 +632,23 @@ pub fn section_md(
     out: &Path,
 ) -> Result<String, ExperimentError> {
     let s = summarise(rows);
+    let mut sigmas: Vec<Option<f64>> = rows.iter().map(|r| r.prefilter_sigma_px).collect();
+    sigmas.dedup();
+    let estimator = match sigmas.as_slice() {
+        [None] | [] => "S_measured by the paper's method: variance of the Laplacian of the \
+                        phase-shift refocused image, unfiltered (on the star's aliased views it \
+                        is biased by up to ±0.035 px away from shifts where the outer views move \
+                        by whole pixels; `tests/lightfield_shift_bias.rs`)."
+            .to_string(),
+        [Some(sg)] => format!(
+            "S_measured by the variance of the Laplacian of the phase-shift refocused image \
+             pre-filtered by a Gaussian of σ = {sg} px (`--focus-prefilter-px`; removes the \
+             aliased band of the star's views, whose interpolation ringing biases the paper's \
+             unfiltered measure by up to ±0.035 px; `--focus-prefilter-px 0` is the paper's \
+             method)."
+        ),
+        _ => "S_measured with different focus-measure pre-filters per setup.".to_string(),
+    };
     let mut t = Table::new(
         "budget_summary",
         &[
@@ -720,7 +742,7 @@ pub fn section_md(
          **aberrations** (displacement − Eq. 6: spherical and pupil aberration, microlens \
          thickness). o_exact(S) inverts the exact shift (optics term interpolated in 1/o). \
          Means of absolute values; the signed means (image / optics) show which way each term \
-         pulls.\n\n{}\n\
+         pulls. {estimator}\n\n{}\n\
          Per setup ([points]({}) · [setups]({})):\n\n{}\n![Error budget]({})\n",
         t.to_markdown(),
         report::rel_link(&files.points_csv, out),

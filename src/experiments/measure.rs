@@ -3,7 +3,7 @@
 //! - **S for known o** (Exp. II, III, V): for every distance, the sharpest shift by line search
 //!   ([`search_shift`], variance of the Laplacian by default);
 //! - **o for preset S** (Exp. II, Eq. 7): every light field of the distance stack is refocused at
-//!   the preset shift ([`sharpest_of_stack`]); each image's score is divided by its own best score
+//!   the preset shift ([`sharpest_of_stack`](crate::lightfield::sharpest_of_stack)); each image's score is divided by its own best score
 //!   from the forward search, the best normalised score and its neighbours give a parabola-refined
 //!   stack index, turned into a distance by linear interpolation of 1/o between neighbouring stack
 //!   distances (S is close to linear in 1/o);
@@ -33,7 +33,7 @@ use super::exp4::TildeMeasurement;
 use super::setups::{invalid, BuiltSetup, HarnessError};
 use crate::camera::Camera;
 use crate::lightfield::{
-    search_shift, sharpest_of_stack, DecodeOptions, Decoder, FocusMeasure, LightField, PlanarImage,
+    search_shift, sharpest_of_stack_prefiltered, DecodeOptions, Decoder, FocusMeasure, LightField, PlanarImage,
     RefocusMethod, SearchOptions, ShiftRange,
 };
 use crate::model::pertuz::ShiftDistance;
@@ -73,7 +73,17 @@ pub struct MeasureConfig {
     /// partially lit pixels at the rim of the microlens images, whose effective pupil position lies
     /// inside the nominal one (a baseline bias).
     pub views: Option<usize>,
+    /// Focus-measure pre-filter σ (px) of the shift and stack searches
+    /// ([`SearchOptions::prefilter_sigma_px`]); `None`: the paper's unfiltered measure.
+    #[serde(default)]
+    pub prefilter_sigma_px: Option<f64>,
 }
+
+/// Default focus-measure pre-filter σ (px) of Experiment II–IV: on the star's aliased views the
+/// paper's unfiltered measure is biased by up to ±0.035 px (synthetic light field of the star,
+/// `tests/lightfield_shift_bias.rs`: mean |error| 0.0087 px over |S| ≤ 0.8); σ = 2 px leaves
+/// 0.0017 px.
+pub const DEFAULT_PREFILTER_SIGMA_PX: f64 = 2.0;
 
 impl MeasureConfig {
     /// Quick settings: 7 distances, 16 spp, white at 32 spp.
@@ -88,6 +98,7 @@ impl MeasureConfig {
             method: RefocusMethod::PhaseShift,
             measure: FocusMeasure::default(),
             views: Some(5),
+            prefilter_sigma_px: Some(DEFAULT_PREFILTER_SIGMA_PX),
         }
     }
 
@@ -242,7 +253,13 @@ fn pick_distance(
     shift_lf: f64,
     cfg: &MeasureConfig,
 ) -> Result<Option<f64>, HarnessError> {
-    let pick = sharpest_of_stack(stack, shift_lf, cfg.method, cfg.measure)?;
+    let pick = sharpest_of_stack_prefiltered(
+        stack,
+        shift_lf,
+        cfg.method,
+        cfg.measure,
+        cfg.prefilter_sigma_px,
+    )?;
     let norm: Vec<f64> = pick
         .scores
         .iter()
@@ -330,7 +347,10 @@ pub fn measure_setup(
     let mut render_s = t0.elapsed().as_secs_f64();
     let mut search_s = 0.0;
 
-    let search = shift_search_options(&p, &distances_mm, cfg.method, cfg.measure)?;
+    let search = SearchOptions {
+        prefilter_sigma_px: cfg.prefilter_sigma_px,
+        ..shift_search_options(&p, &distances_mm, cfg.method, cfg.measure)?
+    };
 
     let mut stack: Vec<LightField> = Vec::with_capacity(distances_mm.len());
     let mut measured_shifts = Vec::new();

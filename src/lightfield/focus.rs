@@ -133,3 +133,68 @@ pub fn focus_score(
     };
     Ok(score)
 }
+
+/// Half-width (px) of the Gaussian kernel [`gaussian_blur`] uses for `sigma_px`: `ceil(3σ)`.
+/// A focus region cropped by [`crate::lightfield::refocus::valid_border_px`] must grow by this
+/// much so the kernel never reaches the wrapped or uncovered edge pixels.
+pub fn prefilter_reach_px(sigma_px: f64) -> usize {
+    (3.0 * sigma_px).ceil().max(0.0) as usize
+}
+
+/// Separable Gaussian low-pass of standard deviation `sigma_px` (kernel half-width
+/// [`prefilter_reach_px`], normalised, taps clamped at the edges; every channel).
+///
+/// Used as a focus-measure pre-filter: each view pixel of an SPC is one microlens, so a scene
+/// with sharp edges (the Siemens star) is aliased in the views, and shifting an aliased view by a
+/// fraction of a pixel (phase shift = band-limited interpolation) adds interpolation ringing
+/// near the Nyquist frequency whose Laplacian energy grows with the fractional part of the
+/// outer views' shifts. That biases the focus optimum away from shifts where the views move by
+/// whole pixels (see `tests/lightfield_shift_bias.rs`). Weighting the spectrum by
+/// `exp(−2π²σ²f²)` before the measure removes the aliased band (σ = 1 px: 0.7 % left at Nyquist).
+pub fn gaussian_blur(img: &PlanarImage, sigma_px: f64) -> Result<PlanarImage, LightFieldError> {
+    if !(sigma_px > 0.0 && sigma_px.is_finite()) {
+        return Err(LightFieldError::param(
+            "prefilter_sigma_px",
+            format!("{sigma_px} must be > 0 and finite"),
+        ));
+    }
+    let r = prefilter_reach_px(sigma_px) as isize;
+    let taps: Vec<f64> = (-r..=r)
+        .map(|d| (-0.5 * (d as f64 / sigma_px).powi(2)).exp())
+        .collect();
+    let norm: f64 = taps.iter().sum();
+    let taps: Vec<f64> = taps.iter().map(|t| t / norm).collect();
+    let (w, h) = (img.width, img.height);
+    let clamp = |v: isize, n: usize| v.clamp(0, n as isize - 1) as usize;
+    let mut out = Vec::with_capacity(img.data.len());
+    for c in 0..img.channels {
+        let plane = img.plane(c);
+        let mut tmp = vec![0.0f64; w * h];
+        for y in 0..h {
+            let row = &plane[y * w..(y + 1) * w];
+            for x in 0..w {
+                tmp[y * w + x] = taps
+                    .iter()
+                    .enumerate()
+                    .map(|(q, t)| t * row[clamp(x as isize + q as isize - r, w)] as f64)
+                    .sum();
+            }
+        }
+        for y in 0..h {
+            for x in 0..w {
+                let v: f64 = taps
+                    .iter()
+                    .enumerate()
+                    .map(|(q, t)| t * tmp[clamp(y as isize + q as isize - r, h) * w + x])
+                    .sum();
+                out.push(v as f32);
+            }
+        }
+    }
+    Ok(PlanarImage {
+        width: w,
+        height: h,
+        channels: img.channels,
+        data: out,
+    })
+}

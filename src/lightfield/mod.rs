@@ -40,7 +40,8 @@ pub use focus::FocusMeasure;
 pub use image::PlanarImage;
 pub use refocus::{RefocusMethod, Refocuser};
 pub use search::{
-    search_shift, sharpest_of_stack, SearchOptions, ShiftEstimate, ShiftRange, StackPick,
+    search_shift, sharpest_of_stack, sharpest_of_stack_prefiltered, SearchOptions, ShiftEstimate,
+    ShiftRange, StackPick,
 };
 
 use std::path::PathBuf;

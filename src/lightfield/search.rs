@@ -6,7 +6,8 @@
 //! for the stencil), so the region does not change with `S` and edges cannot bias the optimum.
 //! Coarse grid first, then golden-section refinement inside the bracket around the best grid point.
 use super::field::LightField;
-use super::focus::{focus_score, FocusMeasure};
+use super::focus::{focus_score, gaussian_blur, prefilter_reach_px, FocusMeasure};
+use super::image::PlanarImage;
 use super::refocus::{valid_border_px, RefocusMethod, Refocuser};
 use super::LightFieldError;
 
@@ -67,10 +68,17 @@ pub struct SearchOptions {
     pub method: RefocusMethod,
     /// Focus measure.
     pub measure: FocusMeasure,
+    /// Gaussian pre-filter of the refocused image before the focus measure (σ in px,
+    /// [`gaussian_blur`]); `None` (the paper's method): the measure sees the refocused image as
+    /// it is. On aliased views (sharp-edged scenes) the unfiltered measure is biased by up to
+    /// ±0.03 px toward fractional view shifts; σ = 1 px removes that (see [`gaussian_blur`]).
+    #[serde(default)]
+    pub prefilter_sigma_px: Option<f64>,
 }
 
 impl SearchOptions {
-    /// Defaults: coarse step 0.05 px, tolerance 1e-4 px, phase-shift refocus, variance of the Laplacian.
+    /// Defaults: coarse step 0.05 px, tolerance 1e-4 px, phase-shift refocus, variance of the
+    /// Laplacian, no pre-filter.
     pub fn new(range: ShiftRange) -> Self {
         Self {
             range,
@@ -78,7 +86,26 @@ impl SearchOptions {
             tolerance_px: 1e-4,
             method: RefocusMethod::default(),
             measure: FocusMeasure::default(),
+            prefilter_sigma_px: None,
         }
+    }
+}
+
+/// Focus score of `img` with the optional pre-filter; `border_px` is the unfiltered border (the
+/// pre-filter's reach is added to it).
+fn score_prefiltered(
+    img: PlanarImage,
+    measure: FocusMeasure,
+    border_px: usize,
+    prefilter_sigma_px: Option<f64>,
+) -> Result<f64, LightFieldError> {
+    match prefilter_sigma_px {
+        None => focus_score(&img, measure, border_px),
+        Some(sigma) => focus_score(
+            &gaussian_blur(&img, sigma)?,
+            measure,
+            border_px + prefilter_reach_px(sigma),
+        ),
     }
 }
 
@@ -129,7 +156,12 @@ pub fn search_shift(
     let mut evaluations = 0usize;
     let mut eval = |s: f64| -> Result<f64, LightFieldError> {
         evaluations += 1;
-        focus_score(&refocuser.refocus(s)?, opts.measure, border)
+        score_prefiltered(
+            refocuser.refocus(s)?,
+            opts.measure,
+            border,
+            opts.prefilter_sigma_px,
+        )
     };
     let span = range.max_px - range.min_px;
     let n = ((span / opts.coarse_step_px).ceil() as usize).max(2) + 1;
@@ -200,6 +232,18 @@ pub fn sharpest_of_stack(
     method: RefocusMethod,
     measure: FocusMeasure,
 ) -> Result<StackPick, LightFieldError> {
+    sharpest_of_stack_prefiltered(stack, shift_px, method, measure, None)
+}
+
+/// [`sharpest_of_stack`] with the focus-measure pre-filter of
+/// [`SearchOptions::prefilter_sigma_px`].
+pub fn sharpest_of_stack_prefiltered(
+    stack: &[LightField],
+    shift_px: f64,
+    method: RefocusMethod,
+    measure: FocusMeasure,
+    prefilter_sigma_px: Option<f64>,
+) -> Result<StackPick, LightFieldError> {
     let first = stack
         .first()
         .ok_or_else(|| LightFieldError::param("stack", "no light fields given"))?;
@@ -219,7 +263,7 @@ pub fn sharpest_of_stack(
         }
         let lum = lf.luminance();
         let img = Refocuser::new(&lum, method).refocus(shift_px)?;
-        scores.push(focus_score(&img, measure, border)?);
+        scores.push(score_prefiltered(img, measure, border, prefilter_sigma_px)?);
     }
     let index = (0..scores.len())
         .max_by(|&a, &b| scores[a].total_cmp(&scores[b]))

@@ -40,6 +40,10 @@ pub struct ReproduceArgs {
     /// Override the number of target distances.
     #[arg(long)]
     pub distances: Option<usize>,
+    /// Gaussian pre-filter σ (px) of the focus measure in Experiments II–IV (default 2: removes
+    /// the bias of the star's aliased views); 0: the paper's unfiltered measure.
+    #[arg(long, value_name = "SIGMA")]
+    pub focus_prefilter_px: Option<f64>,
     /// Skip the speed-against-accuracy study (it runs on the Sironar setup whenever that is
     /// selected).
     #[arg(long)]
@@ -98,6 +102,12 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
     }
     if let Some(n) = args.distances {
         opts.measure.n_distances = n;
+    }
+    if let Some(sigma) = args.focus_prefilter_px {
+        if !(sigma.is_finite() && sigma >= 0.0) {
+            anyhow::bail!("--focus-prefilter-px {sigma}: must be ≥ 0 (0: no pre-filter)");
+        }
+        opts.measure.prefilter_sigma_px = (sigma > 0.0).then_some(sigma);
     }
     if args.no_tradeoff {
         opts.tradeoff = None;
