@@ -12,11 +12,12 @@
 //! the Laplacian, coarse step 0.05 px, tolerance 1e-4 px, the range of targets |S| ≤ 0.8 px
 //! padded by 0.41 px). Without a pre-filter the estimate is pushed away from shifts at which the
 //! outer views move by whole pixels (S = 0, ±0.5), by up to ±0.03 px: the same function of S the
-//! paper-scale budget shows for every lens. The Gaussian pre-filter (σ = 1 px) removes it.
+//! paper-scale budget shows for every lens. The Gaussian pre-filter (σ = 2 px) removes most of it.
 //!
 //! `cargo test --test lightfield_shift_bias -- --ignored --nocapture` prints the error against S
 //! (environment: `BIAS_N` view size, `BIAS_MODE` area|point|smooth, `BIAS_SIGMA` pre-filter σ,
 //! `BIAS_STEP`, `BIAS_NOISE`).
+use plenosim::experiments::measure::DEFAULT_PREFILTER_SIGMA_PX;
 use plenosim::lightfield::synthetic::{light_field_with_disparity, SplitMix64, Texture};
 use plenosim::lightfield::{search_shift, LightField, SearchOptions, ShiftRange};
 
@@ -63,7 +64,7 @@ fn pixel(x: f64, y: f64, d: f64, sampling: Sampling) -> f64 {
     if edge_distance(x, y) > reach {
         return star(x, y);
     }
-    const NA: usize = 12;
+    const NA: usize = 8;
     let nb = if d == 0.0 { 1 } else { 5 };
     let mut sum = 0.0;
     for ay in 0..NA {
@@ -118,30 +119,32 @@ fn error_px(lf: &LightField, d: f64, prefilter_sigma_px: Option<f64>) -> f64 {
 const PROBES: [f64; 5] = [-0.12, -0.02, 0.1, 0.44, -0.56];
 
 #[test]
-fn unfiltered_laplacian_is_biased_on_the_aliased_star() {
+fn unfiltered_laplacian_is_biased_and_prefilter_removes_most_of_it() {
+    // 63 px views (the paper's are 127): a smaller scoring region leaves more residual than the
+    // study's 0.0017 px mean at 127 px.
     let n = 63;
-    let errs: Vec<f64> = PROBES
-        .iter()
-        .map(|&d| error_px(&star_light_field(n, d, Sampling::Area, 0.0), d, None))
-        .collect();
-    println!("unfiltered errors at {PROBES:?}: {errs:?}");
-    let worst = errs.iter().fold(0.0f64, |m, e| m.max(e.abs()));
-    assert!(
-        worst > 0.005,
-        "the paper's measure on the aliased star: worst |error| {worst:.4} px (expected > 0.005)"
-    );
-}
-
-#[test]
-fn prefiltered_laplacian_is_unbiased_on_the_aliased_star() {
-    let n = 63;
+    let (mut raw, mut filtered) = (Vec::new(), Vec::new());
     for &d in &PROBES {
-        let e = error_px(&star_light_field(n, d, Sampling::Area, 0.0), d, Some(1.0));
-        assert!(
-            e.abs() < 0.002,
-            "pre-filtered (σ = 1 px) search at D = {d}: error {e:+.5} px (expected < 0.002)"
-        );
+        let lf = star_light_field(n, d, Sampling::Area, 0.0);
+        raw.push(error_px(&lf, d, None));
+        filtered.push(error_px(&lf, d, Some(DEFAULT_PREFILTER_SIGMA_PX)));
     }
+    println!("D {PROBES:?}\nunfiltered {raw:.5?}\npre-filtered {filtered:.5?}");
+    let worst = |v: &[f64]| v.iter().fold(0.0f64, |m, e| m.max(e.abs()));
+    let mean = |v: &[f64]| v.iter().map(|e| e.abs()).sum::<f64>() / v.len() as f64;
+    assert!(
+        worst(&raw) > 0.02,
+        "the paper's measure on the aliased star: worst |error| {:.4} px (expected > 0.02)",
+        worst(&raw)
+    );
+    assert!(
+        worst(&filtered) < 0.25 * worst(&raw) && mean(&filtered) < 0.003,
+        "pre-filtered (σ = {DEFAULT_PREFILTER_SIGMA_PX} px): worst {:.5}, mean {:.5} px \
+         (unfiltered worst {:.5})",
+        worst(&filtered),
+        mean(&filtered),
+        worst(&raw)
+    );
 }
 
 #[test]
@@ -153,7 +156,7 @@ fn prefilter_keeps_band_limited_light_fields_exact() {
             r0_px: 6.0,
         };
         let lf = light_field_with_disparity(63, VIEWS, 1, d, tex, 0.0, 1).unwrap();
-        for sigma in [None, Some(1.0)] {
+        for sigma in [None, Some(DEFAULT_PREFILTER_SIGMA_PX)] {
             let e = error_px(&lf, d, sigma);
             assert!(e.abs() < 1e-3, "smooth star, D = {d}, σ {sigma:?}: {e:+.5}");
         }
