@@ -72,10 +72,7 @@ fn pixel(x: f64, y: f64, d: f64, sampling: Sampling) -> f64 {
             for by in 0..nb {
                 for bx in 0..nb {
                     let a = |q: usize, n: usize| (q as f64 + 0.5) / n as f64 - 0.5;
-                    sum += star(
-                        x + a(ax, NA) + d * a(bx, nb),
-                        y + a(ay, NA) + d * a(by, nb),
-                    );
+                    sum += star(x + a(ax, NA) + d * a(bx, nb), y + a(ay, NA) + d * a(by, nb));
                 }
             }
         }
@@ -93,7 +90,11 @@ fn star_light_field(n: usize, d: f64, sampling: Sampling, noise: f64) -> LightFi
         let x = i as f64 - c - d * (k as f64 - kc);
         let y = j as f64 - c - d * (l as f64 - kc);
         let v = pixel(x, y, d, sampling);
-        (v + if noise > 0.0 { noise * rng.gaussian() } else { 0.0 }) as f32
+        (v + if noise > 0.0 {
+            noise * rng.gaussian()
+        } else {
+            0.0
+        }) as f32
     })
     .unwrap()
 }

@@ -33,8 +33,8 @@ use super::exp4::TildeMeasurement;
 use super::setups::{invalid, BuiltSetup, HarnessError};
 use crate::camera::Camera;
 use crate::lightfield::{
-    search_shift, sharpest_of_stack_prefiltered, DecodeOptions, Decoder, FocusMeasure, LightField, PlanarImage,
-    RefocusMethod, SearchOptions, ShiftRange,
+    search_shift, sharpest_of_stack_prefiltered, DecodeOptions, Decoder, FocusMeasure, LightField,
+    PlanarImage, RefocusMethod, SearchOptions, ShiftRange,
 };
 use crate::model::pertuz::ShiftDistance;
 use crate::model::{refocus, SpcParams};
