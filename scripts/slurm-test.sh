@@ -3,7 +3,11 @@
 # file under a temporary directory, no systemd, no cgroups), then
 #   1. the demo camera's white image as a 4-task array + afterok merge, compared byte for byte with
 #      a local render;
-#   2. `plenosim reproduce --quick --slurm`, whose REPORT.md results equal a local --quick run's;
+#   2. `plenosim reproduce --quick --slurm` (a task per setup × image, then per setup, then the
+#      report), whose REPORT.md results equal a local --quick run's, and whose rerun submits no
+#      image task;
+# a task that fails once is retried and named; a task that fails twice is named and cancels the
+# jobs after it;
 # and every daemon it started is stopped by PID on exit. Installs Debian's munge, slurmctld, slurmd
 # and slurm-client if missing. Needs root (skipped otherwise). Usage: bash scripts/slurm-test.sh
 # [PLENOSIM_BINARY] (default: target/debug/plenosim, built if missing, as scripts/test.sh leaves it).
@@ -168,6 +172,26 @@ for a in 1 2; do
         || { cat "$W/cluster/flaky.slurm/logs/render-1.log" >&2; exit 1; }
 done
 [ -e "$W/cluster/flaky.slurm/failed/1" ] || { echo "no failed/1 marker" >&2; exit 1; }
+# A task that fails on its first attempt and succeeds on the retry ends with the whole result,
+# and the run names the retry: the tasks run a wrapper (--plenosim-bin) that fails task 1's first
+# attempt (a marker file), then runs plenosim.
+cat >"$W/fails-once.sh" <<EOF
+#!/bin/bash
+if [ "\${SLURM_ARRAY_TASK_ID:-}" = 1 ] && [ ! -e "$W/failed-once" ]; then
+    date >"$W/failed-once"
+    echo "fails-once: the first attempt fails on purpose" >&2
+    exit 3
+fi
+exec "$BIN" "\$@"
+EOF
+chmod +x "$W/fails-once.sh"
+"$BIN" slurm render --shards 2 --cpus 1 --plenosim-bin "$W/fails-once.sh" --camera "$W/camera.toml" \
+    --white --spp 4 --seed 1 -o "$W/cluster/once.exr" >"$W/once.out" 2>&1 || { cat "$W/once.out" >&2; exit 1; }
+[ -e "$W/failed-once" ] || { echo "the wrapper was not run" >&2; exit 1; }
+grep -q "retried   shard 1/2" "$W/once.out" || { cat "$W/once.out" >&2; exit 1; }
+if grep -q "retried   shard 2/2" "$W/once.out"; then echo "shard 2 named as retried" >&2; exit 1; fi
+grep -q "task 1 attempt 1 failed" "$W/cluster/once.slurm/logs/render-1.log"
+cmp "$W/local/white.exr" "$W/cluster/once.exr"
 [ -z "$(squeue -h)" ] || { echo "jobs left in the queue: $(squeue -h)" >&2; exit 1; }
 
 # --- 2. reproduce --quick on the cluster = locally -----------------------------------------------
@@ -175,8 +199,15 @@ T3=$(date +%s.%N)
 "$BIN" reproduce --quick --lenses "$ROOT/lenses" --out "$W/rq-local" >"$W/rq-local.out" 2>/dev/null
 T_RQ_LOCAL=$(since "$T3")
 T3=$(date +%s.%N)
-"$BIN" reproduce --quick --slurm --cpus 1 --lenses "$ROOT/lenses" --out "$W/rq-cluster"
+"$BIN" reproduce --quick --slurm --cpus 1 --lenses "$ROOT/lenses" --out "$W/rq-cluster" | tee "$W/rq-cluster.out"
 T_RQ_CLUSTER=$(since "$T3")
+# One task per setup × image (2 setups × (white + 7 distances)), then per setup, then the report;
+# the images are removed once their measurements are cached.
+grep -q "16 image task(s) of 16" "$W/rq-cluster.out"
+[ -z "$(find "$W/rq-cluster/cache" -name '*.f32')" ] || { echo "measurement images left in the cache" >&2; exit 1; }
+# Rerun: everything is cached, no image task is submitted (--dry-run: scripts only).
+"$BIN" reproduce --quick --slurm --dry-run --lenses "$ROOT/lenses" --out "$W/rq-cluster" >"$W/out.txt"
+grep -q "0 image task(s) of 16" "$W/out.txt" || { cat "$W/out.txt" >&2; exit 1; }
 # The results (Fig. 5 to Experiment V) must agree exactly; the later sections carry timings.
 results() { sed '/^## Setups/,$d' "$1/REPORT.md"; }
 diff <(results "$W/rq-local") <(results "$W/rq-cluster")
@@ -184,4 +215,4 @@ summary() { grep -E '^(Exp\.|Fig\. 6)' "$1"; }
 diff <(summary "$W/rq-local.out") <(summary "$W/rq-cluster/slurm/logs/report.log")
 [ "$(summary "$W/rq-local.out" | wc -l)" -ge 5 ]
 
-echo "slurm-test: ok — packages ${T_PKG} s, node idle in ${T_IDLE} s; white 1161² px 4 spp: local ${T_LOCAL} s, 4-task array + merge ${T_CLUSTER} s, bytes identical; reproduce --quick: local ${T_RQ_LOCAL} s, Slurm ${T_RQ_CLUSTER} s, REPORT results identical; total $(since "$T0") s"
+echo "slurm-test: ok — packages ${T_PKG} s, node idle in ${T_IDLE} s; white 1161² px 4 spp: local ${T_LOCAL} s, 4-task array + merge ${T_CLUSTER} s, bytes identical; failing tasks retried and named; reproduce --quick: local ${T_RQ_LOCAL} s, Slurm ${T_RQ_CLUSTER} s (16 image + 2 setup tasks + report), REPORT results identical; total $(since "$T0") s"

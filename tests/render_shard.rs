@@ -93,6 +93,8 @@ fn check_merge_equals_one_piece(dir: &Path, args: &[&str], n: u32) {
         read(&sharded.with_extension("png")) == read(&one.with_extension("png")),
         "merged PNG bytes differ"
     );
+    let img = plenosim::render::output::read_exr(&one).unwrap();
+    check_preview(&img, &read(&sharded.with_extension("png")));
     // AOV files (`--aov`) merge beside the radiance, byte for byte too.
     for aov in ["depth", "normal", "object-id"] {
         let one_aov = one.with_extension(format!("{aov}.exr"));
@@ -130,6 +132,78 @@ fn check_merge_equals_one_piece(dir: &Path, args: &[&str], n: u32) {
     assert_eq!(merged["merged_shards"], n);
     merged.as_object_mut().unwrap().remove("merged_shards");
     assert_eq!(merged, sidecar(&one));
+}
+
+/// The preview's pixels computed directly (the reference, independent of the encoder's
+/// histogram selection and sRGB thresholds): white = the channel mean at rank ⌊0.995 n⌋ of the
+/// sorted finite means (at least 10⁻²⁰), each channel v → x = clamp(v / white, 0, 1) → sRGB by
+/// `powf` → ⌊255 s + 0.5⌋. `png` is decoded by the `image` crate's PNG decoder.
+fn check_preview(img: &plenosim::render::Image, png: &[u8]) {
+    let mut means: Vec<f32> = img
+        .pixels
+        .iter()
+        .map(|p| (p[0] + p[1] + p[2]) / 3.0)
+        .filter(|m| m.is_finite())
+        .collect();
+    means.sort_by(f32::total_cmp);
+    let at = (means.len() as f64 * 0.995) as usize;
+    let white = means.get(at).copied().unwrap_or(1.0).max(1e-20);
+    let code = |v: f32| {
+        let x = (v / white).clamp(0.0, 1.0);
+        let s = if x <= 0.003_130_8 {
+            12.92 * x
+        } else {
+            1.055 * x.powf(1.0 / 2.4) - 0.055
+        };
+        (s * 255.0 + 0.5) as u8
+    };
+    let decoded = image::load_from_memory_with_format(png, image::ImageFormat::Png)
+        .expect("a valid PNG")
+        .to_rgb8();
+    assert_eq!(
+        (decoded.width() as usize, decoded.height() as usize),
+        (img.width, img.height)
+    );
+    for (i, (p, q)) in img.pixels.iter().zip(decoded.pixels()).enumerate() {
+        let want = [code(p[0]), code(p[1]), code(p[2])];
+        assert_eq!(
+            q.0,
+            want,
+            "preview pixel ({}, {}) of {:?}, white {white}",
+            i % img.width,
+            i / img.width,
+            p
+        );
+    }
+}
+
+/// The preview encoder on values of every kind (zero, negative, NaN, infinite, huge, tiny, above
+/// the percentile, a sweep through the sRGB curve) against the direct computation.
+#[test]
+fn the_preview_is_the_percentile_scaled_srgb_of_the_image() {
+    let (w, h) = (97, 61);
+    let mut img = plenosim::render::Image::new(w, h);
+    let mut state = 12345u64;
+    for (i, p) in img.pixels.iter_mut().enumerate() {
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let r = (state >> 40) as f32 / (1u64 << 24) as f32;
+        *p = match i % 13 {
+            0 => [0.0, -0.0, -1.0],
+            1 => [f32::NAN, 0.5, 0.5],
+            2 => [f32::INFINITY, 1.0, 0.0],
+            3 => [1e30, 2.0 * r, 1e-30],
+            4 => [r * r * r, r, 3.0 * r],
+            _ => [r, r * 0.5, r * 0.25 + i as f32 * 1e-5],
+        };
+    }
+    let png = plenosim::render::output::encode_png_preview(&img).unwrap();
+    check_preview(&img, &png);
+    // All black: white falls back to 10⁻²⁰.
+    let black = plenosim::render::Image::new(5, 3);
+    check_preview(
+        &black,
+        &plenosim::render::output::encode_png_preview(&black).unwrap(),
+    );
 }
 
 /// The render's EXR writer (block by block, zero blocks shared) against `exr`'s own image writer

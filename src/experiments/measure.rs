@@ -30,6 +30,7 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use super::exp4::TildeMeasurement;
+use super::image_cache::ImageCache;
 use super::setups::{invalid, BuiltSetup, HarnessError};
 use crate::camera::Camera;
 use crate::lightfield::{
@@ -309,10 +310,59 @@ pub fn shift_search_options(
     })
 }
 
+/// Image `k` of a setup's measurement (see [`super::image_cache`]): `k = 0` the white image at
+/// `white_spp`, `k = q + 1` the star at the q-th target distance at `spp`, seed `seed + 1 + q`.
+pub fn measurement_image(
+    setup: &BuiltSetup,
+    cfg: &MeasureConfig,
+    k: usize,
+) -> Result<PlanarImage, HarnessError> {
+    if k == 0 {
+        return render_mono(setup, &UniformEmitter([1.0; 3]), cfg.white_spp, cfg.seed);
+    }
+    let distances_mm = target_distances_mm(&setup.params, cfg)?;
+    let q = k - 1;
+    let Some(&o) = distances_mm.get(q) else {
+        return Err(invalid(
+            format!("{}: image {k}", setup.spec.name),
+            format!(
+                "the measurement has images 0 (white) to {} (stars)",
+                distances_mm.len()
+            ),
+        ));
+    };
+    let world = star_world(setup, o)?;
+    render_mono(setup, &world, cfg.spp, cfg.seed + 1 + q as u64)
+}
+
+/// Image `k` from `images` if it is there, else rendered ([`measurement_image`]).
+fn image_or_render(
+    setup: &BuiltSetup,
+    cfg: &MeasureConfig,
+    images: Option<&ImageCache>,
+    k: usize,
+) -> Result<PlanarImage, HarnessError> {
+    if let Some(img) = images.map(|c| c.load(k)).transpose()?.flatten() {
+        return Ok(img);
+    }
+    measurement_image(setup, cfg, k)
+}
+
 /// Renders, decodes and measures one setup. `progress` receives short status lines.
 pub fn measure_setup(
     setup: &BuiltSetup,
     cfg: &MeasureConfig,
+    progress: &dyn Fn(&str),
+) -> Result<SetupMeasurement, HarnessError> {
+    measure_setup_with(setup, cfg, None, progress)
+}
+
+/// [`measure_setup`], taking every image found in `images` (rendered earlier, e.g. by Slurm array
+/// tasks) instead of rendering it; the results are the same, the images being deterministic.
+pub fn measure_setup_with(
+    setup: &BuiltSetup,
+    cfg: &MeasureConfig,
+    images: Option<&ImageCache>,
     progress: &dyn Fn(&str),
 ) -> Result<SetupMeasurement, HarnessError> {
     let p = setup.params;
@@ -320,7 +370,7 @@ pub fn measure_setup(
     let distances_mm = target_distances_mm(&p, cfg)?;
     let t0 = Instant::now();
     progress(&format!("{name}: white image ({} spp)", cfg.white_spp));
-    let white = render_mono(setup, &UniformEmitter([1.0; 3]), cfg.white_spp, cfg.seed)?;
+    let white = image_or_render(setup, cfg, images, 0)?;
     let opts = DecodeOptions {
         pitch_hint_px: Some(f64::from(setup.design.pixels_per_microlens)),
         views: cfg.views,
@@ -344,8 +394,7 @@ pub fn measure_setup(
             cfg.spp
         ));
         let t = Instant::now();
-        let world = star_world(setup, o)?;
-        let raw = render_mono(setup, &world, cfg.spp, cfg.seed + 1 + q as u64)?;
+        let raw = image_or_render(setup, cfg, images, q + 1)?;
         render_s += t.elapsed().as_secs_f64();
         let t = Instant::now();
         let lf = decoder.decode(&raw)?.luminance();

@@ -5,6 +5,7 @@
 //! - [`setups`]: the evaluation setups (Sec. 5.2, Tables A10/A11).
 //! - [`exp1`]: Experiment I, MICs and the exit pupil (ray tracing).
 //! - [`measure`]: rendering + decoding + shift searches feeding Experiments II–V.
+//! - [`image_cache`]: a measurement's images rendered one per process (Slurm array tasks).
 //! - [`reproduce`]: `plenosim reproduce`, all of it with caching and `REPORT.md`.
 //! - [`figure6`]: the paper's Figure 6, X against f_M over the lens collection.
 //! - [`fpc`]: focused plenoptic cameras, virtual depth and the exit pupil (Sironar, Batis).
@@ -32,6 +33,7 @@ pub mod exp5;
 pub mod fig5;
 pub mod figure6;
 pub mod fpc;
+pub mod image_cache;
 pub mod measure;
 pub mod paper;
 pub mod report;

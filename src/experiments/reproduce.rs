@@ -15,6 +15,10 @@
 //! as JSON under `DIR/cache/`, keyed by a SHA-256 of everything they depend on (setup, sensor,
 //! microlens count, settings, a format version): a restarted run loads them instead of
 //! recomputing; the evaluation of II–V and the report take well under a second and are rewritten.
+//! A measurement's images can be rendered one per process beforehand ([`render_measurement_image`],
+//! `reproduce --image SETUP:K`, the Slurm array tasks) into `DIR/cache/images-SETUP-KEY/` (same
+//! key as the measurement's entry); the measurement then decodes those instead of rendering them
+//! and removes them once it is cached ([`super::image_cache`]).
 //! A setup that cannot be built or measured is reported and skipped; the others still run.
 
 use std::path::{Path, PathBuf};
@@ -33,7 +37,8 @@ use super::exp5::{self, Exp5Report, Exp5Setup};
 use super::fig5::{self, Fig5Report};
 use super::figure6::{self, Figure6Report};
 use super::fpc::{self, FpcConfig, FpcReport};
-use super::measure::{measure_setup, MeasureConfig, SetupMeasurement};
+use super::image_cache::ImageCache;
+use super::measure::{measurement_image, measure_setup_with, MeasureConfig, SetupMeasurement};
 use super::report::{self, fmt_opt, fmt_sig, Table};
 use super::setups::{build_setup, find_setup, invalid, setup_table_md, HarnessError, SETUPS};
 use super::stability;
@@ -188,6 +193,91 @@ fn store_cached<T: Serialize>(path: &Path, v: &T) -> Result<(), HarnessError> {
     Ok(())
 }
 
+/// The cache entry of a setup's measurement and the directory of its pre-rendered images
+/// ([`super::image_cache`]), both named by the same key.
+fn measure_cache(
+    opts: &ReproduceOptions,
+    b: &super::setups::BuiltSetup,
+    sensor: Sensor,
+) -> Result<(PathBuf, ImageCache), HarnessError> {
+    let key = hash_key(&(
+        CACHE_VERSION,
+        "measure",
+        &b.spec,
+        sensor,
+        opts.microlenses,
+        &opts.measure,
+    ))?;
+    let cache = opts.out_dir.join("cache");
+    Ok((
+        cache.join(format!("measure-{}-{key}.json", b.spec.name)),
+        ImageCache::new(cache.join(format!("images-{}-{key}", b.spec.name))),
+    ))
+}
+
+/// The sensor and the built setup `name` of `opts`.
+fn one_setup(
+    opts: &ReproduceOptions,
+    name: &str,
+) -> Result<(Sensor, super::setups::BuiltSetup), HarnessError> {
+    let sensor = Sensor::preset(&opts.sensor).map_err(|source| HarnessError::Camera {
+        setup: "(sensor)".into(),
+        source: Box::new(source),
+    })?;
+    let spec = find_setup(name)?;
+    Ok((
+        sensor,
+        build_setup(spec, &opts.lenses_dir, sensor, opts.microlenses)?,
+    ))
+}
+
+/// Number of images of a setup's measurement: the white image and one star per distance
+/// (image K as in [`super::image_cache`]).
+pub fn measurement_images(opts: &ReproduceOptions) -> usize {
+    opts.measure.n_distances + 1
+}
+
+/// The images of setup `name`'s measurement not yet rendered into the cache (none when the
+/// measurement itself is cached): what a split run still has to render.
+pub fn pending_images(opts: &ReproduceOptions, name: &str) -> Result<Vec<usize>, HarnessError> {
+    let (sensor, b) = one_setup(opts, name)?;
+    let (path, images) = measure_cache(opts, &b, sensor)?;
+    if load_cached::<SetupMeasurement>(&path).is_some() {
+        return Ok(Vec::new());
+    }
+    Ok((0..measurement_images(opts))
+        .filter(|&k| !images.has(k))
+        .collect())
+}
+
+/// Renders image `k` of setup `name`'s measurement into the cache (one array task of a split
+/// run); nothing when the image or the whole measurement is cached already. Returns the image's
+/// file and whether it was rendered now.
+pub fn render_measurement_image(
+    opts: &ReproduceOptions,
+    name: &str,
+    k: usize,
+) -> Result<(PathBuf, bool), HarnessError> {
+    let (sensor, b) = one_setup(opts, name)?;
+    let (path, images) = measure_cache(opts, &b, sensor)?;
+    let file = images.path(k);
+    if k >= measurement_images(opts) {
+        return Err(invalid(
+            format!("{name}: image {k}"),
+            format!(
+                "the measurement has images 0 (white) to {} (stars)",
+                measurement_images(opts) - 1
+            ),
+        ));
+    }
+    if images.has(k) || load_cached::<SetupMeasurement>(&path).is_some() {
+        return Ok((file, false));
+    }
+    let img = measurement_image(&b, &opts.measure, k)?;
+    images.store(k, &img)?;
+    Ok((file, true))
+}
+
 /// Runs everything; `progress` receives one line per step.
 pub fn reproduce(
     opts: &ReproduceOptions,
@@ -279,15 +369,7 @@ pub fn reproduce(
     // 3. Measurements.
     let mut measurements = Vec::new();
     for (q, b) in built.iter().enumerate() {
-        let key = hash_key(&(
-            CACHE_VERSION,
-            "measure",
-            &b.spec,
-            sensor,
-            opts.microlenses,
-            &opts.measure,
-        ))?;
-        let path = cache.join(format!("measure-{}-{key}.json", b.spec.name));
+        let (path, images) = measure_cache(opts, b, sensor)?;
         if let Some(m) = load_cached::<SetupMeasurement>(&path) {
             progress(&format!("[exp II] {}: cached", b.spec.name));
             cached.push(format!("measure:{}", b.spec.name));
@@ -296,7 +378,8 @@ pub fn reproduce(
         }
         let tag = format!("[exp II {}/{}]", q + 1, built.len());
         let t = Instant::now();
-        match measure_setup(b, &opts.measure, &|line| progress(&format!("{tag} {line}"))) {
+        let line = |line: &str| progress(&format!("{tag} {line}"));
+        match measure_setup_with(b, &opts.measure, Some(&images), &line) {
             Ok(m) => {
                 progress(&format!(
                     "{tag} {}: done in {:.1} s",
@@ -304,6 +387,7 @@ pub fn reproduce(
                     t.elapsed().as_secs_f64()
                 ));
                 store_cached(&path, &m)?;
+                images.remove();
                 measurements.push(m);
             }
             Err(e) => {

@@ -429,24 +429,11 @@ impl Joined {
     /// The RGB image of the first layer with f32 R, G and B channels (for the PNG preview), decoded
     /// from the joined blocks; `None` without such a layer.
     pub(super) fn rgb_image(&self) -> Result<Option<Image>, RenderError> {
-        let Some((layer, header)) = self.meta.headers.iter().enumerate().find(|(_, h)| {
-            ["R", "G", "B"].iter().all(|n| {
-                h.channels
-                    .list
-                    .iter()
-                    .any(|c| c.name.eq(n) && c.sample_type == SampleType::F32)
-            })
-        }) else {
+        let Some((layer, header)) = self.rgb_layer() else {
             return Ok(None);
         };
         let (w, h) = (header.layer_size.x(), header.layer_size.y());
-        let blocks: Vec<UncompressedBlock> = self
-            .chunks
-            .par_iter()
-            .filter(|(_, c)| c.layer_index == layer)
-            .map(|(_, c)| UncompressedBlock::decompress_chunk(c.clone(), &self.meta, false))
-            .collect::<Result<_, _>>()
-            .map_err(|e| refuse(format!("decoding a joined block: {e}")))?;
+        let blocks = self.decode_layer(layer)?;
         let mut pixels = vec![[0.0_f32; 3]; w * h];
         for b in &blocks {
             let (bx, by) = (b.index.pixel_position.x(), b.index.pixel_position.y());
@@ -482,6 +469,91 @@ impl Joined {
             height: h,
             pixels,
         }))
+    }
+
+    /// The PNG preview of the first layer with f32 R, G and B channels, by the same encoder as a
+    /// render's ([`super::output::encode_png_preview_rows`], so the same bytes), decoded from the
+    /// joined blocks without assembling an [`Image`]: each row is read from its decoded block.
+    /// `None` without such a layer.
+    pub(super) fn png_preview(&self) -> Result<Option<Vec<u8>>, RenderError> {
+        let Some((layer, header)) = self.rgb_layer() else {
+            return Ok(None);
+        };
+        if !matches!(header.blocks, BlockDescription::ScanLines) {
+            return match self.rgb_image()? {
+                Some(img) => super::output::encode_png_preview(&img).map(Some),
+                None => Ok(None),
+            };
+        }
+        let (w, h) = (header.layer_size.x(), header.layer_size.y());
+        let blocks = self.decode_layer(layer)?;
+        // Scan-line blocks span the width; row y is line y − y0 of the block starting at y0.
+        let mut block_of_row = vec![usize::MAX; h];
+        for (i, b) in blocks.iter().enumerate() {
+            let (bx, bw) = (b.index.pixel_position.x(), b.index.pixel_size.x());
+            if (bx, bw) != (0, w) {
+                return Err(refuse(format!(
+                    "a scan-line block at line {} is {bw} px wide from x = {bx}, not the layer's {w}",
+                    b.index.pixel_position.y()
+                )));
+            }
+            let y0 = b.index.pixel_position.y();
+            for row in block_of_row
+                .iter_mut()
+                .skip(y0)
+                .take(b.index.pixel_size.y())
+            {
+                *row = i;
+            }
+        }
+        if let Some(y) = block_of_row.iter().position(|&b| b == usize::MAX) {
+            return Err(refuse(format!("no block holds line {y} of the RGB layer")));
+        }
+        // Byte offset of R, G and B within a block's line of `w` px.
+        let line = header.channels.bytes_per_pixel * w;
+        let mut offsets = [0usize; 3];
+        let mut at = 0;
+        for c in &header.channels.list {
+            for (comp, name) in ["R", "G", "B"].iter().enumerate() {
+                if c.name.eq(*name) {
+                    offsets[comp] = at;
+                }
+            }
+            at += w * c.sample_type.bytes_per_sample();
+        }
+        let fill = |y: usize, row: &mut [[f32; 3]]| {
+            let b = &blocks[block_of_row[y]];
+            let base = (y - b.index.pixel_position.y()) * line;
+            for (comp, off) in offsets.iter().enumerate() {
+                let src = &b.data[base + off..base + off + 4 * w];
+                for (p, v) in row.iter_mut().zip(src.chunks_exact(4)) {
+                    p[comp] = f32::from_ne_bytes([v[0], v[1], v[2], v[3]]);
+                }
+            }
+        };
+        super::output::encode_png_preview_rows(w, h, &fill).map(Some)
+    }
+
+    /// The first layer with f32 R, G and B channels.
+    fn rgb_layer(&self) -> Option<(usize, &Header)> {
+        self.meta.headers.iter().enumerate().find(|(_, h)| {
+            ["R", "G", "B"].iter().all(|n| {
+                h.channels
+                    .list
+                    .iter()
+                    .any(|c| c.name.eq(n) && c.sample_type == SampleType::F32)
+            })
+        })
+    }
+
+    /// Every block of `layer`, decompressed (in parallel).
+    fn decode_layer(&self, layer: usize) -> Result<Vec<UncompressedBlock>, RenderError> {
+        self.chunks
+            .par_iter()
+            .filter(|(_, c)| c.layer_index == layer)
+            .map(|(_, c)| UncompressedBlock::decompress_chunk(c.clone(), &self.meta, false))
+            .collect::<Result<_, _>>()
+            .map_err(|e| refuse(format!("decoding a joined block: {e}")))
     }
 
     /// Writes the joined file to `out`.

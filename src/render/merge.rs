@@ -9,8 +9,8 @@
 //! owns whole is copied as its compressed bytes, a block shared by several shards is decoded from
 //! each, joined and encoded again, by the same routine as a render's writer. So the bytes equal
 //! the one-piece render's, and with the shard assignment of [`super::shard`] almost nothing is
-//! decoded or encoded. The PNG preview is made from the joined RGB layer by the same code as a
-//! render's, so it is identical too ([`merge_with`] can leave it out: it is most of the merge's
+//! decoded or encoded. The PNG preview is made from the joined RGB layer, decoded block by block,
+//! by the same encoder as a render's, so it is identical too ([`merge_with`] can leave it out: it is most of the merge's
 //! time). The AOV files of the shards (`OUT.shard-K-of-N.<aov>.exr`, named in the sidecars' `aovs`)
 //! are joined the same way into `OUT.<aov>.exr`, written before the radiance EXR.
 //!
@@ -23,7 +23,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use super::exr_blocks::{self, Joined};
-use super::output::{encode_png_preview, sidecar_path, write_atomic, write_atomic_with};
+use super::output::{sidecar_path, write_atomic, write_atomic_with};
 use super::shard::{tiles_per_row, Shard, ASSIGNMENT};
 use super::{tiles, RenderError, Tile};
 
@@ -309,8 +309,8 @@ pub fn merge_with(
     }
     let png_started = Instant::now();
     if png {
-        if let Some(rgb) = merged.rgb_image()? {
-            write_atomic(&png_path, &encode_png_preview(&rgb)?)?;
+        if let Some(png) = merged.png_preview()? {
+            write_atomic(&png_path, &png)?;
         }
     }
     let png_seconds = if png {

@@ -97,14 +97,118 @@ pub fn read_exr(path: &Path) -> Result<Image, RenderError> {
     Ok(img.layer_data.channel_data.pixels)
 }
 
-/// Encodes an 8-bit sRGB PNG preview, scaled so the 99.5th percentile maps to white.
+/// Encodes an 8-bit sRGB PNG preview, scaled so the 99.5th percentile maps to white (see
+/// [`encode_png_preview_rows`]).
 pub fn encode_png_preview(image: &Image) -> Result<Vec<u8>, RenderError> {
-    let mut lum: Vec<f32> = image.mono().into_iter().filter(|v| v.is_finite()).collect();
-    // The 99.5th percentile by selection, not a full sort (the same value; sorting a 16 M-px
-    // image's values took about a second).
-    let at = (lum.len() as f64 * 0.995) as usize;
-    let white = if at < lum.len() {
-        *lum.select_nth_unstable_by(at, |a, b| a.total_cmp(b)).1
+    let w = image.width;
+    encode_png_preview_rows(w, image.height, &|y, row| {
+        row.copy_from_slice(&image.pixels[y * w..(y + 1) * w]);
+    })
+}
+
+/// The key of a finite f32 whose unsigned order is [`f32::total_cmp`]'s order.
+fn order_key(v: f32) -> u32 {
+    let b = v.to_bits();
+    if b >> 31 == 1 {
+        !b
+    } else {
+        b | 0x8000_0000
+    }
+}
+
+/// The inverse of [`order_key`].
+fn from_order_key(k: u32) -> f32 {
+    f32::from_bits(if k >> 31 == 1 { k & 0x7fff_ffff } else { !k })
+}
+
+/// Rows per work item of the preview's parallel passes.
+const PREVIEW_BAND: usize = 16;
+
+/// The PNG preview of an image given row by row: `fill(y, row)` writes row `y`'s linear RGB
+/// (`width` px; any order of calls, from several threads). Each pixel's channels are divided by
+/// `white`, the 99.5th percentile of the finite channel means `(R + G + B) / 3`, clamped to
+/// [0, 1] and encoded as 8-bit sRGB; the PNG is RGB8, fdeflate (`Fast`), Paeth filter on every
+/// row.
+///
+/// The percentile is exact (the value a full sort would put at rank ⌊0.995 n⌋) but found without
+/// keeping the means: a histogram of the top 16 bits of their order keys picks the bucket that
+/// holds the rank, a second pass keeps only that bucket's values and selects among them. The
+/// sRGB code of x is a step function of x's bits: a table on the top bits gives the code at the
+/// start of each bucket, exact thresholds (found by bisection on the sRGB formula itself) the rest.
+/// The rows are read three times (histogram, bucket, codes), so a source that decodes on the fly
+/// costs three passes over memory, not one image copy. These choices took a 16 M-px preview from
+/// ≈ 1.45 s to the figures in BENCHMARKS.md; the pixels are unchanged.
+pub fn encode_png_preview_rows(
+    width: usize,
+    height: usize,
+    fill: &(dyn Fn(usize, &mut [[f32; 3]]) + Sync),
+) -> Result<Vec<u8>, RenderError> {
+    use rayon::prelude::*;
+    const BUCKETS: usize = 1 << 16;
+    let mean = |p: &[f32; 3]| (p[0] + p[1] + p[2]) / 3.0;
+    let bands: Vec<(usize, usize)> = (0..height)
+        .step_by(PREVIEW_BAND)
+        .map(|y0| (y0, (y0 + PREVIEW_BAND).min(height)))
+        .collect();
+    // 1. Histogram of the finite means' order keys (top 16 bits).
+    let hist = bands
+        .par_iter()
+        .fold(
+            || (vec![0u64; BUCKETS], vec![[0.0_f32; 3]; width]),
+            |(mut h, mut row), &(y0, y1)| {
+                for y in y0..y1 {
+                    fill(y, &mut row[..]);
+                    for p in &row {
+                        let m = mean(p);
+                        if m.is_finite() {
+                            h[(order_key(m) >> 16) as usize] += 1;
+                        }
+                    }
+                }
+                (h, row)
+            },
+        )
+        .map(|(h, _)| h)
+        .reduce(
+            || vec![0u64; BUCKETS],
+            |mut a, b| {
+                a.iter_mut().zip(&b).for_each(|(a, b)| *a += b);
+                a
+            },
+        );
+    let n: u64 = hist.iter().sum();
+    let at = (n as f64 * 0.995) as u64;
+    let white = if at < n {
+        // 2. The bucket holding rank `at`, its values, and the one at the rank among them.
+        let (mut bucket, mut before) = (0usize, 0u64);
+        while before + hist[bucket] <= at {
+            before += hist[bucket];
+            bucket += 1;
+        }
+        let mut keys: Vec<u32> = bands
+            .par_iter()
+            .fold(
+                || (Vec::new(), vec![[0.0_f32; 3]; width]),
+                |(mut keys, mut row), &(y0, y1)| {
+                    for y in y0..y1 {
+                        fill(y, &mut row[..]);
+                        for p in &row {
+                            let m = mean(p);
+                            if m.is_finite() && (order_key(m) >> 16) as usize == bucket {
+                                keys.push(order_key(m));
+                            }
+                        }
+                    }
+                    (keys, row)
+                },
+            )
+            .map(|(k, _)| k)
+            .reduce(Vec::new, |mut a, mut b| {
+                a.append(&mut b);
+                a
+            });
+        let rank = (at - before) as usize;
+        from_order_key(*keys.select_nth_unstable(rank).1)
     } else {
         1.0
     }
@@ -118,10 +222,8 @@ pub fn encode_png_preview(image: &Image) -> Result<Vec<u8>, RenderError> {
         };
         (s * 255.0 + 0.5) as u8
     };
-    // `srgb` is monotone in x, so it is a step function: `first[k]` is the smallest x > 0 (as f32
-    // bits, which order positive floats) that maps to k or more, found by bisection on `srgb`
-    // itself. A value then costs a few comparisons instead of a `powf`, for the same code (48 M
-    // `powf` took about a second at 16 M px).
+    // `first[k]`: the smallest x > 0 (as f32 bits, which order positive floats) that maps to k or
+    // more, by bisection on `srgb`.
     let mut first = [0u32; 256];
     for (k, f) in first.iter_mut().enumerate().skip(1) {
         let (mut lo, mut hi) = (1u32, 1.0f32.to_bits());
@@ -135,31 +237,58 @@ pub fn encode_png_preview(image: &Image) -> Result<Vec<u8>, RenderError> {
         }
         *f = lo;
     }
+    // The code of x > 0 is the number of thresholds ≤ its bits: `start[bits >> SHIFT]` counts
+    // those at the start of its bucket, a short walk the ones inside (rarely more than one).
+    const SHIFT: u32 = 14;
+    let count_le = |bits: u32| first[1..].partition_point(|&t| t <= bits);
+    let start: Vec<u8> = (0..=(1.0f32.to_bits() >> SHIFT))
+        .map(|b| count_le(b << SHIFT) as u8)
+        .collect();
     let to_srgb = |v: f32| -> u8 {
         let x = (v / white).clamp(0.0, 1.0);
         if x > 0.0 {
-            first[1..].partition_point(|&t| t <= x.to_bits()) as u8
+            let bits = x.to_bits();
+            let mut k = usize::from(start[(bits >> SHIFT) as usize]);
+            while k < 255 && first[k + 1] <= bits {
+                k += 1;
+            }
+            k as u8
         } else {
             srgb(x) // 0, −0 and NaN
         }
     };
-    let mut buf = image::RgbImage::new(image.width as u32, image.height as u32);
-    for (dst, src) in buf.pixels_mut().zip(&image.pixels) {
-        *dst = image::Rgb([to_srgb(src[0]), to_srgb(src[1]), to_srgb(src[2])]);
+    // 3. The 8-bit image.
+    let mut buf = vec![0u8; width * height * 3];
+    if width > 0 {
+        buf.par_chunks_mut(width * 3 * PREVIEW_BAND)
+            .enumerate()
+            .for_each_init(
+                || vec![[0.0_f32; 3]; width],
+                |row, (band, out)| {
+                    for (i, line) in out.chunks_mut(width * 3).enumerate() {
+                        fill(band * PREVIEW_BAND + i, &mut row[..]);
+                        for (d, p) in line.chunks_exact_mut(3).zip(row.iter()) {
+                            d[0] = to_srgb(p[0]);
+                            d[1] = to_srgb(p[1]);
+                            d[2] = to_srgb(p[2]);
+                        }
+                    }
+                },
+            );
     }
-    // fdeflate (`Fast`) with adaptive filters, named here rather than left to the `image` crate's
-    // default (which is the same today: the bytes did not change).
+    // fdeflate (`Fast`) with the Paeth filter on every row: the adaptive choice (all five filters
+    // tried per row) cost more than the compression and saved little on these images.
     let mut out = Vec::new();
     use image::ImageEncoder;
     image::codecs::png::PngEncoder::new_with_quality(
         &mut out,
         image::codecs::png::CompressionType::Fast,
-        image::codecs::png::FilterType::Adaptive,
+        image::codecs::png::FilterType::Paeth,
     )
     .write_image(
-        buf.as_raw(),
-        buf.width(),
-        buf.height(),
+        &buf,
+        width as u32,
+        height as u32,
         image::ExtendedColorType::Rgb8,
     )
     .map_err(|e| RenderError::Encode {

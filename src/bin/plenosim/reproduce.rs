@@ -57,10 +57,16 @@ pub struct ReproduceArgs {
     /// Print the result as JSON.
     #[arg(long)]
     pub json: bool,
-    /// Run on Slurm: one array task per setup, then the report after them (see README "Running
-    /// on a cluster"); with the options below.
+    /// Run on Slurm: one array task per setup × image (the white image and each target
+    /// distance's star), then one task per setup, then the report (see README "Running on a
+    /// cluster"); with the options below.
     #[arg(long)]
     pub slurm: bool,
+    /// Render only image K of SETUP's measurement into OUT/cache and exit (K = 0: the white
+    /// image, K = 1…: the star at the K-th target distance, nearest first): what one array task
+    /// of `--slurm` does. The measurement then loads it instead of rendering it.
+    #[arg(long, value_name = "SETUP:K", conflicts_with = "slurm")]
+    pub image: Option<String>,
     #[command(flatten)]
     pub slurm_options: crate::slurm::SlurmOptions,
 }
@@ -85,29 +91,20 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
         return run_on_slurm(&args, scale);
     }
     let o = &args.slurm_options;
-    if o.dry_run || o.no_wait || o.partition.is_some() || o.time.is_some() || o.cpus.is_some() {
-        anyhow::bail!("--dry-run, --no-wait, --partition, --time and --cpus need --slurm");
+    if o.dry_run
+        || o.no_wait
+        || o.partition.is_some()
+        || o.time.is_some()
+        || o.cpus.is_some()
+        || o.plenosim_bin.is_some()
+    {
+        anyhow::bail!(
+            "--dry-run, --no-wait, --partition, --time, --cpus and --plenosim-bin need --slurm"
+        );
     }
-    let mut opts = ReproduceOptions::new(scale, args.out.clone(), args.lenses.clone());
-    if !args.setups.is_empty() {
-        opts.setups = args.setups.clone();
-    }
-    if let Some(spp) = args.spp {
-        opts.measure.spp = spp;
-        opts.measure.white_spp = 2 * spp;
-    }
-    if let Some(n) = args.distances {
-        opts.measure.n_distances = n;
-    }
-    if args.no_tradeoff {
-        opts.tradeoff = None;
-    }
-    if args.no_diffraction {
-        opts.diffraction = None;
-    }
-    crate::tolerance::plan_reproduce(&args.tolerance, &mut opts, args.spp)?;
-    if args.no_fpc {
-        opts.fpc = None;
+    let mut opts = options(&args, scale)?;
+    if let Some(spec) = &args.image {
+        return render_image(&opts, spec);
     }
     // Figure 6 takes under a second: every run includes it when the collection is there; asked
     // for explicitly (--figure6 or --library), a missing collection is an error.
@@ -198,13 +195,55 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// `--slurm`: the same run as job array + report job (see [`crate::slurm::reproduce`]).
+/// The run's options from the command line (all but Figure 6's library).
+fn options(args: &ReproduceArgs, scale: Scale) -> anyhow::Result<ReproduceOptions> {
+    let mut opts = ReproduceOptions::new(scale, args.out.clone(), args.lenses.clone());
+    if !args.setups.is_empty() {
+        opts.setups = args.setups.clone();
+    }
+    if let Some(spp) = args.spp {
+        opts.measure.spp = spp;
+        opts.measure.white_spp = 2 * spp;
+    }
+    if let Some(n) = args.distances {
+        opts.measure.n_distances = n;
+    }
+    if args.no_tradeoff {
+        opts.tradeoff = None;
+    }
+    if args.no_diffraction {
+        opts.diffraction = None;
+    }
+    crate::tolerance::plan_reproduce(&args.tolerance, &mut opts, args.spp)?;
+    if args.no_fpc {
+        opts.fpc = None;
+    }
+    Ok(opts)
+}
+
+/// `--image SETUP:K`: one image of a setup's measurement into the cache.
+fn render_image(opts: &ReproduceOptions, spec: &str) -> anyhow::Result<()> {
+    let (setup, k) = spec
+        .rsplit_once(':')
+        .and_then(|(s, k)| Some((s, k.parse::<usize>().ok()?)))
+        .with_context(|| {
+            format!("--image {spec:?}: expected SETUP:K, e.g. sironar:0 (K = 0 white, 1… stars)")
+        })?;
+    let (file, rendered) =
+        plenosim::experiments::reproduce::render_measurement_image(opts, setup, k)
+            .with_context(|| format!("reproduce --image {spec}"))?;
+    println!(
+        "{} {}",
+        if rendered { "wrote " } else { "cached" },
+        file.display()
+    );
+    Ok(())
+}
+
+/// `--slurm`: the same run as job arrays + report job (see [`crate::slurm::reproduce`]).
 fn run_on_slurm(args: &ReproduceArgs, scale: Scale) -> anyhow::Result<()> {
-    let setups = if args.setups.is_empty() {
-        ReproduceOptions::new(scale, args.out.clone(), args.lenses.clone()).setups
-    } else {
-        args.setups.clone()
-    };
+    let opts = options(args, scale)?;
+    let setups = opts.setups.clone();
     let abs = |p: &std::path::Path| std::path::absolute(p).map(|p| p.display().to_string());
     let mut pass = vec!["--lenses".to_string(), abs(&args.lenses)?];
     if let Some(l) = &args.library {
@@ -229,5 +268,5 @@ fn run_on_slurm(args: &ReproduceArgs, scale: Scale) -> anyhow::Result<()> {
         Scale::Quick => "--quick",
         Scale::Full => "--full",
     };
-    crate::slurm::reproduce(&args.slurm_options, flag, &setups, &pass, &args.out)
+    crate::slurm::reproduce(&args.slurm_options, &opts, flag, &setups, &pass, &args.out)
 }

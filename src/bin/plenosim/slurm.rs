@@ -4,13 +4,16 @@
 //! linked; the library does not know about it). Each command writes its batch scripts into a
 //! directory (`OUT.slurm/` beside a render's output, `DIR/slurm/` for reproduce) and, unless
 //! `--dry-run`, submits:
-//! - a **job array** (one task per shard of the render, `render --shard K/N --resume`; or one task
-//!   per setup of reproduce, `reproduce --setup NAME`, which fills the shared cache). A task that
-//!   fails is retried once in place (from its checkpoint or the cache); a task that fails twice
-//!   leaves `failed/TASK` and exits non-zero;
-//! - an **`afterok`** job on the array (`merge` of the shards, or the whole `reproduce` that
-//!   then loads every setup from the cache and writes REPORT.md), with `--kill-on-invalid-dep=yes`
-//!   so a failed task cancels it instead of leaving it pending forever.
+//! - a **job array** (one task per shard of the render, `render --shard K/N --resume`; for
+//!   reproduce, one task per setup × measurement image, `reproduce --image SETUP:K`, then after it
+//!   a second array with one task per setup, `reproduce --setup NAME`, both filling the shared
+//!   cache). A task that fails is retried once in place (from its checkpoint or the cache); a
+//!   failed first attempt leaves `retried/TASK` (named as retried when the retry succeeds), a
+//!   second failure `failed/TASK` and a non-zero exit;
+//! - an **`afterok`** job on the last array (`merge` of the shards, or the whole `reproduce` that
+//!   then loads every setup from the cache and writes REPORT.md); every dependency has
+//!   `--kill-on-invalid-dep=yes`, so a failed task cancels the jobs after it instead of leaving
+//!   them pending forever.
 //!
 //! Then it prints the job ids and polls `squeue` with a progress bar until both jobs have left the
 //! queue (`--no-wait`: return at once), reads the tasks' final states with `scontrol show job`
@@ -53,6 +56,11 @@ pub struct SlurmOptions {
     /// Submit and print the job ids, then return without waiting.
     #[arg(long)]
     pub no_wait: bool,
+    /// The plenosim executable the jobs run (default: this one). For nodes that see the binary
+    /// under another path, or a wrapper script that sets up the node's environment and then runs
+    /// plenosim with the arguments it is given.
+    #[arg(long, value_name = "PATH")]
+    pub plenosim_bin: Option<PathBuf>,
 }
 
 /// Arguments of `plenosim slurm render`.
@@ -125,15 +133,17 @@ fn header(name: &str, log: &Path, opts: &SlurmOptions, array: Option<&str>) -> S
     s
 }
 
-/// The body of an array task: `command` (with `$TASK` set), retried once, `failed/TASK` after
-/// the second failure.
-fn retried(command: &str, failed_dir: &Path) -> String {
+/// The body of an array task: `command` (with `$TASK` set), retried once; `retried/TASK` after a
+/// failed first attempt, `failed/TASK` after the second failure (both under `markers`).
+fn retried(command: &str, markers: &Path) -> String {
     format!(
         r#"set -u
 status=1
 for attempt in 1 2; do
     if {command}; then status=0; break; fi
     echo "plenosim: task $TASK attempt $attempt failed" >&2
+    mkdir -p {retried}
+    date > {retried}/"$TASK"
 done
 if [ "$status" -ne 0 ]; then
     mkdir -p {failed}
@@ -141,8 +151,22 @@ if [ "$status" -ne 0 ]; then
 fi
 exit "$status"
 "#,
-        failed = sh(failed_dir)
+        retried = sh(markers.join("retried")),
+        failed = sh(markers.join("failed")),
     )
+}
+
+/// Tasks of `expected` whose first attempt failed and whose retry succeeded (a `retried/TASK`
+/// marker under `markers` and no `failed/TASK`).
+fn retried_tasks(markers: &Path, expected: &[u32]) -> Vec<u32> {
+    expected
+        .iter()
+        .copied()
+        .filter(|t| {
+            markers.join("retried").join(t.to_string()).is_file()
+                && !markers.join("failed").join(t.to_string()).is_file()
+        })
+        .collect()
 }
 
 fn write_script(path: &Path, text: &str) -> anyhow::Result<()> {
@@ -257,9 +281,22 @@ fn queued(ids: &[&str]) -> Option<Vec<(String, String)>> {
     )
 }
 
-/// Polls `squeue` until the jobs have left the queue; `done` counts finished units for the bar.
+/// Polls `squeue` until the jobs of `sub` have left the queue (see [`wait_for`]).
 fn wait(
     sub: &Submitted,
+    units: u64,
+    what: &str,
+    done: &dyn Fn() -> u64,
+) -> anyhow::Result<Duration> {
+    let mut ids: Vec<String> = sub.array.iter().cloned().collect();
+    ids.push(sub.last.clone());
+    wait_for(&ids, units, what, done)
+}
+
+/// Polls `squeue` until the jobs `ids` have left the queue; `done` counts finished units for the
+/// bar.
+fn wait_for(
+    ids: &[String],
     units: u64,
     what: &str,
     done: &dyn Fn() -> u64,
@@ -270,8 +307,7 @@ fn wait(
         ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} {msg}")
             .expect("valid template"),
     );
-    let mut ids: Vec<&str> = sub.array.iter().map(String::as_str).collect();
-    ids.push(&sub.last);
+    let ids: Vec<&str> = ids.iter().map(String::as_str).collect();
     loop {
         bar.set_position(done());
         let Some(q) = queued(&ids) else { break };
@@ -295,11 +331,11 @@ fn wait(
 }
 
 /// Failed array tasks: `failed/TASK` markers and non-COMPLETED task states.
-fn failed_tasks(array: Option<&str>, failed_dir: &Path, expected: &[u32]) -> Vec<(u32, String)> {
+fn failed_tasks(array: Option<&str>, markers: &Path, expected: &[u32]) -> Vec<(u32, String)> {
     let states = array.map(job_states).unwrap_or_default();
     let mut out = Vec::new();
     for &t in expected {
-        let marker = failed_dir.join(t.to_string()).is_file();
+        let marker = markers.join("failed").join(t.to_string()).is_file();
         match states.get(&t) {
             Some(s) if s != "COMPLETED" => out.push((t, s.clone())),
             _ if marker => out.push((t, "FAILED".into())),
@@ -387,11 +423,20 @@ fn render_argv(r: &RenderArgs) -> anyhow::Result<Vec<String>> {
     Ok(a)
 }
 
-fn exe() -> anyhow::Result<String> {
-    Ok(std::env::current_exe()
-        .context("the plenosim executable's path")?
-        .display()
-        .to_string())
+/// The executable the jobs run: `--plenosim-bin` (made absolute) or this one.
+fn exe(opts: &SlurmOptions) -> anyhow::Result<String> {
+    let path = match &opts.plenosim_bin {
+        Some(p) => abs(p)?,
+        None => std::env::current_exe().context("the plenosim executable's path")?,
+    };
+    Ok(path.display().to_string())
+}
+
+/// Clears a previous run's task markers (their tasks run again).
+fn clear_markers(markers: &Path) {
+    for m in ["failed", "retried"] {
+        let _ = std::fs::remove_dir_all(markers.join(m));
+    }
 }
 
 /// `plenosim slurm render`.
@@ -454,11 +499,10 @@ fn render(args: SlurmRenderArgs) -> anyhow::Result<()> {
         .unwrap_or_else(|| "render".into());
     let dir = out.with_file_name(format!("{stem}.slurm"));
     let logs = dir.join("logs");
-    let failed_dir = dir.join("failed");
     std::fs::create_dir_all(&logs).with_context(|| format!("creating {}", logs.display()))?;
     // A rerun starts with a clean slate of failure markers (their tasks run again).
-    let _ = std::fs::remove_dir_all(&failed_dir);
-    let exe = exe()?;
+    clear_markers(&dir);
+    let exe = exe(&args.slurm)?;
     let mut argv = vec![exe.clone()];
     argv.extend(render_argv(r)?);
     argv.extend(["-o".into(), out.display().to_string()]);
@@ -482,7 +526,7 @@ fn render(args: SlurmRenderArgs) -> anyhow::Result<()> {
             "{} --shard \"$TASK/{n}\" --resume --quiet {threads}",
             sh_join(&argv)
         ),
-        &failed_dir,
+        &dir,
     ));
     write_script(&render_script, &text)?;
 
@@ -545,7 +589,13 @@ fn render(args: SlurmRenderArgs) -> anyhow::Result<()> {
             .count() as u64
     };
     let waited = wait(&sub, all, "shards rendered", &count)?;
-    let failed = failed_tasks(sub.array.as_deref(), &failed_dir, &todo);
+    for k in retried_tasks(&dir, &todo) {
+        println!(
+            "retried   shard {k}/{n}: its first attempt failed, the retry succeeded (log {})",
+            logs.join(format!("render-{k}.log")).display()
+        );
+    }
+    let failed = failed_tasks(sub.array.as_deref(), &dir, &todo);
     if !failed.is_empty() {
         let names: Vec<String> = failed
             .iter()
@@ -581,42 +631,121 @@ fn render(args: SlurmRenderArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// `plenosim reproduce --slurm`: one array task per setup (`reproduce … --setup NAME`, filling the
-/// cache), then the whole run after them (everything from the cache; REPORT.md).
+/// Submits `scripts` in order, each after the one before (`afterok`, `--kill-on-invalid-dep=yes`);
+/// returns their job ids.
+fn submit_chain(scripts: &[&Path]) -> anyhow::Result<Vec<String>> {
+    let mut ids: Vec<String> = Vec::new();
+    for script in scripts {
+        let dep = match ids.last() {
+            Some(id) => vec![
+                format!("--dependency=afterok:{id}"),
+                "--kill-on-invalid-dep=yes".into(),
+            ],
+            None => vec![],
+        };
+        ids.push(sbatch(&dep, script)?);
+    }
+    Ok(ids)
+}
+
+/// `submit.sh` for a chain of jobs, each after the one before.
+fn submit_chain_script(scripts: &[&Path]) -> String {
+    let mut s = String::from(
+        "#!/bin/bash\n# Written by plenosim: submits the jobs, each after the one before.\nset -euo pipefail\ndep=()\n",
+    );
+    for script in scripts {
+        let _ = writeln!(
+            s,
+            "jid=$(sbatch --parsable \"${{dep[@]}}\" {})\njid=${{jid%%;*}}\necho \"{} $jid\"\ndep=(--dependency=afterok:$jid --kill-on-invalid-dep=yes)",
+            sh(script),
+            script.file_name().unwrap_or_default().to_string_lossy()
+        );
+    }
+    s
+}
+
+/// `plenosim reproduce --slurm`: the measurement images as one array (a task per setup × image:
+/// the white image and the star at each target distance, `reproduce --image SETUP:K`, into the
+/// shared cache); after it one task per setup (`reproduce --setup NAME`: Experiment I, the
+/// measurement from the cached images, the setup's studies); after those the whole run (everything
+/// from the cache; REPORT.md). Images already cached, and every image of a setup whose
+/// measurement is cached, are not submitted again.
 pub fn reproduce(
     opts: &SlurmOptions,
+    run: &plenosim::experiments::reproduce::ReproduceOptions,
     scale_flag: &str,
     setups: &[String],
     passthrough: &[String],
     out: &Path,
 ) -> anyhow::Result<()> {
+    use plenosim::experiments::reproduce::{measurement_images, pending_images};
     if setups.is_empty() {
         bail!("no setups selected");
     }
     let out = abs(out)?;
     let dir = out.join("slurm");
     let logs = dir.join("logs");
-    let failed_dir = dir.join("failed");
+    let (image_markers, setup_markers) = (dir.join("images"), dir.join("setups"));
     std::fs::create_dir_all(&logs).with_context(|| format!("creating {}", logs.display()))?;
-    let _ = std::fs::remove_dir_all(&failed_dir);
-    let exe = exe()?;
+    clear_markers(&image_markers);
+    clear_markers(&setup_markers);
+    let exe = exe(opts)?;
     let mut base = vec![exe, "reproduce".into(), scale_flag.into()];
     base.extend(passthrough.iter().cloned());
     base.extend(["--out".into(), out.display().to_string()]);
 
-    let tasks: Vec<u32> = (1..=setups.len() as u32).collect();
-    let array = array_spec(&tasks);
+    // Array tasks 1… over every setup × image (stable numbers); only the pending ones submitted.
+    let per_setup = measurement_images(run);
+    let mut images: Vec<(String, usize)> = Vec::new();
+    let mut image_todo = Vec::new();
+    for s in setups {
+        let pending = pending_images(run, s).with_context(|| format!("setup {s}"))?;
+        for k in 0..per_setup {
+            images.push((s.clone(), k));
+            if pending.contains(&k) {
+                image_todo.push(images.len() as u32);
+            }
+        }
+    }
+    let images_script = dir.join("images.sbatch");
+    let image_array = (!image_todo.is_empty()).then(|| array_spec(&image_todo));
+    if let Some(array) = &image_array {
+        let mut text = header(
+            "plenosim-reproduce-image",
+            &logs.join("image-%a.log"),
+            opts,
+            Some(array.as_str()),
+        );
+        let names: Vec<String> = images.iter().map(|(s, _)| sh(s)).collect();
+        let ks: Vec<String> = images.iter().map(|(_, k)| k.to_string()).collect();
+        let _ = writeln!(
+            text,
+            "# Written by `plenosim reproduce --slurm`: task T renders image IMAGES[T] of setup SETUPS[T] (0 = white, K = the star at the K-th distance) into the shared cache; retried once.\nSETUPS=(\"\" {})\nIMAGES=(\"\" {})\nTASK=$SLURM_ARRAY_TASK_ID",
+            names.join(" "),
+            ks.join(" ")
+        );
+        text.push_str(&retried(
+            &format!(
+                "{} --image \"${{SETUPS[$TASK]}}:${{IMAGES[$TASK]}}\" > /dev/null",
+                sh_join(&base)
+            ),
+            &image_markers,
+        ));
+        write_script(&images_script, &text)?;
+    }
+
+    let setup_tasks: Vec<u32> = (1..=setups.len() as u32).collect();
     let setups_script = dir.join("setups.sbatch");
     let mut text = header(
         "plenosim-reproduce-setup",
         &logs.join("setup-%a.log"),
         opts,
-        Some(&array),
+        Some(array_spec(&setup_tasks).as_str()),
     );
     let names: Vec<String> = setups.iter().map(sh).collect();
     let _ = writeln!(
         text,
-        "# Written by `plenosim reproduce --slurm`: task K measures setup K (into the shared cache; retried once, resuming from it).\nSETUPS=(\"\" {})\nTASK=$SLURM_ARRAY_TASK_ID",
+        "# Written by `plenosim reproduce --slurm`: task K measures setup K from its cached images, with its Experiment I and studies (into the shared cache; retried once, resuming from it).\nSETUPS=(\"\" {})\nTASK=$SLURM_ARRAY_TASK_ID",
         names.join(" ")
     );
     text.push_str(&retried(
@@ -624,7 +753,7 @@ pub fn reproduce(
             "{} --no-fpc --setup \"${{SETUPS[$TASK]}}\" > /dev/null",
             sh_join(&base)
         ),
-        &failed_dir,
+        &setup_markers,
     ));
     write_script(&setups_script, &text)?;
 
@@ -642,25 +771,48 @@ pub fn reproduce(
     }
     let _ = writeln!(text, "{}", sh_join(&all));
     write_script(&report_script, &text)?;
-    write_script(
-        &dir.join("submit.sh"),
-        &submit_script(Some(&setups_script), &report_script),
-    )?;
+    let mut chain: Vec<&Path> = Vec::new();
+    if image_array.is_some() {
+        chain.push(&images_script);
+    }
+    chain.push(&setups_script);
+    chain.push(&report_script);
+    write_script(&dir.join("submit.sh"), &submit_chain_script(&chain))?;
     println!(
-        "reproduce {scale_flag} on Slurm: {} setup task(s) ({}), then the report",
+        "reproduce {scale_flag} on Slurm: {} image task(s) of {} ({} setup(s) × {per_setup}: white + {} distances{}), then {} setup task(s) ({}), then the report",
+        image_todo.len(),
+        images.len(),
+        setups.len(),
+        per_setup - 1,
+        if image_todo.len() < images.len() {
+            format!("; {} cached earlier", images.len() - image_todo.len())
+        } else {
+            String::new()
+        },
         setups.len(),
         setups.join(", ")
     );
     if opts.dry_run {
-        print_dry_run(&dir, Some(&setups_script), &report_script);
+        println!("dry run: scripts in {}; submit with", dir.display());
+        println!("  bash {}", sh(dir.join("submit.sh")));
         return Ok(());
     }
-    let sub = submit(Some(&setups_script), &report_script)?;
+    let ids = submit_chain(&chain)?;
+    let (image_id, setup_id, report_id) = match ids.as_slice() {
+        [i, s, r] => (Some(i.clone()), s.clone(), r.clone()),
+        [s, r] => (None, s.clone(), r.clone()),
+        _ => unreachable!("two or three jobs submitted"),
+    };
     println!(
-        "submitted setup array {} (tasks {array}), report {} (afterok:{})",
-        sub.array.as_deref().unwrap_or(""),
-        sub.last,
-        sub.array.as_deref().unwrap_or("")
+        "submitted {}setup array {setup_id} (tasks {}), report {report_id}, each after the one before",
+        image_id
+            .as_ref()
+            .map(|i| format!(
+                "image array {i} (tasks {}), ",
+                image_array.as_deref().unwrap_or("")
+            ))
+            .unwrap_or_default(),
+        array_spec(&setup_tasks)
     );
     if opts.no_wait {
         println!("not waiting; logs in {}", logs.display());
@@ -668,41 +820,72 @@ pub fn reproduce(
     }
     let report = out.join("REPORT.md");
     let before = std::fs::metadata(&report).and_then(|m| m.modified()).ok();
-    let states = || {
-        sub.array
-            .as_deref()
-            .map(job_states)
+    let completed = |id: Option<&str>| {
+        id.map(job_states)
             .unwrap_or_default()
             .values()
             .filter(|s| s.as_str() == "COMPLETED")
             .count() as u64
     };
-    let waited = wait(&sub, setups.len() as u64, "setups measured", &states)?;
-    let failed = failed_tasks(sub.array.as_deref(), &failed_dir, &tasks);
-    if !failed.is_empty() {
-        let names: Vec<String> = failed
-            .iter()
-            .map(|(k, s)| {
+    let states = || completed(image_id.as_deref()) + completed(Some(setup_id.as_str()));
+    let units = (image_todo.len() + setups.len()) as u64;
+    let waited = wait_for(&ids, units, "tasks done", &states)?;
+    let image_name = |t: u32| {
+        let (s, k) = &images[t as usize - 1];
+        if *k == 0 {
+            format!("image {s}:0 (white)")
+        } else {
+            format!("image {s}:{k} (star {k}/{})", per_setup - 1)
+        }
+    };
+    for t in retried_tasks(&image_markers, &image_todo) {
+        println!(
+            "retried   {}: its first attempt failed, the retry succeeded (log {})",
+            image_name(t),
+            logs.join(format!("image-{t}.log")).display()
+        );
+    }
+    for t in retried_tasks(&setup_markers, &setup_tasks) {
+        println!(
+            "retried   setup {}: its first attempt failed, the retry succeeded (log {})",
+            setups[t as usize - 1],
+            logs.join(format!("setup-{t}.log")).display()
+        );
+    }
+    let mut failed: Vec<String> = failed_tasks(image_id.as_deref(), &image_markers, &image_todo)
+        .into_iter()
+        .map(|(t, st)| {
+            format!(
+                "{} {st} (log {})",
+                image_name(t),
+                logs.join(format!("image-{t}.log")).display()
+            )
+        })
+        .collect();
+    if failed.is_empty() {
+        failed = failed_tasks(Some(setup_id.as_str()), &setup_markers, &setup_tasks)
+            .into_iter()
+            .map(|(t, st)| {
                 format!(
-                    "setup {} {s} (log {})",
-                    setups[*k as usize - 1],
-                    logs.join(format!("setup-{k}.log")).display()
+                    "setup {} {st} (log {})",
+                    setups[t as usize - 1],
+                    logs.join(format!("setup-{t}.log")).display()
                 )
             })
             .collect();
+    }
+    if !failed.is_empty() {
         bail!(
-            "{} of {} setup tasks failed twice: {}; the report job was cancelled. Rerun the same command: finished setups load from the cache",
+            "{} task(s) failed twice: {}; the jobs after them were cancelled. Rerun the same command: finished images and setups load from the cache",
             failed.len(),
-            setups.len(),
-            names.join("; ")
+            failed.join("; ")
         );
     }
     let after = std::fs::metadata(&report).and_then(|m| m.modified()).ok();
-    let state = job_states(&sub.last).remove(&0).unwrap_or("unknown".into());
+    let state = job_states(&report_id).remove(&0).unwrap_or("unknown".into());
     if after.is_none() || after == before || state != "COMPLETED" {
         bail!(
-            "the report job {} ended {state} without a new {} (log {})",
-            sub.last,
+            "the report job {report_id} ended {state} without a new {} (log {})",
             report.display(),
             logs.join("report.log").display()
         );
