@@ -185,7 +185,9 @@ fn the_preview_is_the_percentile_scaled_srgb_of_the_image() {
     let mut img = plenosim::render::Image::new(w, h);
     let mut state = 12345u64;
     for (i, p) in img.pixels.iter_mut().enumerate() {
-        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         let r = (state >> 40) as f32 / (1u64 << 24) as f32;
         *p = match i % 13 {
             0 => [0.0, -0.0, -1.0],

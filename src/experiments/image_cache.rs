@@ -60,7 +60,9 @@ impl ImageCache {
         };
         let bad = |reason: String| invalid(path.display().to_string(), reason);
         if bytes.len() < 32 || &bytes[..8] != MAGIC {
-            return Err(bad("not a plenosim measurement image (no PLSIMG1 header)".into()));
+            return Err(bad(
+                "not a plenosim measurement image (no PLSIMG1 header)".into()
+            ));
         }
         let word = |i: usize| {
             let mut w = [0u8; 8];

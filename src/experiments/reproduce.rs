@@ -38,7 +38,7 @@ use super::fig5::{self, Fig5Report};
 use super::figure6::{self, Figure6Report};
 use super::fpc::{self, FpcConfig, FpcReport};
 use super::image_cache::ImageCache;
-use super::measure::{measurement_image, measure_setup_with, MeasureConfig, SetupMeasurement};
+use super::measure::{measure_setup_with, measurement_image, MeasureConfig, SetupMeasurement};
 use super::report::{self, fmt_opt, fmt_sig, Table};
 use super::setups::{build_setup, find_setup, invalid, setup_table_md, HarnessError, SETUPS};
 use super::stability;

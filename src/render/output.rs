@@ -134,7 +134,8 @@ const PREVIEW_BAND: usize = 16;
 /// keeping the means: a histogram of the top 16 bits of their order keys picks the bucket that
 /// holds the rank, a second pass keeps only that bucket's values and selects among them. The
 /// sRGB code of x is a step function of x's bits: a table on the top bits gives the code at the
-/// start of each bucket, exact thresholds (found by bisection on the sRGB formula itself) the rest.
+/// start of each bucket, exact thresholds (found by bisection on the sRGB formula and the
+/// division by white themselves) the rest.
 /// The rows are read three times (histogram, bucket, codes), so a source that decodes on the fly
 /// costs three passes over memory, not one image copy. These choices took a 16 M-px preview from
 /// ≈ 1.45 s to the figures in BENCHMARKS.md; the pixels are unchanged.
@@ -237,25 +238,61 @@ pub fn encode_png_preview_rows(
         }
         *f = lo;
     }
-    // The code of x > 0 is the number of thresholds ≤ its bits: `start[bits >> SHIFT]` counts
-    // those at the start of its bucket, a short walk the ones inside (rarely more than one).
+    // The same thresholds on v itself: `v_first[k]` is the smallest v > 0 (as bits) whose
+    // x = clamp(v / white, 0, 1), divided as below, is at least `first[k]` (the division is
+    // monotone in v, so bisection finds it). The code of v > 0 is then the number of `v_first`
+    // entries ≤ its bits, without a division per value; v ≤ 0 and NaN give x = 0, −0 or NaN,
+    // code 0, as `srgb` does.
+    let x_of = |v: f32| (v / white).clamp(0.0, 1.0);
+    let mut v_first = [0u32; 256];
+    for (k, f) in v_first.iter_mut().enumerate().skip(1) {
+        let reaches = |b: u32| {
+            let x = x_of(f32::from_bits(b));
+            x > 0.0 && x.to_bits() >= first[k]
+        };
+        let (mut lo, mut hi) = (1u32, f32::INFINITY.to_bits());
+        while lo < hi {
+            let mid = lo + (hi - lo) / 2;
+            if reaches(mid) {
+                hi = mid;
+            } else {
+                lo = mid + 1;
+            }
+        }
+        *f = lo;
+    }
+    // A table over the bits between the first and the last threshold, in buckets of 2^SHIFT
+    // (0.2 % of the value; neighbouring thresholds are ≥ 0.9 % apart): `start` is the code at a
+    // bucket's start, `next` the threshold after it; the walk after the step is a safety net
+    // that does not run for this curve.
     const SHIFT: u32 = 14;
-    let count_le = |bits: u32| first[1..].partition_point(|&t| t <= bits);
-    let start: Vec<u8> = (0..=(1.0f32.to_bits() >> SHIFT))
-        .map(|b| count_le(b << SHIFT) as u8)
+    let (lo_bits, hi_bits) = (v_first[1], v_first[255]);
+    let count_le = |bits: u32| v_first[1..].partition_point(|&t| t <= bits);
+    let buckets = ((hi_bits - lo_bits) >> SHIFT) as usize + 1;
+    let start: Vec<u8> = (0..buckets)
+        .map(|i| count_le(lo_bits + ((i as u32) << SHIFT)) as u8)
+        .collect();
+    let next: Vec<u32> = start
+        .iter()
+        .map(|&k| v_first.get(usize::from(k) + 1).copied().unwrap_or(u32::MAX))
         .collect();
     let to_srgb = |v: f32| -> u8 {
-        let x = (v / white).clamp(0.0, 1.0);
-        if x > 0.0 {
-            let bits = x.to_bits();
-            let mut k = usize::from(start[(bits >> SHIFT) as usize]);
-            while k < 255 && first[k + 1] <= bits {
-                k += 1;
-            }
-            k as u8
-        } else {
-            srgb(x) // 0, −0 and NaN
+        if !(v > 0.0) {
+            return srgb(x_of(v)); // 0, −0, negative and NaN: 0
         }
+        let bits = v.to_bits();
+        if bits < lo_bits {
+            return 0;
+        }
+        if bits >= hi_bits {
+            return 255;
+        }
+        let i = ((bits - lo_bits) >> SHIFT) as usize;
+        let mut k = usize::from(start[i]) + usize::from(bits >= next[i]);
+        while k < 255 && v_first[k + 1] <= bits {
+            k += 1;
+        }
+        k as u8
     };
     // 3. The 8-bit image.
     let mut buf = vec![0u8; width * height * 3];

@@ -882,7 +882,9 @@ pub fn reproduce(
         );
     }
     let after = std::fs::metadata(&report).and_then(|m| m.modified()).ok();
-    let state = job_states(&report_id).remove(&0).unwrap_or("unknown".into());
+    let state = job_states(&report_id)
+        .remove(&0)
+        .unwrap_or("unknown".into());
     if after.is_none() || after == before || state != "COMPLETED" {
         bail!(
             "the report job {report_id} ended {state} without a new {} (log {})",
