@@ -515,7 +515,7 @@ impl Joined {
         let mut at = 0;
         for c in &header.channels.list {
             for (comp, name) in ["R", "G", "B"].iter().enumerate() {
-                if c.name.eq(*name) {
+                if c.name.eq(name) {
                     offsets[comp] = at;
                 }
             }

@@ -277,7 +277,7 @@ pub fn encode_png_preview_rows(
         .map(|&k| v_first.get(usize::from(k) + 1).copied().unwrap_or(u32::MAX))
         .collect();
     let to_srgb = |v: f32| -> u8 {
-        if !(v > 0.0) {
+        if v.is_nan() || v <= 0.0 {
             return srgb(x_of(v)); // 0, −0, negative and NaN: 0
         }
         let bits = v.to_bits();
