@@ -6,6 +6,7 @@ pub mod design;
 pub mod fpc;
 pub mod kind;
 pub mod mla;
+pub mod mla_lookup;
 pub mod placement;
 pub mod raygen;
 pub mod sensor;

@@ -9,6 +9,7 @@ use glam::{DVec2, DVec3};
 
 use super::config::{Camera, PlacedMla};
 use super::mla::{Lattice, MicrolensModel};
+use super::mla_lookup::MlaLookup;
 use crate::optics::batch::f64x::{sel, Block};
 use crate::optics::batch::{ALIVE, BLOCK, MISSED, TIR};
 use crate::optics::diffraction::{Aperture, DiffractionMode, Diffractor};
@@ -47,8 +48,8 @@ pub struct RayGenerator<'a> {
     rot: (f64, f64),
     /// The array's tilt, `None` when it is parallel to the sensor.
     tilt: Option<TiltFrame>,
-    /// Constants of the vectorised microlens step (untilted single-focus rectangular arrays only).
-    rect: Option<RectStep>,
+    /// Constants of the vectorised microlens step (untilted arrays: any lattice, 1 or 3 types).
+    step: Option<LaneStep>,
 }
 
 /// A tilted MLA's local frame: the lens frame rotated about `pivot` so that the array is
@@ -101,9 +102,9 @@ impl<'a> RayGenerator<'a> {
             inv_mic_k: 1.0 / mic_magnification(camera).unwrap_or(1.0),
             rot,
             tilt,
-            rect: None,
+            step: None,
         };
-        generator.rect = generator.rect_step();
+        generator.step = generator.lane_step();
         generator
     }
 
@@ -400,9 +401,10 @@ impl RayGenerator<'_> {
     /// [`RayGenerator::to_main_lens`] for the first `fill` lanes of `samples`: writes each lane's
     /// ray into `out` with status [`ALIVE`] (a lost sample gets [`STATUS_MISSED_MLA`] or
     /// [`STATUS_MLA_TIR`] and meaningless ray numbers) and its weight into `weight`. Bit-identical
-    /// to the per-sample call; an untilted rectangular array (every experiment's camera) runs as
-    /// one vectorised structure-of-arrays pass over all [`BLOCK`] lanes, the other layouts lane by
-    /// lane over the first `fill`.
+    /// to the per-sample call; an untilted array (rectangular or hexagonal, one or three lens
+    /// types: every experiment's camera and every FPC design) runs as one vectorised
+    /// structure-of-arrays pass over all [`BLOCK`] lanes, a tilted array and a conventional camera
+    /// lane by lane over the first `fill`.
     // Lanes index several structure-of-arrays fields at once, so index loops read best here.
     #[allow(clippy::needless_range_loop)]
     pub fn to_main_lens_block(
@@ -412,8 +414,8 @@ impl RayGenerator<'_> {
         out: &mut Block,
         weight: &mut [f64; BLOCK],
     ) {
-        if let Some(step) = &self.rect {
-            rect_block(step, samples, out, weight);
+        if let Some(step) = &self.step {
+            lane_block(step, samples, out, weight);
             return;
         }
         for l in 0..fill.min(BLOCK) {
@@ -440,7 +442,8 @@ impl RayGenerator<'_> {
     /// [`to_main_lens_block`](Self::to_main_lens_block) with every lane bent at its microlens
     /// aperture by `diffractor`, lane l drawing `(u[0][l], u[1][l])`: the same arithmetic as the
     /// per-sample [`to_main_lens_diffracted`](Self::to_main_lens_diffracted), lane by lane (an
-    /// untilted rectangular array through the vectorised path's lane functions). Lanes from `fill`
+    /// untilted rectangular array, one or three lens types, through the vectorised path's lane
+    /// functions; a hexagonal one through the per-sample code). Lanes from `fill`
     /// on are marked lost.
     #[allow(clippy::needless_range_loop)]
     pub fn to_main_lens_block_diffracted(
@@ -453,7 +456,9 @@ impl RayGenerator<'_> {
         weight: &mut [f64; BLOCK],
     ) {
         let fill = fill.min(BLOCK);
-        if let (Some(s), DiffractionMode::Airy) = (&self.rect, diffractor.mode) {
+        // the vectorised diffracted paths sample square apertures: rectangular arrays only
+        let rect = self.step.as_ref().filter(|s| !s.hex);
+        if let (Some(s), DiffractionMode::Airy) = (rect, diffractor.mode) {
             // Airy's shift depends on the draw only: drawn first, then the vectorised step.
             let mut kick = [[0.0; BLOCK]; 2];
             diffractor.airy_square_kicks(0.5 * s.diameter, s.aperture_rot, u, &mut kick);
@@ -466,12 +471,13 @@ impl RayGenerator<'_> {
             let xy = DVec2::new(samples.x_mm[l], samples.y_mm[l]);
             let uv = DVec2::new(samples.u[l], samples.v[l]);
             let ul = DVec2::new(u[0][l], u[1][l]);
-            if let Some(s) = &self.rect {
+            if let Some(s) = rect {
                 let lane = (samples.x_mm[l], samples.y_mm[l]);
-                let (o, d, w, mut st, c) = if s.thick {
-                    rect_lane::<true>(s, lane, (uv.x, uv.y))
+                let local = s.square_local(uv.x, uv.y);
+                let (o, d, w, mut st, c, t) = if s.thick {
+                    step_lane::<true>(s, lane, local)
                 } else {
-                    rect_lane::<false>(s, lane, (uv.x, uv.y))
+                    step_lane::<false>(s, lane, local)
                 };
                 let mut d = d;
                 if st == ALIVE {
@@ -486,7 +492,7 @@ impl RayGenerator<'_> {
                     }
                 }
                 let (o, d, st) = if s.thick {
-                    thick_front_lane(s, o, d, c, st)
+                    thick_front_lane(s, o, d, c, t, st)
                 } else {
                     (o, d, st)
                 };
@@ -514,78 +520,143 @@ impl RayGenerator<'_> {
         }
     }
 
-    /// The constants of the vectorised path, for an untilted rectangular array.
-    fn rect_step(&self) -> Option<RectStep> {
+    /// The constants of the vectorised path, for any untilted array (rectangular or hexagonal,
+    /// one or three lens types).
+    fn lane_step(&self) -> Option<LaneStep> {
         let placed = self.camera.mla?;
         let m = placed.mla;
-        if self.tilt.is_some() || m.lattice != Lattice::Rectangular || m.f_m_types_mm.is_some() {
+        if self.tilt.is_some() {
             return None;
         }
-        Some(RectStep {
+        let type_consts = |t: usize| {
+            let f_m = m.f_m_of_type_mm(t);
+            let radius = f_m * (m.n - 1.0);
+            TypeConsts {
+                f_m,
+                radius,
+                inv_radius: 1.0 / radius,
+                sphere_centre_z: placed.front_z_mm + radius,
+            }
+        };
+        let disc_radius = 0.5 * m.diameter_mm;
+        Some(LaneStep {
+            lookup: MlaLookup::new(&m),
+            hex: m.lattice == Lattice::Hexagonal,
             inv_mic_k: self.inv_mic_k,
             sensor_z: self.camera.sensor_z_mm,
-            offset: (m.offset_mm[0], m.offset_mm[1]),
-            lattice_rot: if m.rotation_rad == 0.0 {
-                (0.0, 1.0)
-            } else {
-                m.rotation_rad.sin_cos()
-            },
             aperture_rot: self.rot,
-            count: (f64::from(m.count_x), f64::from(m.count_y)),
-            centre_index: (
-                0.5 * (f64::from(m.count_x) - 1.0),
-                0.5 * (f64::from(m.count_y) - 1.0),
-            ),
-            d_ml: m.d_ml_mm,
-            inv_d_ml: 1.0 / m.d_ml_mm,
             diameter: m.diameter_mm,
-            area: m.diameter_mm * m.diameter_mm,
+            disc_radius,
+            area: match m.lattice {
+                Lattice::Rectangular => m.diameter_mm * m.diameter_mm,
+                Lattice::Hexagonal => std::f64::consts::PI * disc_radius * disc_radius,
+            },
             back_z: placed.back_z_mm,
-            sphere_centre_z: placed.front_z_mm + m.front_radius_mm(),
-            radius: m.front_radius_mm(),
-            inv_radius: 1.0 / m.front_radius_mm(),
+            types: [type_consts(0), type_consts(1), type_consts(2)],
             n: m.n,
             eta_in: 1.0 / m.n,
             thin_z: placed.front_z_mm + m.thickness_mm * (1.0 - 1.0 / m.n),
-            f_m: m.f_m_mm,
             thick: m.model == MicrolensModel::Thick,
         })
     }
 }
 
-/// Per-render constants of the microlens step for an untilted rectangular array. Each is the
-/// value the scalar path ([`RayGenerator::through_microlens`] with [`Mla::nearest`] and
-/// [`Mla::centre_mm`]) computes, so the lane arithmetic below repeats it operation for operation.
+/// One lens type's constants of the microlens step, as the scalar path computes them per sample.
+#[derive(Debug, Clone, Copy)]
+struct TypeConsts {
+    /// Focal length f_t, mm.
+    f_m: f64,
+    /// Front radius f_t · (n − 1), mm.
+    radius: f64,
+    /// 1 / radius (the thick microlens's front normal).
+    inv_radius: f64,
+    /// Lens-frame z of the front sphere's centre, mm.
+    sphere_centre_z: f64,
+}
+
+/// Per-render constants of the microlens step for an untilted array. Each is the value the scalar
+/// path ([`RayGenerator::through_microlens`] with [`Mla::nearest`] and [`Mla::centre_mm`]) computes,
+/// so the lane arithmetic below repeats it operation for operation.
 ///
 /// [`Mla::nearest`]: super::mla::Mla::nearest
 /// [`Mla::centre_mm`]: super::mla::Mla::centre_mm
 #[derive(Debug, Clone, Copy)]
-struct RectStep {
+struct LaneStep {
+    /// The branch-free lattice lookup (which lens, its centre and type).
+    lookup: MlaLookup,
+    /// Hexagonal lattice: disc apertures (else square ones).
+    hex: bool,
     /// [`RayGenerator`]'s 1 / MIC magnification.
     inv_mic_k: f64,
     sensor_z: f64,
-    offset: (f64, f64),
-    /// (sin, cos) of the lattice rotation as `Mla` takes it (exactly (0, 1) when unrotated).
-    lattice_rot: (f64, f64),
     /// (sin, cos) of the rotation of the square aperture sample.
     aperture_rot: (f64, f64),
-    count: (f64, f64),
-    centre_index: (f64, f64),
-    d_ml: f64,
-    /// 1 / d_ml, as [`Mla::nearest`](super::mla::Mla::nearest) takes it.
-    inv_d_ml: f64,
     diameter: f64,
+    /// Radius of a hexagonal array's disc aperture, diameter / 2.
+    disc_radius: f64,
+    /// Aperture area: diameter² (square) or π r² (disc).
     area: f64,
     back_z: f64,
-    sphere_centre_z: f64,
-    radius: f64,
-    /// 1 / radius (the thick microlens's front normal).
-    inv_radius: f64,
+    /// Lens types 0, 1, 2 (all three type 0's for a single-focus array).
+    types: [TypeConsts; 3],
     n: f64,
     eta_in: f64,
     thin_z: f64,
-    f_m: f64,
     thick: bool,
+}
+
+impl LaneStep {
+    /// The constants of lens type `t` (0, 1 or 2 in f64), by selects.
+    #[inline(always)]
+    fn type_consts(&self, t: f64) -> TypeConsts {
+        let [a, b, c] = self.types;
+        if !self.lookup.is_typed() {
+            return a;
+        }
+        let pick = |x: f64, y: f64, z: f64| sel(t == 1.0, y, sel(t == 2.0, z, x));
+        TypeConsts {
+            f_m: pick(a.f_m, b.f_m, c.f_m),
+            radius: pick(a.radius, b.radius, c.radius),
+            inv_radius: pick(a.inv_radius, b.inv_radius, c.inv_radius),
+            sphere_centre_z: pick(a.sphere_centre_z, b.sphere_centre_z, c.sphere_centre_z),
+        }
+    }
+
+    /// The point on the square aperture for sample (u, v), relative to the lens centre.
+    #[inline(always)]
+    fn square_local(&self, u: f64, v: f64) -> (f64, f64) {
+        let (rs, rc) = self.aperture_rot;
+        let (ax, ay) = ((u - 0.5) * self.diameter, (v - 0.5) * self.diameter);
+        (rc * ax - rs * ay, rs * ax + rc * ay)
+    }
+}
+
+/// [`sample_disc`] times `radius` for every lane: the concentric map's radius and angle by selects
+/// (vectorised), then the angle's sine and cosine lane by lane with the same `sin_cos` as
+/// [`sample_disc`], so each point has its bits.
+#[inline(always)]
+#[allow(clippy::needless_range_loop)]
+fn disc_block(radius: f64, u: &[f64; BLOCK], v: &[f64; BLOCK], out: &mut ([f64; BLOCK], [f64; BLOCK])) {
+    use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
+    let mut rho = [0.0; BLOCK];
+    let mut phi = [0.0; BLOCK];
+    for l in 0..BLOCK {
+        let (ax, ay) = (2.0 * u[l] - 1.0, 2.0 * v[l] - 1.0);
+        let zero = ax == 0.0 && ay == 0.0;
+        let x_major = ax.abs() > ay.abs();
+        rho[l] = sel(zero, 0.0, sel(x_major, ax, ay));
+        let p = sel(
+            x_major,
+            FRAC_PI_4 * (ay / ax),
+            FRAC_PI_2 - FRAC_PI_4 * (ax / ay),
+        );
+        phi[l] = sel(zero, 0.0, p);
+    }
+    for l in 0..BLOCK {
+        let (s, c) = phi[l].sin_cos();
+        // sample_disc returns exactly zero at the centre: 0 · cos 0 = 0 here too
+        (out.0[l], out.1[l]) = (rho[l] * c * radius, rho[l] * s * radius);
+    }
 }
 
 /// A point or direction as lane scalars (x, y, z).
@@ -615,36 +686,26 @@ fn refract_lane(d: Xyz, n: Xyz, eta: f64) -> (Xyz, bool) {
     )
 }
 
-/// One lane of the rectangular-array microlens step: (origin, direction, weight, status). For the
-/// thick microlens, the first of two passes: the ray into the flat back face (origin on it,
-/// direction inside the glass), with the microlens centre `(cx, cy)` for [`thick_front_lane`] and
-/// the status so far (missed the array, or TIR at the back face).
+/// What the first pass of a lane hands on: origin, direction, weight, status, the microlens
+/// centre (cx, cy) and its lens type.
+type FirstPass = (Xyz, Xyz, f64, u32, (f64, f64), f64);
+
+/// One lane of the microlens step with the aperture point `(loc_x, loc_y)` (relative to the lens
+/// centre): (origin, direction, weight, status, centre, type). For the thick microlens, the first
+/// of two passes: the ray into the flat back face (origin on it, direction inside the glass), with
+/// the microlens centre and type for [`thick_front_lane`] and the status so far (missed the array,
+/// or TIR at the back face).
 #[inline(always)]
-fn rect_lane<const THICK: bool>(
-    s: &RectStep,
+fn step_lane<const THICK: bool>(
+    s: &LaneStep,
     (px, py): (f64, f64),
-    (u, v): (f64, f64),
-) -> (Xyz, Xyz, f64, u32, (f64, f64)) {
+    (loc_x, loc_y): (f64, f64),
+) -> FirstPass {
     let pz = s.sensor_z;
-    // Mla::nearest(p / k)
-    let (ls, lc) = s.lattice_rot;
-    let (dx, dy) = (px * s.inv_mic_k - s.offset.0, py * s.inv_mic_k - s.offset.1);
-    let (lx, ly) = (lc * dx + ls * dy, -ls * dx + lc * dy);
-    let (cxi, cyi) = s.centre_index;
-    let i = (lx * s.inv_d_ml + cxi).round();
-    let j = (cyi - ly * s.inv_d_ml).round();
-    let found = i >= 0.0 && j >= 0.0 && i < s.count.0 && j < s.count.1;
-    let (i, j) = (sel(found, i, 0.0), sel(found, j, 0.0));
-    // Mla::centre_mm(i, j)
-    let (gx, gy) = ((i - cxi) * s.d_ml, (cyi - j) * s.d_ml);
-    let (cx, cy) = (
-        lc * gx - ls * gy + s.offset.0,
-        ls * gx + lc * gy + s.offset.1,
-    );
-    // the point on the square aperture
-    let (rs, rc) = s.aperture_rot;
-    let (ax, ay) = ((u - 0.5) * s.diameter, (v - 0.5) * s.diameter);
-    let (loc_x, loc_y) = (rc * ax - rs * ay, rs * ax + rc * ay);
+    // Mla::nearest(p / k), Mla::centre_mm, Mla::lens_type
+    let cell = s.lookup.cell(px * s.inv_mic_k, py * s.inv_mic_k);
+    let (cx, cy) = (cell.cx_mm, cell.cy_mm);
+    let found = cell.found;
     let target_z = if THICK { s.back_z } else { s.thin_z };
     let (bx, by, bz) = (cx + loc_x, cy + loc_y, target_z);
     let (vx, vy, vz) = (bx - px, by - py, bz - pz);
@@ -666,10 +727,11 @@ fn rect_lane<const THICK: bool>(
         } else {
             ALIVE
         };
-        ((bx, by, bz), w1, weight, status, (cx, cy))
+        ((bx, by, bz), w1, weight, status, (cx, cy), cell.lens_type)
     } else {
+        let f_m = s.type_consts(cell.lens_type).f_m;
         let (sx, sy) = (wx / -wz, wy / -wz);
-        let (ox, oy) = (sx - loc_x / s.f_m, sy - loc_y / s.f_m);
+        let (ox, oy) = (sx - loc_x / f_m, sy - loc_y / f_m);
         let inv = 1.0 / (ox * ox + oy * oy + 1.0).sqrt();
         let status = if found { ALIVE } else { STATUS_MISSED_MLA };
         (
@@ -678,33 +740,36 @@ fn rect_lane<const THICK: bool>(
             weight,
             status,
             (cx, cy),
+            cell.lens_type,
         )
     }
 }
 
 /// The thick microlens's second pass for one lane: from the back face `b` with direction `w1`
-/// inside the glass to the spherical front face of the microlens centred at `(cx, cy)`, refracted
-/// out. The status: `status` from the first pass if it lost the ray there, else missed (no hit on
-/// the sphere), TIR at the front face, or alive.
+/// inside the glass to the spherical front face of the type-`t` microlens centred at `(cx, cy)`,
+/// refracted out. The status: `status` from the first pass if it lost the ray there, else missed
+/// (no hit on the sphere), TIR at the front face, or alive.
 #[inline(always)]
 fn thick_front_lane(
-    s: &RectStep,
+    s: &LaneStep,
     b: Xyz,
     w1: Xyz,
     (cx, cy): (f64, f64),
+    t: f64,
     status: u32,
 ) -> (Xyz, Xyz, u32) {
+    let tc = s.type_consts(t);
     let (bx, by, bz) = b;
-    let (ox, oy, oz) = (bx - cx, by - cy, bz - s.sphere_centre_z);
+    let (ox, oy, oz) = (bx - cx, by - cy, bz - tc.sphere_centre_z);
     let bq = ox * w1.0 + oy * w1.1 + oz * w1.2;
-    let disc = bq * bq - ((ox * ox + oy * oy + oz * oz) - s.radius * s.radius);
+    let disc = bq * bq - ((ox * ox + oy * oy + oz * oz) - tc.radius * tc.radius);
     let missed = disc < 0.0;
     let t = -bq + sel(missed, 0.0, disc).sqrt();
     let (hx, hy, hz) = (bx + t * w1.0, by + t * w1.1, bz + t * w1.2);
     let normal = (
-        (hx - cx) * s.inv_radius,
-        (hy - cy) * s.inv_radius,
-        (hz - s.sphere_centre_z) * s.inv_radius,
+        (hx - cx) * tc.inv_radius,
+        (hy - cy) * tc.inv_radius,
+        (hz - tc.sphere_centre_z) * tc.inv_radius,
     );
     let (w2, tir2) = refract_lane(w1, normal, s.n);
     let status = if status != ALIVE {
@@ -719,43 +784,46 @@ fn thick_front_lane(
     ((hx, hy, hz), w2, status)
 }
 
-/// The rectangular-array step over all lanes of a block (compiled for the baseline CPU and
-/// AVX-512 / AVX2 clones; `multiversion` takes the first the CPU supports).
+/// The microlens step over all lanes of a block (compiled for the baseline CPU and AVX-512 / AVX2
+/// clones; `multiversion` takes the first the CPU supports).
 #[multiversion::multiversion(targets(
     "x86_64+avx512f+avx512vl+avx512dq+avx2+fma",
     "x86_64+avx2+fma"
 ))]
-fn rect_block(s: &RectStep, samples: &SampleBlock, out: &mut Block, weight: &mut [f64; BLOCK]) {
+fn lane_block(s: &LaneStep, samples: &SampleBlock, out: &mut Block, weight: &mut [f64; BLOCK]) {
     let none = [[0.0; BLOCK]; 2];
-    if s.thick {
-        rect_lanes::<true, false>(s, samples, &none, out, weight);
-    } else {
-        rect_lanes::<false, false>(s, samples, &none, out, weight);
+    match (s.thick, s.hex) {
+        (true, false) => step_lanes::<true, false, false>(s, samples, &none, out, weight),
+        (false, false) => step_lanes::<false, false, false>(s, samples, &none, out, weight),
+        (true, true) => step_lanes::<true, true, false>(s, samples, &none, out, weight),
+        (false, true) => step_lanes::<false, true, false>(s, samples, &none, out, weight),
     }
 }
 
-/// [`rect_block`] with each lane's transverse direction cosines shifted by `kick` at the microlens
-/// aperture (Airy diffraction: for a thick microlens inside the glass after the back face, for a
-/// thin one after the lens plane); a shift past grazing loses the lane. Same targets.
+/// [`lane_block`] for a rectangular array with each lane's transverse direction cosines shifted by
+/// `kick` at the microlens aperture (Airy diffraction: for a thick microlens inside the glass after
+/// the back face, for a thin one after the lens plane); a shift past grazing loses the lane. Same
+/// targets.
 #[multiversion::multiversion(targets(
     "x86_64+avx512f+avx512vl+avx512dq+avx2+fma",
     "x86_64+avx2+fma"
 ))]
 fn rect_block_kicked(
-    s: &RectStep,
+    s: &LaneStep,
     samples: &SampleBlock,
     kick: &[[f64; BLOCK]; 2],
     out: &mut Block,
     weight: &mut [f64; BLOCK],
 ) {
     if s.thick {
-        rect_lanes::<true, true>(s, samples, kick, out, weight);
+        step_lanes::<true, false, true>(s, samples, kick, out, weight);
     } else {
-        rect_lanes::<false, true>(s, samples, kick, out, weight);
+        step_lanes::<false, false, true>(s, samples, kick, out, weight);
     }
 }
 
-/// The lane loops of [`rect_block`] and [`rect_block_kicked`] (`KICKED`: shift the directions by
+/// The lane loops of [`lane_block`] and [`rect_block_kicked`] (`HEX`: disc apertures, sampled
+/// first for the whole block by [`disc_block`], else square ones; `KICKED`: shift the directions by
 /// `kick` after the first pass; otherwise `kick` is not read), inlined into each clone.
 ///
 /// The first pass is the whole step for thin microlenses; thick ones refract at their back face
@@ -765,18 +833,28 @@ fn rect_block_kicked(
 /// the lens kernels' `next_status`: in-place updates become masked stores).
 #[inline(always)]
 #[allow(clippy::needless_range_loop)]
-fn rect_lanes<const THICK: bool, const KICKED: bool>(
-    s: &RectStep,
+fn step_lanes<const THICK: bool, const HEX: bool, const KICKED: bool>(
+    s: &LaneStep,
     samples: &SampleBlock,
     kick: &[[f64; BLOCK]; 2],
     out: &mut Block,
     weight: &mut [f64; BLOCK],
 ) {
+    let mut disc = ([0.0; BLOCK], [0.0; BLOCK]);
+    if HEX {
+        disc_block(s.disc_radius, &samples.u, &samples.v, &mut disc);
+    }
     let mut centre = ([0.0; BLOCK], [0.0; BLOCK]);
+    let mut lens_type = [0.0; BLOCK];
     let mut st1 = [ALIVE; BLOCK];
     for l in 0..BLOCK {
         let xy = (samples.x_mm[l], samples.y_mm[l]);
-        let (o, d, w, st, c) = rect_lane::<THICK>(s, xy, (samples.u[l], samples.v[l]));
+        let local = if HEX {
+            (disc.0[l], disc.1[l])
+        } else {
+            s.square_local(samples.u[l], samples.v[l])
+        };
+        let (o, d, w, st, c, t) = step_lane::<THICK>(s, xy, local);
         (out.ox[l], out.oy[l], out.oz[l]) = o;
         weight[l] = w;
         if KICKED {
@@ -796,6 +874,7 @@ fn rect_lanes<const THICK: bool, const KICKED: bool>(
         }
         if THICK {
             (centre.0[l], centre.1[l]) = c;
+            lens_type[l] = t;
         }
     }
     if !THICK {
@@ -807,7 +886,14 @@ fn rect_lanes<const THICK: bool, const KICKED: bool>(
             (out.ox[l], out.oy[l], out.oz[l]),
             (out.dx[l], out.dy[l], out.dz[l]),
         );
-        let (h, w2, st) = thick_front_lane(s, b, w1, (centre.0[l], centre.1[l]), st1[l]);
+        let (h, w2, st) = thick_front_lane(
+            s,
+            b,
+            w1,
+            (centre.0[l], centre.1[l]),
+            lens_type[l],
+            st1[l],
+        );
         (out.ox[l], out.oy[l], out.oz[l]) = h;
         (out.dx[l], out.dy[l], out.dz[l]) = w2;
         out.status[l] = st;
