@@ -7,7 +7,8 @@
 //! - rectangular lattice: one rounding per axis;
 //! - hexagonal lattice: the four candidate rows `⌊cy − y / h⌋ − 1 … + 2` (h = d_ML · √3/2) that
 //!   [`Mla::nearest`] tries, each with its nearest lens in the row, the first strictly nearest of
-//!   the valid ones kept by selects;
+//!   the valid ones kept by selects; or ([`MlaLookup::hex_cell_two_rows`]) only the middle two,
+//!   which decide every point inside the array's cells, the four rows left for points outside;
 //! - lens type (multi-focus arrays) from the cell's indices as exact small integers in f64:
 //!   `x − 3 ⌊x / 3⌋` with x = i + j (rectangular) or q − r in axial coordinates (hexagonal), as
 //!   [`Mla::lens_type`]'s `rem_euclid(3)`.
@@ -17,7 +18,7 @@ use crate::optics::batch::f64x::sel;
 /// The cell of one lane's point: whether a microlens holds it and, if so, that lens's indices,
 /// centre (MLA frame, mm) and type. When `found` is false the other fields are finite but
 /// meaningless (indices 0).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct LaneCell {
     /// A microlens of the array holds the point.
     pub found: bool,
@@ -101,15 +102,15 @@ impl MlaLookup {
     }
 
     /// The cell holding MLA-frame point (x, y) mm: the same lens as [`Mla::nearest`], its centre
-    /// as [`Mla::centre_mm`] and its type as [`Mla::lens_type`], bit for bit.
+    /// as [`Mla::centre_mm`] and its type as [`Mla::lens_type`], bit for bit. `HEX` must say
+    /// whether the lattice is hexagonal ([`is_hexagonal`](Self::is_hexagonal)): a constant, so a
+    /// lane loop over this has no branch to keep it from vectorising.
     #[inline(always)]
-    pub fn cell(&self, x_mm: f64, y_mm: f64) -> LaneCell {
-        // Undo offset and rotation (Mla::nearest).
-        let (s, c) = self.rot;
-        let (dx, dy) = (x_mm - self.offset.0, y_mm - self.offset.1);
-        let (lx, ly) = (c * dx + s * dy, -s * dx + c * dy);
+    pub fn cell<const HEX: bool>(&self, x_mm: f64, y_mm: f64) -> LaneCell {
+        debug_assert_eq!(HEX, self.hex);
+        let (lx, ly) = self.lattice_frame(x_mm, y_mm);
         let (cxi, cyi) = self.centre_index;
-        let (found, i, j, gx, gy) = if self.hex {
+        let (found, i, j, gx, gy) = if HEX {
             self.hex_candidates(lx, ly)
         } else {
             let i = (lx * self.inv_d_ml + cxi).round();
@@ -119,17 +120,67 @@ impl MlaLookup {
             // Mla::lattice_mm(i, j)
             (found, i, j, (i - cxi) * self.d_ml, (cyi - j) * self.d_ml)
         };
-        // Mla::rotate_and_offset
+        self.finish::<HEX>(found, i, j, gx, gy)
+    }
+
+    /// A hexagonal array's cell from the two rows `⌊cy − y / h⌋` and the next, which hold the
+    /// nearest site of the unbounded lattice (a site two rows away is at least h ≈ 0.87 d_ML off
+    /// vertically, the nearest one within d_ML / √3 ≈ 0.58 d_ML): when that site is a lens of the
+    /// array (`found`), it is the lens [`cell`](Self::cell) (and so [`Mla::nearest`]) picks among
+    /// its four rows, bit for bit, at half the work. When it is not (`found` false: the point lies
+    /// outside the array's cells), the answer is undecided, not "none": [`Mla::nearest`] may still
+    /// pick an edge lens from another row, so the caller must ask [`cell`](Self::cell).
+    #[inline(always)]
+    pub fn hex_cell_two_rows(&self, x_mm: f64, y_mm: f64) -> LaneCell {
+        debug_assert!(self.hex);
+        let (lx, ly) = self.lattice_frame(x_mm, y_mm);
+        let (cxi, cyi) = self.centre_index;
+        let j0 = (cyi - ly / self.row_h).floor();
+        let col = lx / self.d_ml + cxi;
+        let row = |j: f64| {
+            let shift = half_parity(j);
+            let i = (col - shift).round();
+            let px = (i - cxi + shift) * self.d_ml;
+            let py = (cyi - j) * self.d_ml * 3f64.sqrt() / 2.0;
+            let d2 = (px - lx) * (px - lx) + (py - ly) * (py - ly);
+            (i, j, px, py, d2)
+        };
+        let (a, b) = (row(j0), row(j0 + 1.0));
+        // ties go to the first row, as in Mla::nearest
+        let second = b.4 < a.4;
+        let (i, j, gx, gy) = (
+            sel(second, b.0, a.0),
+            sel(second, b.1, a.1),
+            sel(second, b.2, a.2),
+            sel(second, b.3, a.3),
+        );
+        let found = j >= 0.0 && j < self.count.1 && i >= 0.0 && i < self.count.0;
+        self.finish::<true>(found, i, j, gx, gy)
+    }
+
+    /// MLA-frame point → lattice coordinates: offset and rotation undone (Mla::nearest).
+    #[inline(always)]
+    fn lattice_frame(&self, x_mm: f64, y_mm: f64) -> (f64, f64) {
+        let (s, c) = self.rot;
+        let (dx, dy) = (x_mm - self.offset.0, y_mm - self.offset.1);
+        (c * dx + s * dy, -s * dx + c * dy)
+    }
+
+    /// The cell of lens (i, j) at lattice coordinates (gx, gy): its centre rotated and offset
+    /// (Mla::rotate_and_offset) and its type.
+    #[inline(always)]
+    fn finish<const HEX: bool>(&self, found: bool, i: f64, j: f64, gx: f64, gy: f64) -> LaneCell {
+        let (s, c) = self.rot;
         let (cx_mm, cy_mm) = (c * gx - s * gy + self.offset.0, s * gx + c * gy + self.offset.1);
-        let lens_type = if !self.typed {
-            0.0
-        } else if self.hex {
+        // computed for single-focus arrays too and selected away (no branch in the lane loop)
+        let t = if HEX {
             // (i − (j − (j & 1)) / 2) − j
             let q = i - (j - 2.0 * half_parity(j)) * 0.5;
             mod3(q - j)
         } else {
             mod3(i + j)
         };
+        let lens_type = sel(self.typed, t, 0.0);
         LaneCell {
             found,
             i,
@@ -172,7 +223,11 @@ impl MlaLookup {
 
     /// [`cell`](Self::cell) as the scalar methods' types: `Some((i, j))` as [`Mla::nearest`].
     pub fn nearest(&self, x_mm: f64, y_mm: f64) -> Option<(u32, u32)> {
-        let c = self.cell(x_mm, y_mm);
+        let c = if self.hex {
+            self.cell::<true>(x_mm, y_mm)
+        } else {
+            self.cell::<false>(x_mm, y_mm)
+        };
         c.found.then_some((c.i as u32, c.j as u32))
     }
 }

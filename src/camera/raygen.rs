@@ -9,7 +9,7 @@ use glam::{DVec2, DVec3};
 
 use super::config::{Camera, PlacedMla};
 use super::mla::{Lattice, MicrolensModel};
-use super::mla_lookup::MlaLookup;
+use super::mla_lookup::{LaneCell, MlaLookup};
 use crate::optics::batch::f64x::{sel, Block};
 use crate::optics::batch::{ALIVE, BLOCK, MISSED, TIR};
 use crate::optics::diffraction::{Aperture, DiffractionMode, Diffractor};
@@ -198,6 +198,65 @@ pub fn sample_disc(uv: DVec2) -> DVec2 {
     DVec2::new(r * phi.cos(), r * phi.sin())
 }
 
+/// [`sample_disc`] without branches or library trigonometry, for the microlens step's lane loops
+/// (hexagonal arrays' disc apertures): returns (x, y) on the unit disc. Both branches of the
+/// concentric map are written with one angle θ = π/4 · t, |θ| ≤ π/4 (t the minor/major coordinate
+/// ratio): the first gives r (cos θ, sin θ), the second r (cos(π/2 − θ), sin(π/2 − θ)) =
+/// r (sin θ, cos θ), so no range reduction is needed and sin θ, cos θ are the short minimax
+/// polynomials of fdlibm's `__kernel_sin` / `__kernel_cos` on [−π/4, π/4] (coefficients from
+/// fdlibm / musl, error below 2⁻⁵⁸ before the last rounding). It agrees with [`sample_disc`] to a few
+/// units in the last place (that one takes libm's sin / cos of the rounded angle π/2 − θ in its
+/// second branch); the per-sample and the block microlens paths both use this one, so they agree
+/// bit for bit.
+#[inline(always)]
+pub fn sample_disc_lane(u: f64, v: f64) -> (f64, f64) {
+    let (ax, ay) = (2.0 * u - 1.0, 2.0 * v - 1.0);
+    let x_major = ax.abs() > ay.abs();
+    // r = the major coordinate (signed), t = minor / major ∈ [−1, 1]
+    let (r, minor) = (sel(x_major, ax, ay), sel(x_major, ay, ax));
+    let zero = r == 0.0; // only at the centre: |major| ≥ |minor|
+    let t = sel(zero, 0.0, minor / sel(zero, 1.0, r));
+    let theta = std::f64::consts::FRAC_PI_4 * t;
+    let (sin, cos) = (kernel_sin(theta), kernel_cos(theta));
+    (
+        r * sel(x_major, cos, sin),
+        r * sel(x_major, sin, cos),
+    )
+}
+
+/// sin x for |x| ≤ π/4: fdlibm's `__kernel_sin` (tail y = 0).
+#[inline(always)]
+fn kernel_sin(x: f64) -> f64 {
+    const S1: f64 = -1.666_666_666_666_663_243_48e-1;
+    const S2: f64 = 8.333_333_333_322_489_461_24e-3;
+    const S3: f64 = -1.984_126_982_985_794_931_34e-4;
+    const S4: f64 = 2.755_731_370_707_006_767_89e-6;
+    const S5: f64 = -2.505_076_025_340_686_341_95e-8;
+    const S6: f64 = 1.589_690_995_211_550_102_21e-10;
+    let z = x * x;
+    let w = z * z;
+    let r = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6);
+    x + z * x * (S1 + z * r)
+}
+
+/// cos x for |x| ≤ π/4: fdlibm's `__kernel_cos` in musl's branch-free form (tail y = 0), the
+/// 1 − x²/2 step compensated.
+#[inline(always)]
+fn kernel_cos(x: f64) -> f64 {
+    const C1: f64 = 4.166_666_666_666_660_190_37e-2;
+    const C2: f64 = -1.388_888_888_887_410_957_49e-3;
+    const C3: f64 = 2.480_158_728_947_672_941_78e-5;
+    const C4: f64 = -2.755_731_435_139_066_330_35e-7;
+    const C5: f64 = 2.087_572_321_298_174_827_90e-9;
+    const C6: f64 = -1.135_964_755_778_819_482_65e-11;
+    let z = x * x;
+    let w = z * z;
+    let r = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6));
+    let hz = 0.5 * z;
+    let w = 1.0 - hz;
+    w + (((1.0 - w) - hz) + z * r)
+}
+
 /// MIC magnification 1 + f_m / (d − X): a microlens centre's image on the sensor (its MIC) is the
 /// centre's position times this factor. Uses the actual geometry: exit pupil → front principal plane
 /// (thick: the curved vertex; thin: the lens plane) and rear principal plane → sensor.
@@ -290,7 +349,8 @@ impl RayGenerator<'_> {
             }
             Lattice::Hexagonal => {
                 let r = 0.5 * mla.diameter_mm;
-                (sample_disc(uv) * r, std::f64::consts::PI * r * r)
+                let (x, y) = sample_disc_lane(uv.x, uv.y);
+                (DVec2::new(x * r, y * r), std::f64::consts::PI * r * r)
             }
         };
         let centre = DVec2::new(cx, cy);
@@ -474,10 +534,11 @@ impl RayGenerator<'_> {
             if let Some(s) = rect {
                 let lane = (samples.x_mm[l], samples.y_mm[l]);
                 let local = s.square_local(uv.x, uv.y);
+                let cell = s.cell::<false>(lane);
                 let (o, d, w, mut st, c, t) = if s.thick {
-                    step_lane::<true>(s, lane, local)
+                    step_lane::<true>(s, lane, cell, local)
                 } else {
-                    step_lane::<false>(s, lane, local)
+                    step_lane::<false>(s, lane, cell, local)
                 };
                 let mut d = d;
                 if st == ALIVE {
@@ -609,10 +670,8 @@ impl LaneStep {
     /// The constants of lens type `t` (0, 1 or 2 in f64), by selects.
     #[inline(always)]
     fn type_consts(&self, t: f64) -> TypeConsts {
+        // a single-focus array has t = 0 (and three equal entries): selects, no branch
         let [a, b, c] = self.types;
-        if !self.lookup.is_typed() {
-            return a;
-        }
         let pick = |x: f64, y: f64, z: f64| sel(t == 1.0, y, sel(t == 2.0, z, x));
         TypeConsts {
             f_m: pick(a.f_m, b.f_m, c.f_m),
@@ -622,40 +681,25 @@ impl LaneStep {
         }
     }
 
+    /// Pixel-plane point → the MLA-frame point whose cell holds its microlens (p / k).
+    #[inline(always)]
+    fn lens_plane(&self, (px, py): (f64, f64)) -> (f64, f64) {
+        (px * self.inv_mic_k, py * self.inv_mic_k)
+    }
+
+    /// The microlens cell of pixel-plane point p: Mla::nearest(p / k), centre_mm, lens_type.
+    #[inline(always)]
+    fn cell<const HEX: bool>(&self, p: (f64, f64)) -> LaneCell {
+        let (x, y) = self.lens_plane(p);
+        self.lookup.cell::<HEX>(x, y)
+    }
+
     /// The point on the square aperture for sample (u, v), relative to the lens centre.
     #[inline(always)]
     fn square_local(&self, u: f64, v: f64) -> (f64, f64) {
         let (rs, rc) = self.aperture_rot;
         let (ax, ay) = ((u - 0.5) * self.diameter, (v - 0.5) * self.diameter);
         (rc * ax - rs * ay, rs * ax + rc * ay)
-    }
-}
-
-/// [`sample_disc`] times `radius` for every lane: the concentric map's radius and angle by selects
-/// (vectorised), then the angle's sine and cosine lane by lane with the same `sin_cos` as
-/// [`sample_disc`], so each point has its bits.
-#[inline(always)]
-#[allow(clippy::needless_range_loop)]
-fn disc_block(radius: f64, u: &[f64; BLOCK], v: &[f64; BLOCK], out: &mut ([f64; BLOCK], [f64; BLOCK])) {
-    use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
-    let mut rho = [0.0; BLOCK];
-    let mut phi = [0.0; BLOCK];
-    for l in 0..BLOCK {
-        let (ax, ay) = (2.0 * u[l] - 1.0, 2.0 * v[l] - 1.0);
-        let zero = ax == 0.0 && ay == 0.0;
-        let x_major = ax.abs() > ay.abs();
-        rho[l] = sel(zero, 0.0, sel(x_major, ax, ay));
-        let p = sel(
-            x_major,
-            FRAC_PI_4 * (ay / ax),
-            FRAC_PI_2 - FRAC_PI_4 * (ax / ay),
-        );
-        phi[l] = sel(zero, 0.0, p);
-    }
-    for l in 0..BLOCK {
-        let (s, c) = phi[l].sin_cos();
-        // sample_disc returns exactly zero at the centre: 0 · cos 0 = 0 here too
-        (out.0[l], out.1[l]) = (rho[l] * c * radius, rho[l] * s * radius);
     }
 }
 
@@ -690,8 +734,10 @@ fn refract_lane(d: Xyz, n: Xyz, eta: f64) -> (Xyz, bool) {
 /// centre (cx, cy) and its lens type.
 type FirstPass = (Xyz, Xyz, f64, u32, (f64, f64), f64);
 
-/// One lane of the microlens step with the aperture point `(loc_x, loc_y)` (relative to the lens
-/// centre): (origin, direction, weight, status, centre, type). For the thick microlens, the first
+/// One lane of the microlens step for pixel-plane point (px, py) in microlens `cell` (its
+/// [`MlaLookup`] cell at p / k: Mla::nearest, centre_mm, lens_type) with the aperture point
+/// `(loc_x, loc_y)` (relative to the lens centre): (origin, direction, weight, status, centre,
+/// type). For the thick microlens, the first
 /// of two passes: the ray into the flat back face (origin on it, direction inside the glass), with
 /// the microlens centre and type for [`thick_front_lane`] and the status so far (missed the array,
 /// or TIR at the back face).
@@ -699,11 +745,10 @@ type FirstPass = (Xyz, Xyz, f64, u32, (f64, f64), f64);
 fn step_lane<const THICK: bool>(
     s: &LaneStep,
     (px, py): (f64, f64),
+    cell: LaneCell,
     (loc_x, loc_y): (f64, f64),
 ) -> FirstPass {
     let pz = s.sensor_z;
-    // Mla::nearest(p / k), Mla::centre_mm, Mla::lens_type
-    let cell = s.lookup.cell(px * s.inv_mic_k, py * s.inv_mic_k);
     let (cx, cy) = (cell.cx_mm, cell.cy_mm);
     let found = cell.found;
     let target_z = if THICK { s.back_z } else { s.thin_z };
@@ -792,11 +837,21 @@ fn thick_front_lane(
 ))]
 fn lane_block(s: &LaneStep, samples: &SampleBlock, out: &mut Block, weight: &mut [f64; BLOCK]) {
     let none = [[0.0; BLOCK]; 2];
+    let (k, o, w) = (&none, out, weight);
     match (s.thick, s.hex) {
-        (true, false) => step_lanes::<true, false, false>(s, samples, &none, out, weight),
-        (false, false) => step_lanes::<false, false, false>(s, samples, &none, out, weight),
-        (true, true) => step_lanes::<true, true, false>(s, samples, &none, out, weight),
-        (false, true) => step_lanes::<false, true, false>(s, samples, &none, out, weight),
+        (true, false) => _ = step_lanes::<true, false, false, false>(s, samples, k, o, w),
+        (false, false) => _ = step_lanes::<false, false, false, false>(s, samples, k, o, w),
+        // hexagonal: from two rows, again from four for a block with a lane outside the cells
+        (true, true) => {
+            if step_lanes::<true, true, false, false>(s, samples, k, o, w) {
+                step_lanes::<true, true, true, false>(s, samples, k, o, w);
+            }
+        }
+        (false, true) => {
+            if step_lanes::<false, true, false, false>(s, samples, k, o, w) {
+                step_lanes::<false, true, true, false>(s, samples, k, o, w);
+            }
+        }
     }
 }
 
@@ -816,14 +871,16 @@ fn rect_block_kicked(
     weight: &mut [f64; BLOCK],
 ) {
     if s.thick {
-        step_lanes::<true, false, true>(s, samples, kick, out, weight);
+        step_lanes::<true, false, false, true>(s, samples, kick, out, weight);
     } else {
-        step_lanes::<false, false, true>(s, samples, kick, out, weight);
+        step_lanes::<false, false, false, true>(s, samples, kick, out, weight);
     }
 }
 
-/// The lane loops of [`lane_block`] and [`rect_block_kicked`] (`HEX`: disc apertures, sampled
-/// first for the whole block by [`disc_block`], else square ones; `KICKED`: shift the directions by
+/// The lane loops of [`lane_block`] and [`rect_block_kicked`] (`HEX`: disc apertures sampled by
+/// [`sample_disc_lane`], else square ones, and the lattice lookup from two rows unless `ROWS4`: if
+/// a lane lies outside the array's cells, that leaves the block unfinished and returns true, see
+/// [`MlaLookup::hex_cell_two_rows`]; `KICKED`: shift the directions by
 /// `kick` after the first pass; otherwise `kick` is not read), inlined into each clone.
 ///
 /// The first pass is the whole step for thin microlenses; thick ones refract at their back face
@@ -833,28 +890,34 @@ fn rect_block_kicked(
 /// the lens kernels' `next_status`: in-place updates become masked stores).
 #[inline(always)]
 #[allow(clippy::needless_range_loop)]
-fn step_lanes<const THICK: bool, const HEX: bool, const KICKED: bool>(
+fn step_lanes<const THICK: bool, const HEX: bool, const ROWS4: bool, const KICKED: bool>(
     s: &LaneStep,
     samples: &SampleBlock,
     kick: &[[f64; BLOCK]; 2],
     out: &mut Block,
     weight: &mut [f64; BLOCK],
-) {
-    let mut disc = ([0.0; BLOCK], [0.0; BLOCK]);
-    if HEX {
-        disc_block(s.disc_radius, &samples.u, &samples.v, &mut disc);
-    }
+) -> bool {
+    let mut undecided = false;
     let mut centre = ([0.0; BLOCK], [0.0; BLOCK]);
     let mut lens_type = [0.0; BLOCK];
     let mut st1 = [ALIVE; BLOCK];
     for l in 0..BLOCK {
         let xy = (samples.x_mm[l], samples.y_mm[l]);
+        let cell = if HEX && !ROWS4 {
+            let (x, y) = s.lens_plane(xy);
+            let cell = s.lookup.hex_cell_two_rows(x, y);
+            undecided |= !cell.found;
+            cell
+        } else {
+            s.cell::<HEX>(xy)
+        };
         let local = if HEX {
-            (disc.0[l], disc.1[l])
+            let (x, y) = sample_disc_lane(samples.u[l], samples.v[l]);
+            (x * s.disc_radius, y * s.disc_radius)
         } else {
             s.square_local(samples.u[l], samples.v[l])
         };
-        let (o, d, w, st, c, t) = step_lane::<THICK>(s, xy, local);
+        let (o, d, w, st, c, t) = step_lane::<THICK>(s, xy, cell, local);
         (out.ox[l], out.oy[l], out.oz[l]) = o;
         weight[l] = w;
         if KICKED {
@@ -877,9 +940,13 @@ fn step_lanes<const THICK: bool, const HEX: bool, const KICKED: bool>(
             lens_type[l] = t;
         }
     }
+    if undecided {
+        // a lane outside the array's cells: the whole block again, from four rows
+        return true;
+    }
     if !THICK {
         out.status = st1;
-        return;
+        return false;
     }
     for l in 0..BLOCK {
         let (b, w1) = (
@@ -898,4 +965,5 @@ fn step_lanes<const THICK: bool, const HEX: bool, const KICKED: bool>(
         (out.dx[l], out.dy[l], out.dz[l]) = w2;
         out.status[l] = st;
     }
+    false
 }
