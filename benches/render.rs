@@ -5,6 +5,9 @@
 //! - `star_f32_trace`: `star` with the main lens traced in f32;
 //! - `white_airy`, `white_hurb`: `white` with diffraction at the stop and the microlenses;
 //! - `lens_only`: the baseline, the main-lens block trace alone of as many rays (from the MLA);
+//! - `fpc_hex3_white`, `fpc_hex3_star`: a 3-type hexagonal Keplerian FPC on the same sensor and
+//!   main lens (issue 24: FPC rendering at the SPC rate), its ratio to `white` / `star` printed
+//!   after the run (the same renders back to back, best of 5 each);
 //!
 //! Each runs with 1 thread and with all threads. After the run, a stage breakdown of one star render
 //! (MLA, main lens, Embree + shading, accumulation) is printed.
@@ -43,6 +46,27 @@ fn demo_camera() -> Camera {
     req.f_number = Some(5.6);
     req.microlenses = 43;
     Camera::from_file(design_spc(&req).expect("design").file, &root).expect("camera")
+}
+
+/// A 3-type hexagonal Keplerian FPC around the same lens on the same sensor (15 microlenses
+/// across, 400–1000 mm), the camera of issue 24's rate target.
+fn fpc_camera() -> Camera {
+    use plenosim::camera::fpc::{design_fpc, FpcDesignRequest};
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let stem = PathBuf::from("lenses/rodenstock-sironar-n-100mm-f5.6.toml");
+    let lens = plenosim::optics::file::load_lens(&root.join(&stem)).expect("lens");
+    let mut req = FpcDesignRequest::new(
+        stem,
+        lens,
+        plenosim::camera::CameraKind::FpcKeplerian,
+        400.0,
+        1000.0,
+        Sensor::preset("paper-small").unwrap(),
+        15,
+    );
+    req.f_number = Some(5.6);
+    req.lens_types = 3;
+    Camera::from_file(design_fpc(&req).expect("FPC design").file, &root).expect("camera")
 }
 
 fn star_scene(camera: &Camera) -> plenosim::scene::World {
@@ -99,6 +123,9 @@ fn bench(c: &mut Criterion) {
         }
     }
     let flat = FlatLens::new(&camera.state);
+
+    let fpc = fpc_camera();
+    let fpc_world = star_scene(&fpc);
 
     let mut g = c.benchmark_group("render_demo_spc");
     g.sample_size(10);
@@ -165,8 +192,47 @@ fn bench(c: &mut Criterion) {
                 })
             })
         });
+        for (name, scene) in [
+            ("white", &UniformEmitter([1.0; 3]) as &dyn SceneRadiance),
+            ("star", &fpc_world),
+        ] {
+            g.bench_function(format!("fpc_hex3_{name}/{threads}t"), |bench| {
+                bench.iter(|| {
+                    pool.install(|| render(&fpc, scene, &settings, &|_| {}, &never).unwrap())
+                })
+            });
+        }
     }
     g.finish();
+
+    // FPC / SPC time ratio, same process, interleaved, best of 5 (1 thread).
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let best = |camera: &Camera, scene: &dyn SceneRadiance| {
+        (0..5)
+            .map(|_| {
+                let t = std::time::Instant::now();
+                pool.install(|| render(camera, scene, &settings, &|_| {}, &never).unwrap());
+                t.elapsed().as_secs_f64()
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    for (name, spc_scene, fpc_scene) in [
+        (
+            "white",
+            &UniformEmitter([1.0; 3]) as &dyn SceneRadiance,
+            &UniformEmitter([1.0; 3]) as &dyn SceneRadiance,
+        ),
+        ("star", &world, &fpc_world),
+    ] {
+        let (t_spc, t_fpc) = (best(&camera, spc_scene), best(&fpc, fpc_scene));
+        println!(
+            "fpc_hex3_{name} / {name} (1 thread, best of 5): {:.3} ({t_fpc:.3} s / {t_spc:.3} s; target ≤ 1.10)",
+            t_fpc / t_spc
+        );
+    }
 
     let stats = RenderStats::default();
     render_with_stats(&camera, &world, &settings, &|_| {}, &never, &stats).unwrap();

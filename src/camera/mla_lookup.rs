@@ -171,7 +171,10 @@ impl MlaLookup {
     #[inline(always)]
     fn finish<const HEX: bool>(&self, found: bool, i: f64, j: f64, gx: f64, gy: f64) -> LaneCell {
         let (s, c) = self.rot;
-        let (cx_mm, cy_mm) = (c * gx - s * gy + self.offset.0, s * gx + c * gy + self.offset.1);
+        let (cx_mm, cy_mm) = (
+            c * gx - s * gy + self.offset.0,
+            s * gx + c * gy + self.offset.1,
+        );
         // computed for single-focus arrays too and selected away (no branch in the lane loop)
         let t = if HEX {
             // (i − (j − (j & 1)) / 2) − j

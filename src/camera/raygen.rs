@@ -218,13 +218,12 @@ pub fn sample_disc_lane(u: f64, v: f64) -> (f64, f64) {
     let t = sel(zero, 0.0, minor / sel(zero, 1.0, r));
     let theta = std::f64::consts::FRAC_PI_4 * t;
     let (sin, cos) = (kernel_sin(theta), kernel_cos(theta));
-    (
-        r * sel(x_major, cos, sin),
-        r * sel(x_major, sin, cos),
-    )
+    (r * sel(x_major, cos, sin), r * sel(x_major, sin, cos))
 }
 
 /// sin x for |x| ≤ π/4: fdlibm's `__kernel_sin` (tail y = 0).
+// the coefficients as fdlibm prints them (each rounds to the double it uses)
+#[allow(clippy::excessive_precision)]
 #[inline(always)]
 fn kernel_sin(x: f64) -> f64 {
     const S1: f64 = -1.666_666_666_666_663_243_48e-1;
@@ -241,6 +240,8 @@ fn kernel_sin(x: f64) -> f64 {
 
 /// cos x for |x| ≤ π/4: fdlibm's `__kernel_cos` in musl's branch-free form (tail y = 0), the
 /// 1 − x²/2 step compensated.
+// the coefficients as fdlibm prints them (each rounds to the double it uses)
+#[allow(clippy::excessive_precision)]
 #[inline(always)]
 fn kernel_cos(x: f64) -> f64 {
     const C1: f64 = 4.166_666_666_666_660_190_37e-2;
@@ -953,14 +954,8 @@ fn step_lanes<const THICK: bool, const HEX: bool, const ROWS4: bool, const KICKE
             (out.ox[l], out.oy[l], out.oz[l]),
             (out.dx[l], out.dy[l], out.dz[l]),
         );
-        let (h, w2, st) = thick_front_lane(
-            s,
-            b,
-            w1,
-            (centre.0[l], centre.1[l]),
-            lens_type[l],
-            st1[l],
-        );
+        let (h, w2, st) =
+            thick_front_lane(s, b, w1, (centre.0[l], centre.1[l]), lens_type[l], st1[l]);
         (out.ox[l], out.oy[l], out.oz[l]) = h;
         (out.dx[l], out.dy[l], out.dz[l]) = w2;
         out.status[l] = st;
