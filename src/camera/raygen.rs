@@ -9,6 +9,7 @@ use glam::{DVec2, DVec3};
 
 use super::config::{Camera, PlacedMla};
 use super::mla::{Lattice, MicrolensModel};
+use super::mla_lookup::{LaneCell, MlaLookup};
 use crate::optics::batch::f64x::{sel, Block};
 use crate::optics::batch::{ALIVE, BLOCK, MISSED, TIR};
 use crate::optics::diffraction::{Aperture, DiffractionMode, Diffractor};
@@ -47,8 +48,8 @@ pub struct RayGenerator<'a> {
     rot: (f64, f64),
     /// The array's tilt, `None` when it is parallel to the sensor.
     tilt: Option<TiltFrame>,
-    /// Constants of the vectorised microlens step (untilted single-focus rectangular arrays only).
-    rect: Option<RectStep>,
+    /// Constants of the vectorised microlens step (untilted arrays: any lattice, 1 or 3 types).
+    step: Option<LaneStep>,
     /// Where a thick microlens's back face is sampled ([`BackWindow`]).
     window: BackWindow,
 }
@@ -168,10 +169,10 @@ impl<'a> RayGenerator<'a> {
             inv_mic_k: 1.0 / mic_magnification(camera).unwrap_or(1.0),
             rot,
             tilt,
-            rect: None,
+            step: None,
             window: BackWindow::new(camera),
         };
-        generator.rect = generator.rect_step();
+        generator.step = generator.lane_step();
         generator
     }
 
@@ -263,6 +264,66 @@ pub fn sample_disc(uv: DVec2) -> DVec2 {
         )
     };
     DVec2::new(r * phi.cos(), r * phi.sin())
+}
+
+/// [`sample_disc`] without branches or library trigonometry, for the microlens step's lane loops
+/// (hexagonal arrays' disc apertures): returns (x, y) on the unit disc. Both branches of the
+/// concentric map are written with one angle θ = π/4 · t, |θ| ≤ π/4 (t the minor/major coordinate
+/// ratio): the first gives r (cos θ, sin θ), the second r (cos(π/2 − θ), sin(π/2 − θ)) =
+/// r (sin θ, cos θ), so no range reduction is needed and sin θ, cos θ are the short minimax
+/// polynomials of fdlibm's `__kernel_sin` / `__kernel_cos` on [−π/4, π/4] (coefficients from
+/// fdlibm / musl, error below 2⁻⁵⁸ before the last rounding). It agrees with [`sample_disc`] to a few
+/// units in the last place (that one takes libm's sin / cos of the rounded angle π/2 − θ in its
+/// second branch); the per-sample and the block microlens paths both use this one, so they agree
+/// bit for bit.
+#[inline(always)]
+pub fn sample_disc_lane(u: f64, v: f64) -> (f64, f64) {
+    let (ax, ay) = (2.0 * u - 1.0, 2.0 * v - 1.0);
+    let x_major = ax.abs() > ay.abs();
+    // r = the major coordinate (signed), t = minor / major ∈ [−1, 1]
+    let (r, minor) = (sel(x_major, ax, ay), sel(x_major, ay, ax));
+    let zero = r == 0.0; // only at the centre: |major| ≥ |minor|
+    let t = sel(zero, 0.0, minor / sel(zero, 1.0, r));
+    let theta = std::f64::consts::FRAC_PI_4 * t;
+    let (sin, cos) = (kernel_sin(theta), kernel_cos(theta));
+    (r * sel(x_major, cos, sin), r * sel(x_major, sin, cos))
+}
+
+/// sin x for |x| ≤ π/4: fdlibm's `__kernel_sin` (tail y = 0).
+// the coefficients as fdlibm prints them (each rounds to the double it uses)
+#[allow(clippy::excessive_precision)]
+#[inline(always)]
+fn kernel_sin(x: f64) -> f64 {
+    const S1: f64 = -1.666_666_666_666_663_243_48e-1;
+    const S2: f64 = 8.333_333_333_322_489_461_24e-3;
+    const S3: f64 = -1.984_126_982_985_794_931_34e-4;
+    const S4: f64 = 2.755_731_370_707_006_767_89e-6;
+    const S5: f64 = -2.505_076_025_340_686_341_95e-8;
+    const S6: f64 = 1.589_690_995_211_550_102_21e-10;
+    let z = x * x;
+    let w = z * z;
+    let r = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6);
+    x + z * x * (S1 + z * r)
+}
+
+/// cos x for |x| ≤ π/4: fdlibm's `__kernel_cos` in musl's branch-free form (tail y = 0), the
+/// 1 − x²/2 step compensated.
+// the coefficients as fdlibm prints them (each rounds to the double it uses)
+#[allow(clippy::excessive_precision)]
+#[inline(always)]
+fn kernel_cos(x: f64) -> f64 {
+    const C1: f64 = 4.166_666_666_666_660_190_37e-2;
+    const C2: f64 = -1.388_888_888_887_410_957_49e-3;
+    const C3: f64 = 2.480_158_728_947_672_941_78e-5;
+    const C4: f64 = -2.755_731_435_139_066_330_35e-7;
+    const C5: f64 = 2.087_572_321_298_174_827_90e-9;
+    const C6: f64 = -1.135_964_755_778_819_482_65e-11;
+    let z = x * x;
+    let w = z * z;
+    let r = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6));
+    let hz = 0.5 * z;
+    let w = 1.0 - hz;
+    w + (((1.0 - w) - hz) + z * r)
 }
 
 /// MIC magnification 1 + f_m / (d − X): a microlens centre's image on the sensor (its MIC) is the
@@ -357,7 +418,8 @@ impl RayGenerator<'_> {
             }
             Lattice::Hexagonal => {
                 let r = 0.5 * mla.diameter_mm;
-                (sample_disc(uv) * r, std::f64::consts::PI * r * r)
+                let (x, y) = sample_disc_lane(uv.x, uv.y);
+                (DVec2::new(x * r, y * r), std::f64::consts::PI * r * r)
             }
         };
         let centre = DVec2::new(cx, cy);
@@ -489,9 +551,10 @@ impl RayGenerator<'_> {
     /// [`RayGenerator::to_main_lens`] for the first `fill` lanes of `samples`: writes each lane's
     /// ray into `out` with status [`ALIVE`] (a lost sample gets [`STATUS_MISSED_MLA`] or
     /// [`STATUS_MLA_TIR`] and meaningless ray numbers) and its weight into `weight`. Bit-identical
-    /// to the per-sample call; an untilted rectangular array (every experiment's camera) runs as
-    /// one vectorised structure-of-arrays pass over all [`BLOCK`] lanes, the other layouts lane by
-    /// lane over the first `fill`.
+    /// to the per-sample call; an untilted array (rectangular or hexagonal, one or three lens
+    /// types: every experiment's camera and every FPC design) runs as one vectorised
+    /// structure-of-arrays pass over all [`BLOCK`] lanes, a tilted array and a conventional camera
+    /// lane by lane over the first `fill`.
     // Lanes index several structure-of-arrays fields at once, so index loops read best here.
     #[allow(clippy::needless_range_loop)]
     pub fn to_main_lens_block(
@@ -501,8 +564,8 @@ impl RayGenerator<'_> {
         out: &mut Block,
         weight: &mut [f64; BLOCK],
     ) {
-        if let Some(step) = &self.rect {
-            rect_block(step, samples, out, weight);
+        if let Some(step) = &self.step {
+            lane_block(step, samples, out, weight);
             return;
         }
         for l in 0..fill.min(BLOCK) {
@@ -529,7 +592,8 @@ impl RayGenerator<'_> {
     /// [`to_main_lens_block`](Self::to_main_lens_block) with every lane bent at its microlens
     /// aperture by `diffractor`, lane l drawing `(u[0][l], u[1][l])`: the same arithmetic as the
     /// per-sample [`to_main_lens_diffracted`](Self::to_main_lens_diffracted), lane by lane (an
-    /// untilted rectangular array through the vectorised path's lane functions). Lanes from `fill`
+    /// untilted rectangular array, one or three lens types, through the vectorised path's lane
+    /// functions; a hexagonal one through the per-sample code). Lanes from `fill`
     /// on are marked lost.
     #[allow(clippy::needless_range_loop)]
     pub fn to_main_lens_block_diffracted(
@@ -542,7 +606,9 @@ impl RayGenerator<'_> {
         weight: &mut [f64; BLOCK],
     ) {
         let fill = fill.min(BLOCK);
-        if let (Some(s), DiffractionMode::Airy) = (&self.rect, diffractor.mode) {
+        // the vectorised diffracted paths sample square apertures: rectangular arrays only
+        let rect = self.step.as_ref().filter(|s| !s.hex);
+        if let (Some(s), DiffractionMode::Airy) = (rect, diffractor.mode) {
             // Airy's shift depends on the draw only: drawn first, then the vectorised step.
             let mut kick = [[0.0; BLOCK]; 2];
             diffractor.airy_square_kicks(0.5 * s.diameter, s.aperture_rot, u, &mut kick);
@@ -555,12 +621,14 @@ impl RayGenerator<'_> {
             let xy = DVec2::new(samples.x_mm[l], samples.y_mm[l]);
             let uv = DVec2::new(samples.u[l], samples.v[l]);
             let ul = DVec2::new(u[0][l], u[1][l]);
-            if let Some(s) = &self.rect {
+            if let Some(s) = rect {
                 let lane = (samples.x_mm[l], samples.y_mm[l]);
-                let (o, d, w, mut st, c) = if s.thick {
-                    rect_lane::<true>(s, lane, (uv.x, uv.y))
+                let local = s.square_local(uv.x, uv.y);
+                let cell = s.cell::<false>(lane);
+                let (o, d, w, mut st, c, t) = if s.thick {
+                    step_lane::<true>(s, lane, cell, local)
                 } else {
-                    rect_lane::<false>(s, lane, (uv.x, uv.y))
+                    step_lane::<false>(s, lane, cell, local)
                 };
                 let mut d = d;
                 if st == ALIVE {
@@ -571,9 +639,7 @@ impl RayGenerator<'_> {
                     let local = if s.thick {
                         // the sample's place in the front cell (the back face samples its
                         // preimage, BackWindow), as the scalar path computes it
-                        let (rs, rc) = s.aperture_rot;
-                        let a = (uv - DVec2::splat(0.5)) * s.diameter;
-                        DVec2::new(rc * a.x - rs * a.y, rs * a.x + rc * a.y)
+                        DVec2::new(local.0, local.1)
                     } else {
                         DVec2::new(o.0 - c.0, o.1 - c.1)
                     };
@@ -583,7 +649,7 @@ impl RayGenerator<'_> {
                     }
                 }
                 let (o, d, st) = if s.thick {
-                    thick_front_lane(s, o, d, c, st)
+                    thick_front_lane::<false>(s, o, d, c, t, st)
                 } else {
                     (o, d, st)
                 };
@@ -611,81 +677,129 @@ impl RayGenerator<'_> {
         }
     }
 
-    /// The constants of the vectorised path, for an untilted rectangular array.
-    fn rect_step(&self) -> Option<RectStep> {
+    /// The constants of the vectorised path, for any untilted array (rectangular or hexagonal,
+    /// one or three lens types).
+    fn lane_step(&self) -> Option<LaneStep> {
         let placed = self.camera.mla?;
         let m = placed.mla;
-        if self.tilt.is_some() || m.lattice != Lattice::Rectangular || m.f_m_types_mm.is_some() {
+        if self.tilt.is_some() {
             return None;
         }
-        Some(RectStep {
+        let type_consts = |t: usize| {
+            let f_m = m.f_m_of_type_mm(t);
+            let radius = f_m * (m.n - 1.0);
+            TypeConsts {
+                f_m,
+                radius,
+                inv_radius: 1.0 / radius,
+                sphere_centre_z: placed.front_z_mm + radius,
+            }
+        };
+        let disc_radius = 0.5 * m.diameter_mm;
+        Some(LaneStep {
+            lookup: MlaLookup::new(&m),
+            hex: m.lattice == Lattice::Hexagonal,
             inv_mic_k: self.inv_mic_k,
             sensor_z: self.camera.sensor_z_mm,
-            offset: (m.offset_mm[0], m.offset_mm[1]),
-            lattice_rot: if m.rotation_rad == 0.0 {
-                (0.0, 1.0)
-            } else {
-                m.rotation_rad.sin_cos()
-            },
             aperture_rot: self.rot,
-            count: (f64::from(m.count_x), f64::from(m.count_y)),
-            centre_index: (
-                0.5 * (f64::from(m.count_x) - 1.0),
-                0.5 * (f64::from(m.count_y) - 1.0),
-            ),
-            d_ml: m.d_ml_mm,
-            inv_d_ml: 1.0 / m.d_ml_mm,
             diameter: m.diameter_mm,
-            area: m.diameter_mm * m.diameter_mm,
+            disc_radius,
+            area: match m.lattice {
+                Lattice::Rectangular => m.diameter_mm * m.diameter_mm,
+                Lattice::Hexagonal => std::f64::consts::PI * disc_radius * disc_radius,
+            },
             back_z: placed.back_z_mm,
-            sphere_centre_z: placed.front_z_mm + m.front_radius_mm(),
-            radius: m.front_radius_mm(),
-            inv_radius: 1.0 / m.front_radius_mm(),
+            types: [type_consts(0), type_consts(1), type_consts(2)],
             n: m.n,
             eta_in: 1.0 / m.n,
             thin_z: placed.front_z_mm + m.thickness_mm * (1.0 - 1.0 / m.n),
-            f_m: m.f_m_mm,
             thick: m.model == MicrolensModel::Thick,
             window: self.window,
         })
     }
 }
 
-/// Per-render constants of the microlens step for an untilted rectangular array. Each is the
-/// value the scalar path ([`RayGenerator::through_microlens`] with [`Mla::nearest`] and
-/// [`Mla::centre_mm`]) computes, so the lane arithmetic below repeats it operation for operation.
+/// One lens type's constants of the microlens step, as the scalar path computes them per sample.
+#[derive(Debug, Clone, Copy)]
+struct TypeConsts {
+    /// Focal length f_t, mm.
+    f_m: f64,
+    /// Front radius f_t · (n − 1), mm.
+    radius: f64,
+    /// 1 / radius (the thick microlens's front normal).
+    inv_radius: f64,
+    /// Lens-frame z of the front sphere's centre, mm.
+    sphere_centre_z: f64,
+}
+
+/// Per-render constants of the microlens step for an untilted array. Each is the value the scalar
+/// path ([`RayGenerator::through_microlens`] with [`Mla::nearest`] and [`Mla::centre_mm`]) computes,
+/// so the lane arithmetic below repeats it operation for operation.
 ///
 /// [`Mla::nearest`]: super::mla::Mla::nearest
 /// [`Mla::centre_mm`]: super::mla::Mla::centre_mm
 #[derive(Debug, Clone, Copy)]
-struct RectStep {
+struct LaneStep {
+    /// The branch-free lattice lookup (which lens, its centre and type).
+    lookup: MlaLookup,
+    /// Hexagonal lattice: disc apertures (else square ones).
+    hex: bool,
     /// [`RayGenerator`]'s 1 / MIC magnification.
     inv_mic_k: f64,
     sensor_z: f64,
-    offset: (f64, f64),
-    /// (sin, cos) of the lattice rotation as `Mla` takes it (exactly (0, 1) when unrotated).
-    lattice_rot: (f64, f64),
     /// (sin, cos) of the rotation of the square aperture sample.
     aperture_rot: (f64, f64),
-    count: (f64, f64),
-    centre_index: (f64, f64),
-    d_ml: f64,
-    /// 1 / d_ml, as [`Mla::nearest`](super::mla::Mla::nearest) takes it.
-    inv_d_ml: f64,
     diameter: f64,
+    /// Radius of a hexagonal array's disc aperture, diameter / 2.
+    disc_radius: f64,
+    /// Aperture area: diameter² (square) or π r² (disc).
     area: f64,
     back_z: f64,
-    sphere_centre_z: f64,
-    radius: f64,
-    /// 1 / radius (the thick microlens's front normal).
-    inv_radius: f64,
+    /// Lens types 0, 1, 2 (all three type 0's for a single-focus array).
+    types: [TypeConsts; 3],
     n: f64,
     eta_in: f64,
     thin_z: f64,
-    f_m: f64,
     thick: bool,
     /// The thick microlens's back-face window.
     window: BackWindow,
+}
+
+impl LaneStep {
+    /// The constants of lens type `t` (0, 1 or 2 in f64), by selects.
+    #[inline(always)]
+    fn type_consts(&self, t: f64) -> TypeConsts {
+        // a single-focus array has t = 0 (and three equal entries): selects, no branch
+        let [a, b, c] = self.types;
+        let pick = |x: f64, y: f64, z: f64| sel(t == 1.0, y, sel(t == 2.0, z, x));
+        TypeConsts {
+            f_m: pick(a.f_m, b.f_m, c.f_m),
+            radius: pick(a.radius, b.radius, c.radius),
+            inv_radius: pick(a.inv_radius, b.inv_radius, c.inv_radius),
+            sphere_centre_z: pick(a.sphere_centre_z, b.sphere_centre_z, c.sphere_centre_z),
+        }
+    }
+
+    /// Pixel-plane point → the MLA-frame point whose cell holds its microlens (p / k).
+    #[inline(always)]
+    fn lens_plane(&self, (px, py): (f64, f64)) -> (f64, f64) {
+        (px * self.inv_mic_k, py * self.inv_mic_k)
+    }
+
+    /// The microlens cell of pixel-plane point p: Mla::nearest(p / k), centre_mm, lens_type.
+    #[inline(always)]
+    fn cell<const HEX: bool>(&self, p: (f64, f64)) -> LaneCell {
+        let (x, y) = self.lens_plane(p);
+        self.lookup.cell::<HEX>(x, y)
+    }
+
+    /// The point on the square aperture for sample (u, v), relative to the lens centre.
+    #[inline(always)]
+    fn square_local(&self, u: f64, v: f64) -> (f64, f64) {
+        let (rs, rc) = self.aperture_rot;
+        let (ax, ay) = ((u - 0.5) * self.diameter, (v - 0.5) * self.diameter);
+        (rc * ax - rs * ay, rs * ax + rc * ay)
+    }
 }
 
 /// A point or direction as lane scalars (x, y, z).
@@ -715,36 +829,27 @@ fn refract_lane(d: Xyz, n: Xyz, eta: f64) -> (Xyz, bool) {
     )
 }
 
-/// One lane of the rectangular-array microlens step: (origin, direction, weight, status). For the
-/// thick microlens, the first of two passes: the ray into the flat back face (origin on it,
-/// direction inside the glass), with the microlens centre `(cx, cy)` for [`thick_front_lane`] and
-/// the status so far (missed the array, or TIR at the back face).
+/// What the first pass of a lane hands on: origin, direction, weight, status, the microlens
+/// centre (cx, cy) and its lens type.
+type FirstPass = (Xyz, Xyz, f64, u32, (f64, f64), f64);
+
+/// One lane of the microlens step for pixel-plane point (px, py) in microlens `cell` (its
+/// [`MlaLookup`] cell at p / k: Mla::nearest, centre_mm, lens_type) with the aperture point
+/// `(loc_x, loc_y)` (relative to the lens centre): (origin, direction, weight, status, centre,
+/// type). For the thick microlens, the first
+/// of two passes: the ray into the flat back face (origin on it, direction inside the glass), with
+/// the microlens centre and type for [`thick_front_lane`] and the status so far (missed the array,
+/// or TIR at the back face).
 #[inline(always)]
-fn rect_lane<const THICK: bool>(
-    s: &RectStep,
+fn step_lane<const THICK: bool>(
+    s: &LaneStep,
     (px, py): (f64, f64),
-    (u, v): (f64, f64),
-) -> (Xyz, Xyz, f64, u32, (f64, f64)) {
+    cell: LaneCell,
+    (loc_x, loc_y): (f64, f64),
+) -> FirstPass {
     let pz = s.sensor_z;
-    // Mla::nearest(p / k)
-    let (ls, lc) = s.lattice_rot;
-    let (dx, dy) = (px * s.inv_mic_k - s.offset.0, py * s.inv_mic_k - s.offset.1);
-    let (lx, ly) = (lc * dx + ls * dy, -ls * dx + lc * dy);
-    let (cxi, cyi) = s.centre_index;
-    let i = (lx * s.inv_d_ml + cxi).round();
-    let j = (cyi - ly * s.inv_d_ml).round();
-    let found = i >= 0.0 && j >= 0.0 && i < s.count.0 && j < s.count.1;
-    let (i, j) = (sel(found, i, 0.0), sel(found, j, 0.0));
-    // Mla::centre_mm(i, j)
-    let (gx, gy) = ((i - cxi) * s.d_ml, (cyi - j) * s.d_ml);
-    let (cx, cy) = (
-        lc * gx - ls * gy + s.offset.0,
-        ls * gx + lc * gy + s.offset.1,
-    );
-    // the point on the square aperture
-    let (rs, rc) = s.aperture_rot;
-    let (ax, ay) = ((u - 0.5) * s.diameter, (v - 0.5) * s.diameter);
-    let (loc_x, loc_y) = (rc * ax - rs * ay, rs * ax + rc * ay);
+    let (cx, cy) = (cell.cx_mm, cell.cy_mm);
+    let found = cell.found;
     let (bx, by, bz, area) = if THICK {
         // the front cell's preimage on the back face, widened (BackWindow)
         let (kappa, inv, scale) = s.window.kappa_scale(pz, s.back_z, s.diameter);
@@ -776,10 +881,11 @@ fn rect_lane<const THICK: bool>(
         } else {
             ALIVE
         };
-        ((bx, by, bz), w1, weight, status, (cx, cy))
+        ((bx, by, bz), w1, weight, status, (cx, cy), cell.lens_type)
     } else {
+        let f_m = s.type_consts(cell.lens_type).f_m;
         let (sx, sy) = (wx / -wz, wy / -wz);
-        let (ox, oy) = (sx - loc_x / s.f_m, sy - loc_y / s.f_m);
+        let (ox, oy) = (sx - loc_x / f_m, sy - loc_y / f_m);
         let inv = 1.0 / (ox * ox + oy * oy + 1.0).sqrt();
         let status = if found { ALIVE } else { STATUS_MISSED_MLA };
         (
@@ -788,38 +894,45 @@ fn rect_lane<const THICK: bool>(
             weight,
             status,
             (cx, cy),
+            cell.lens_type,
         )
     }
 }
 
 /// The thick microlens's second pass for one lane: from the back face `b` with direction `w1`
-/// inside the glass to the spherical front face of the microlens centred at `(cx, cy)`, refracted
-/// out. The status: `status` from the first pass if it lost the ray there, else missed (no hit on
-/// the sphere), TIR at the front face, or alive.
+/// inside the glass to the spherical front face of the type-`t` microlens centred at `(cx, cy)`,
+/// refracted out. The status: `status` from the first pass if it lost the ray there, else missed
+/// (no hit on the sphere), TIR at the front face, or alive.
 #[inline(always)]
-fn thick_front_lane(
-    s: &RectStep,
+fn thick_front_lane<const HEX: bool>(
+    s: &LaneStep,
     b: Xyz,
     w1: Xyz,
     (cx, cy): (f64, f64),
+    t: f64,
     status: u32,
 ) -> (Xyz, Xyz, u32) {
+    let tc = s.type_consts(t);
     let (bx, by, bz) = b;
-    let (ox, oy, oz) = (bx - cx, by - cy, bz - s.sphere_centre_z);
+    let (ox, oy, oz) = (bx - cx, by - cy, bz - tc.sphere_centre_z);
     let bq = ox * w1.0 + oy * w1.1 + oz * w1.2;
-    let disc = bq * bq - ((ox * ox + oy * oy + oz * oz) - s.radius * s.radius);
+    let disc = bq * bq - ((ox * ox + oy * oy + oz * oz) - tc.radius * tc.radius);
     let missed = disc < 0.0;
     let t = -bq + sel(missed, 0.0, disc).sqrt();
     let (hx, hy, hz) = (bx + t * w1.0, by + t * w1.1, bz + t * w1.2);
-    // the aperture: the front cell of this microlens
+    // the aperture: the front cell of this microlens (a disc on a hexagonal array)
     let (lx, ly) = (hx - cx, hy - cy);
-    let (rs, rc) = s.aperture_rot;
     let h = 0.5 * s.diameter;
-    let outside = (rc * lx + rs * ly).abs() > h || (-rs * lx + rc * ly).abs() > h;
+    let outside = if HEX {
+        lx * lx + ly * ly > h * h
+    } else {
+        let (rs, rc) = s.aperture_rot;
+        (rc * lx + rs * ly).abs() > h || (-rs * lx + rc * ly).abs() > h
+    };
     let normal = (
-        (hx - cx) * s.inv_radius,
-        (hy - cy) * s.inv_radius,
-        (hz - s.sphere_centre_z) * s.inv_radius,
+        (hx - cx) * tc.inv_radius,
+        (hy - cy) * tc.inv_radius,
+        (hz - tc.sphere_centre_z) * tc.inv_radius,
     );
     let (w2, tir2) = refract_lane(w1, normal, s.n);
     let status = if status != ALIVE {
@@ -834,43 +947,58 @@ fn thick_front_lane(
     ((hx, hy, hz), w2, status)
 }
 
-/// The rectangular-array step over all lanes of a block (compiled for the baseline CPU and
-/// AVX-512 / AVX2 clones; `multiversion` takes the first the CPU supports).
+/// The microlens step over all lanes of a block (compiled for the baseline CPU and AVX-512 / AVX2
+/// clones; `multiversion` takes the first the CPU supports).
 #[multiversion::multiversion(targets(
     "x86_64+avx512f+avx512vl+avx512dq+avx2+fma",
     "x86_64+avx2+fma"
 ))]
-fn rect_block(s: &RectStep, samples: &SampleBlock, out: &mut Block, weight: &mut [f64; BLOCK]) {
+fn lane_block(s: &LaneStep, samples: &SampleBlock, out: &mut Block, weight: &mut [f64; BLOCK]) {
     let none = [[0.0; BLOCK]; 2];
-    if s.thick {
-        rect_lanes::<true, false>(s, samples, &none, out, weight);
-    } else {
-        rect_lanes::<false, false>(s, samples, &none, out, weight);
+    let (k, o, w) = (&none, out, weight);
+    match (s.thick, s.hex) {
+        (true, false) => _ = step_lanes::<true, false, false, false>(s, samples, k, o, w),
+        (false, false) => _ = step_lanes::<false, false, false, false>(s, samples, k, o, w),
+        // hexagonal: from two rows, again from four for a block with a lane outside the cells
+        (true, true) => {
+            if step_lanes::<true, true, false, false>(s, samples, k, o, w) {
+                step_lanes::<true, true, true, false>(s, samples, k, o, w);
+            }
+        }
+        (false, true) => {
+            if step_lanes::<false, true, false, false>(s, samples, k, o, w) {
+                step_lanes::<false, true, true, false>(s, samples, k, o, w);
+            }
+        }
     }
 }
 
-/// [`rect_block`] with each lane's transverse direction cosines shifted by `kick` at the microlens
-/// aperture (Airy diffraction: for a thick microlens inside the glass after the back face, for a
-/// thin one after the lens plane); a shift past grazing loses the lane. Same targets.
+/// [`lane_block`] for a rectangular array with each lane's transverse direction cosines shifted by
+/// `kick` at the microlens aperture (Airy diffraction: for a thick microlens inside the glass after
+/// the back face, for a thin one after the lens plane); a shift past grazing loses the lane. Same
+/// targets.
 #[multiversion::multiversion(targets(
     "x86_64+avx512f+avx512vl+avx512dq+avx2+fma",
     "x86_64+avx2+fma"
 ))]
 fn rect_block_kicked(
-    s: &RectStep,
+    s: &LaneStep,
     samples: &SampleBlock,
     kick: &[[f64; BLOCK]; 2],
     out: &mut Block,
     weight: &mut [f64; BLOCK],
 ) {
     if s.thick {
-        rect_lanes::<true, true>(s, samples, kick, out, weight);
+        step_lanes::<true, false, false, true>(s, samples, kick, out, weight);
     } else {
-        rect_lanes::<false, true>(s, samples, kick, out, weight);
+        step_lanes::<false, false, false, true>(s, samples, kick, out, weight);
     }
 }
 
-/// The lane loops of [`rect_block`] and [`rect_block_kicked`] (`KICKED`: shift the directions by
+/// The lane loops of [`lane_block`] and [`rect_block_kicked`] (`HEX`: disc apertures sampled by
+/// [`sample_disc_lane`], else square ones, and the lattice lookup from two rows unless `ROWS4`: if
+/// a lane lies outside the array's cells, that leaves the block unfinished and returns true, see
+/// [`MlaLookup::hex_cell_two_rows`]; `KICKED`: shift the directions by
 /// `kick` after the first pass; otherwise `kick` is not read), inlined into each clone.
 ///
 /// The first pass is the whole step for thin microlenses; thick ones refract at their back face
@@ -880,18 +1008,34 @@ fn rect_block_kicked(
 /// the lens kernels' `next_status`: in-place updates become masked stores).
 #[inline(always)]
 #[allow(clippy::needless_range_loop)]
-fn rect_lanes<const THICK: bool, const KICKED: bool>(
-    s: &RectStep,
+fn step_lanes<const THICK: bool, const HEX: bool, const ROWS4: bool, const KICKED: bool>(
+    s: &LaneStep,
     samples: &SampleBlock,
     kick: &[[f64; BLOCK]; 2],
     out: &mut Block,
     weight: &mut [f64; BLOCK],
-) {
+) -> bool {
+    let mut undecided = false;
     let mut centre = ([0.0; BLOCK], [0.0; BLOCK]);
+    let mut lens_type = [0.0; BLOCK];
     let mut st1 = [ALIVE; BLOCK];
     for l in 0..BLOCK {
         let xy = (samples.x_mm[l], samples.y_mm[l]);
-        let (o, d, w, st, c) = rect_lane::<THICK>(s, xy, (samples.u[l], samples.v[l]));
+        let cell = if HEX && !ROWS4 {
+            let (x, y) = s.lens_plane(xy);
+            let cell = s.lookup.hex_cell_two_rows(x, y);
+            undecided |= !cell.found;
+            cell
+        } else {
+            s.cell::<HEX>(xy)
+        };
+        let local = if HEX {
+            let (x, y) = sample_disc_lane(samples.u[l], samples.v[l]);
+            (x * s.disc_radius, y * s.disc_radius)
+        } else {
+            s.square_local(samples.u[l], samples.v[l])
+        };
+        let (o, d, w, st, c, t) = step_lane::<THICK>(s, xy, cell, local);
         (out.ox[l], out.oy[l], out.oz[l]) = o;
         weight[l] = w;
         if KICKED {
@@ -911,20 +1055,27 @@ fn rect_lanes<const THICK: bool, const KICKED: bool>(
         }
         if THICK {
             (centre.0[l], centre.1[l]) = c;
+            lens_type[l] = t;
         }
+    }
+    if undecided {
+        // a lane outside the array's cells: the whole block again, from four rows
+        return true;
     }
     if !THICK {
         out.status = st1;
-        return;
+        return false;
     }
     for l in 0..BLOCK {
         let (b, w1) = (
             (out.ox[l], out.oy[l], out.oz[l]),
             (out.dx[l], out.dy[l], out.dz[l]),
         );
-        let (h, w2, st) = thick_front_lane(s, b, w1, (centre.0[l], centre.1[l]), st1[l]);
+        let (h, w2, st) =
+            thick_front_lane::<HEX>(s, b, w1, (centre.0[l], centre.1[l]), lens_type[l], st1[l]);
         (out.ox[l], out.oy[l], out.oz[l]) = h;
         (out.dx[l], out.dy[l], out.dz[l]) = w2;
         out.status[l] = st;
     }
+    false
 }
