@@ -3,17 +3,15 @@
 //! hexagonal and 3-type arrays against the per-sample one.
 mod common;
 
+use common::lanes::assert_lane_is;
 use common::rng::Lcg;
 use common::{spc, SIRONAR};
 use glam::DVec2;
 use plenosim::camera::mla_lookup::MlaLookup;
-use plenosim::camera::raygen::{
-    sample_disc, sample_disc_lane, RayGenerator, SampleBlock, SampleLoss, STATUS_MISSED_MLA,
-    STATUS_MLA_TIR,
-};
+use plenosim::camera::raygen::{sample_disc, sample_disc_lane, RayGenerator, SampleBlock};
 use plenosim::camera::{FocusSetting, Lattice, MicrolensModel, Mla, Sensor};
 use plenosim::optics::batch::f64x::Block;
-use plenosim::optics::batch::{ALIVE, BLOCK};
+use plenosim::optics::batch::BLOCK;
 
 fn array(lattice: Lattice, rotation_rad: f64, typed: bool) -> Mla {
     Mla {
@@ -187,40 +185,9 @@ fn block_step_of_hexagonal_and_typed_arrays_matches_per_sample() {
                     let xy = DVec2::new(samples.x_mm[l], samples.y_mm[l]);
                     let uv = DVec2::new(samples.u[l], samples.v[l]);
                     let tag = format!("{lattice:?} {model:?} typed {typed} lane {l}");
-                    match generator.to_main_lens(xy, uv) {
-                        Ok(cr) => {
-                            alive += 1;
-                            assert_eq!(block.status[l], ALIVE, "{tag}");
-                            let got = [
-                                block.ox[l],
-                                block.oy[l],
-                                block.oz[l],
-                                block.dx[l],
-                                block.dy[l],
-                                block.dz[l],
-                                weight[l],
-                            ];
-                            let want = [
-                                cr.ray.origin.x,
-                                cr.ray.origin.y,
-                                cr.ray.origin.z,
-                                cr.ray.direction.x,
-                                cr.ray.direction.y,
-                                cr.ray.direction.z,
-                                cr.weight,
-                            ];
-                            for (g, w) in got.iter().zip(want) {
-                                assert_eq!(g.to_bits(), w.to_bits(), "{tag}: {got:?} vs {want:?}");
-                            }
-                        }
-                        Err(loss) => {
-                            let want = match loss {
-                                SampleLoss::MlaTir => STATUS_MLA_TIR,
-                                _ => STATUS_MISSED_MLA,
-                            };
-                            assert_eq!(block.status[l], want, "{tag}: {loss:?}");
-                        }
-                    }
+                    let want = generator.to_main_lens(xy, uv);
+                    alive += usize::from(want.is_ok());
+                    assert_lane_is(&block, &weight, l, &want, &tag);
                 }
             }
         }

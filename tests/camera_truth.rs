@@ -12,14 +12,7 @@ use plenosim::model::refocus;
 use plenosim::optics::trace::{trace, Direction, Ray, TraceOutcome};
 
 fn sironar() -> BuiltSetup {
-    let spec = find_setup("sironar").unwrap();
-    build_setup(
-        spec,
-        &common::root().join("lenses"),
-        Sensor::preset("paper").unwrap(),
-        129,
-    )
-    .unwrap()
+    common::paper_setup("sironar", "paper", 129)
 }
 
 /// The Sironar SPC designed for `f_number` (the MLA matched to it, micro-images fill their cells).

@@ -15,14 +15,7 @@ use plenosim::optics::trace::{trace, Direction, Ray, TraceOutcome};
 use plenosim::render::tolerance::with_microlens_model;
 
 fn sironar() -> BuiltSetup {
-    let spec = find_setup("sironar").unwrap();
-    build_setup(
-        spec,
-        &common::root().join("lenses"),
-        Sensor::preset("paper").unwrap(),
-        129,
-    )
-    .unwrap()
+    common::paper_setup("sironar", "paper", 129)
 }
 
 /// Lens-frame point at the centre of the pixel nearest `mic` + (k, 0) px, mm.

@@ -8,6 +8,7 @@ use plenosim::camera::{design_spc, Camera, CameraFile, DesignRequest, FocusSetti
 use plenosim::render::{render, Image, RenderError, RenderSettings, SceneRadiance, UniformEmitter};
 
 mod common;
+use common::lanes::assert_lane_is;
 use common::{lens, lens_rel, root, scene_z, spc, world};
 
 fn settings(spp: u32) -> RenderSettings {
@@ -380,12 +381,10 @@ fn impossible_cameras_fail_before_rendering() {
 // lanes index several structure-of-arrays fields at once
 #[allow(clippy::needless_range_loop)]
 fn block_microlens_step_matches_the_per_sample_one() {
-    use plenosim::camera::raygen::{
-        RayGenerator, SampleBlock, SampleLoss, STATUS_MISSED_MLA, STATUS_MLA_TIR,
-    };
+    use plenosim::camera::raygen::{RayGenerator, SampleBlock, SampleLoss};
     use plenosim::camera::MicrolensModel;
     use plenosim::optics::batch::f64x::Block;
-    use plenosim::optics::batch::{ALIVE, BLOCK};
+    use plenosim::optics::batch::BLOCK;
     let base = spc(
         "rodenstock-sironar-n-100mm-f5.6",
         FocusSetting::INFINITY,
@@ -430,45 +429,12 @@ fn block_microlens_step_matches_the_per_sample_one() {
             for l in 0..BLOCK {
                 let xy = glam::DVec2::new(samples.x_mm[l], samples.y_mm[l]);
                 let uv = glam::DVec2::new(samples.u[l], samples.v[l]);
-                match generator.to_main_lens(xy, uv) {
-                    Ok(cr) => {
-                        counts[0] += 1;
-                        assert_eq!(block.status[l], ALIVE, "{model:?} lane {l}");
-                        let got = [
-                            block.ox[l],
-                            block.oy[l],
-                            block.oz[l],
-                            block.dx[l],
-                            block.dy[l],
-                            block.dz[l],
-                            weight[l],
-                        ];
-                        let want = [
-                            cr.ray.origin.x,
-                            cr.ray.origin.y,
-                            cr.ray.origin.z,
-                            cr.ray.direction.x,
-                            cr.ray.direction.y,
-                            cr.ray.direction.z,
-                            cr.weight,
-                        ];
-                        for (g, w) in got.iter().zip(want) {
-                            assert_eq!(
-                                g.to_bits(),
-                                w.to_bits(),
-                                "{model:?} lane {l}: {got:?} vs {want:?}"
-                            );
-                        }
-                    }
-                    Err(loss) => {
-                        let want = match loss {
-                            SampleLoss::MlaTir => STATUS_MLA_TIR,
-                            _ => STATUS_MISSED_MLA,
-                        };
-                        counts[1 + usize::from(loss == SampleLoss::MlaTir)] += 1;
-                        assert_eq!(block.status[l], want, "{model:?} lane {l}: {loss:?}");
-                    }
-                }
+                let want = generator.to_main_lens(xy, uv);
+                counts[match &want {
+                    Ok(_) => 0,
+                    Err(loss) => 1 + usize::from(*loss == SampleLoss::MlaTir),
+                }] += 1;
+                assert_lane_is(&block, &weight, l, &want, &format!("{model:?} lane {l}"));
             }
         }
     }

@@ -9,6 +9,7 @@
 //! - [`outputs`]: keeping a test's output files (`PLENOSIM_KEEP_OUT`);
 //! - [`mosaic`]: synthetic raw/white image pairs of a known light field;
 //! - [`strategies`]: proptest strategies for the paper's camera parameters;
+//! - [`lanes`]: the vectorised microlens step against the per-sample one, bit for bit;
 //! - [`approx`]: comparing computed values;
 //! - [`rng`]: small deterministic generators, so tests need no RNG crate.
 #![allow(dead_code, unused_imports)]
@@ -17,6 +18,7 @@ pub mod approx;
 pub mod cameras;
 pub mod cli;
 pub mod commands;
+pub mod lanes;
 pub mod mosaic;
 pub mod outputs;
 pub mod paths;
