@@ -76,7 +76,9 @@ log "depth AOV render (1 spp), decode --depth, export hci"
 log "hex lattice: focused plenoptic camera, white image, export plenopticam --camera"
 "$BIN" camera design --kind fpc-keplerian --lens lenses/zeiss-batis-85mm-f1.8.toml --f-number 2.8 \
     --depth-range-mm 400:1000 --sensor paper-small --microlenses 15 -o "$WORK/fpc.toml" >/dev/null
-"$BIN" render --camera "$WORK/fpc.toml" --white --spp 4 --quiet -o "$WORK/fpc-white.exr"
+# 16 spp: at 4 the sampling noise of the micro-images (smaller since the thick microlens's aperture
+# is its front cell) makes PlenoptiCam's blob detector take a 7.6 px noise scale for the pitch.
+"$BIN" render --camera "$WORK/fpc.toml" --white --spp 16 --quiet -o "$WORK/fpc-white.exr"
 "$BIN" export plenopticam "$WORK/fpc-white.exr" --white "$WORK/fpc-white.exr" \
     --camera "$WORK/fpc.toml" -o "$WORK/pcam-hex" >/dev/null
 
