@@ -714,7 +714,11 @@ impl RayGenerator<'_> {
             eta_in: 1.0 / m.n,
             thin_z: placed.front_z_mm + m.thickness_mm * (1.0 - 1.0 / m.n),
             thick: m.model == MicrolensModel::Thick,
-            window: self.window,
+            window: self.window.kappa_scale(
+                self.camera.sensor_z_mm,
+                placed.back_z_mm,
+                m.diameter_mm,
+            ),
         })
     }
 }
@@ -761,8 +765,9 @@ struct LaneStep {
     eta_in: f64,
     thin_z: f64,
     thick: bool,
-    /// The thick microlens's back-face window.
-    window: BackWindow,
+    /// The thick microlens's back-face window, (κ, 1/(1 + κ), side scale) of
+    /// [`BackWindow::kappa_scale`] at the sensor plane (one value: the array is untilted).
+    window: (f64, f64, f64),
 }
 
 impl LaneStep {
@@ -852,7 +857,7 @@ fn step_lane<const THICK: bool>(
     let found = cell.found;
     let (bx, by, bz, area) = if THICK {
         // the front cell's preimage on the back face, widened (BackWindow)
-        let (kappa, inv, scale) = s.window.kappa_scale(pz, s.back_z, s.diameter);
+        let (kappa, inv, scale) = s.window;
         (
             (cx + kappa * px) * inv + loc_x * scale,
             (cy + kappa * py) * inv + loc_y * scale,

@@ -71,7 +71,8 @@ pub struct SearchOptions {
     /// Gaussian pre-filter of the refocused image before the focus measure (σ in px,
     /// [`gaussian_blur`]); `None` (the paper's method): the measure sees the refocused image as
     /// it is. On aliased views (sharp-edged scenes) the unfiltered measure is biased by up to
-    /// ±0.03 px toward fractional view shifts; σ = 1 px removes that (see [`gaussian_blur`]).
+    /// ±0.035 px toward fractional view shifts; σ = 2 px leaves 0.0017 px mean on the synthetic
+    /// star (see [`gaussian_blur`]).
     #[serde(default)]
     pub prefilter_sigma_px: Option<f64>,
 }
