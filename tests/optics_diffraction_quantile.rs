@@ -100,49 +100,45 @@ fn the_sine_integral_meets_its_known_values() {
     assert!((si(1e6) - FRAC_PI_2).abs() < 1e-6);
 }
 
-/// N uniform random draws: the KS distance to the closed form below the 1 % critical value
-/// 1.63 / √N; N stratified draws u = (i + ½)/N: below 1/(2N) + [`TAIL_OSCILLATION`] + 1e-6, i.e.
-/// apart from the tail's averaged oscillation the tables' whole error against the closed form
-/// is under 1e-6 in probability.
-#[test]
-fn airy_draws_follow_rayleighs_encircled_energy() {
+/// N uniform random draws of `random_draw`: the KS distance to the closed form `cdf` below the
+/// 1 % critical value 1.63 / √N; N stratified draws `strat_draw(u)`, u = (i + ½)/N: below
+/// 1/(2N) + [`TAIL_OSCILLATION`] + 1e-6, i.e. apart from the tail's averaged oscillation the
+/// tables' whole error against the closed form is under 1e-6 in probability.
+fn assert_draws_follow(
+    seed: u64,
+    random_draw: impl Fn(f64) -> f64,
+    strat_draw: impl Fn(f64) -> f64,
+    cdf: fn(f64) -> f64,
+) {
     let n = 400_000;
-    let random: Vec<f64> = uniforms(n, 0x5eed)
-        .iter()
-        .map(|&u| airy::sample_x(u))
-        .collect();
-    let d = ks_distance(random, airy_cdf);
+    let random: Vec<f64> = uniforms(n, seed).iter().map(|&u| random_draw(u)).collect();
+    let d = ks_distance(random, cdf);
     assert!(d < 1.63 / (n as f64).sqrt(), "random KS {d}");
     let n = 1 << 20;
     let strat: Vec<f64> = (0..n)
-        .map(|i| airy::sample_x((i as f64 + 0.5) / n as f64))
+        .map(|i| strat_draw((i as f64 + 0.5) / n as f64))
         .collect();
-    let d = ks_distance(strat, airy_cdf);
+    let d = ks_distance(strat, cdf);
     assert!(
         d < 0.5 / n as f64 + TAIL_OSCILLATION + 1e-6,
         "stratified KS {d}"
     );
 }
 
-/// The same for one axis of the square aperture's sinc² (|x| drawn, against F(|x|)).
+#[test]
+fn airy_draws_follow_rayleighs_encircled_energy() {
+    assert_draws_follow(0x5eed, airy::sample_x, airy::sample_x, airy_cdf);
+}
+
+/// The same for one axis of the square aperture's sinc² (|x| drawn, against F(|x|)); the
+/// stratified |x| drawn from w = |2u − 1| directly.
 #[test]
 fn sinc_draws_follow_the_square_apertures_enclosed_energy() {
-    let n = 400_000;
-    let random: Vec<f64> = uniforms(n, 0xfeed)
-        .iter()
-        .map(|&u| sinc::sample_x(u).abs())
-        .collect();
-    let d = ks_distance(random, sinc_cdf);
-    assert!(d < 1.63 / (n as f64).sqrt(), "random KS {d}");
-    let n = 1 << 20;
-    // |x| from w = |2u − 1|: draw w directly, stratified
-    let strat: Vec<f64> = (0..n)
-        .map(|i| sinc::quantiles().sample((i as f64 + 0.5) / n as f64))
-        .collect();
-    let d = ks_distance(strat, sinc_cdf);
-    assert!(
-        d < 0.5 / n as f64 + TAIL_OSCILLATION + 1e-6,
-        "stratified KS {d}"
+    assert_draws_follow(
+        0xfeed,
+        |u| sinc::sample_x(u).abs(),
+        |w| sinc::quantiles().sample(w),
+        sinc_cdf,
     );
 }
 
